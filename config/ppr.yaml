@@ -1,0 +1,61 @@
+# PPR robot and the paper's task (Eq. 29), as a ROS 2 parameter file.
+# The paper gives no masses or limits: these numbers are ours.
+# Units: m, rad, s, kg, N. Angles are in RADIANS here (the xr-plan command
+# line takes degrees). Every value is written as a float where the parameter
+# is a double, as ROS 2 requires.
+/**:
+  ros__parameters:
+    robot:
+      m1: 2.0          # x carriage [kg]
+      m2: 1.5          # y carriage [kg]
+      m3: 1.0          # passive link [kg]
+      l3: 1.0          # uniform bar [m]
+      d: 0.5           # axis to centre of mass [m]
+      I3: 0.08333333333333333   # m3 l3^2 / 12 [kg m^2]; K = 2/3 m
+      g0: 0.0          # in-plane gravity [m/s^2]
+    boundary:
+      xi_s: -0.1       # CP acceleration along the link at start [m/s^2]
+      xi_g: -0.1
+      eta_s: 0.0
+      eta_g: 0.0
+    limits:
+      position_min: [-1.0, -1.0]   # x, y [m]
+      position_max: [3.0, 3.0]
+      velocity: 4.0                # |x'|, |y'| [m/s]
+      acceleration: 20.0           # |x''|, |y''| [m/s^2]
+      force: 60.0                  # |f1|, |f2| [N]
+      rho_min: 0.001               # |rho| lower bound [m/s^2]
+
+planner:
+  ros__parameters:
+    task:
+      start: [0.5, 1.0, 0.0]                  # x, y, theta (0 deg)
+      goal: [1.5, 2.0, 0.7853981633974483]    # x, y, theta (45 deg)
+    optimizer:
+      method: pso
+      passive_winding: exact
+      T_min: 1.0
+      T_max: 60.0
+      boundary_resolution: 1.0e-6
+      seed: 0
+      pso:
+        particles: 24
+        iterations: 40
+        inertia: 0.6
+        cognitive: 1.5
+        social: 1.5
+        tolerance: 1.0e-4
+        stall_iterations: 6
+      scan:
+        step: 0.02
+        resolution: 1.0e-6
+      sqp:
+        T0: 30.0
+        max_iterations: 100
+      evolutionary:
+        popsize: 15
+        max_iterations: 60
+        tolerance: 1.0e-6
+    sampling:
+      n_uniform: 200
+      n_local: 21

@@ -1,0 +1,51 @@
+"""Install script for the xr_planner_ros ament_python package."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'xr_planner_ros'
+
+ROS_WHEELS = [
+    'ros-jazzy-rclpy[fastrtps]',
+    'ros-jazzy-std-msgs',
+    'ros-jazzy-geometry-msgs',
+    'ros-jazzy-sensor-msgs',
+    'ros-jazzy-trajectory-msgs',
+    'ros-jazzy-nav-msgs',
+    'ros-jazzy-std-srvs',
+    'ros-jazzy-diagnostic-msgs',
+    'ros-jazzy-rosgraph-msgs',
+]
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'bench']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
+    ],
+    python_requires='>=3.10',
+    install_requires=['setuptools', 'numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6',
+                      'rosbags>=0.11,<0.12'],
+    extras_require={
+        'ros': ROS_WHEELS,
+        'plot': ['matplotlib>=3.6'],
+        'test': ['pytest>=7', 'flake8>=6', 'pydocstyle>=6', 'matplotlib>=3.6',
+                 'colcon-common-extensions'],
+    },
+    zip_safe=True,
+    maintainer='xr_planner_ros maintainers',
+    maintainer_email='xr-planner@example.com',
+    description='Time-optimal planning and control for X_(n-1) R_p manipulators.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'xr-plan = xr_planner_ros.cli:main',
+        ],
+    },
+)

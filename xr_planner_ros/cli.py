@@ -1,0 +1,120 @@
+"""``xr-plan``: plan a minimum-time motion offline, without ROS.
+
+Exit codes: 0 feasible plan, 1 infeasible (a valid answer, with the reason),
+2 bad input (a one-line error on stderr).
+"""
+
+import argparse
+import csv
+import json
+import sys
+
+import numpy as np
+
+from .core.config import degrees_pose, load_planner_config
+from .core.optimize import Method
+
+CSV_COLUMNS = ('t', 'x', 'y', 'theta', 'x_dot', 'y_dot', 'theta_dot', 'x_ddot', 'y_ddot',
+               'theta_ddot', 'f1', 'f2', 'rho', 'cp_x', 'cp_y', 'cp_x_dot', 'cp_y_dot',
+               'cp_x_ddot', 'cp_y_ddot', 'xi', 'eta', 'sigma1', 'sigma2', 'passive_residual')
+EXIT_FEASIBLE, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def build_parser():
+    """Command-line parser of ``xr-plan``."""
+    parser = argparse.ArgumentParser(
+        prog='xr-plan', description='Minimum-time rest-to-rest plan for the PPR robot. '
+        'Angles on the command line are in degrees; JSON and CSV use radians.')
+    parser.add_argument('--config', help='ROS parameter file (default: built-in values, '
+                        'identical to config/ppr.yaml)')
+    parser.add_argument('--start', nargs=3, type=float, metavar=('X', 'Y', 'THETA_DEG'))
+    parser.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'THETA_DEG'))
+    parser.add_argument('--method', choices=[m.value for m in Method])
+    parser.add_argument('--winding', choices=('exact', 'any'))
+    parser.add_argument('--T', type=float, dest='T', help='evaluate this T [s], no search')
+    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                        help='override a parameter by its dotted name (repeatable)')
+    parser.add_argument('--json', action='store_true', help='print the result as JSON')
+    parser.add_argument('--csv', metavar='FILE', help='write the sampled trajectory')
+    parser.add_argument('--plot', metavar='DIR', help='write PNG figures (needs matplotlib)')
+    return parser
+
+
+def run(args):
+    """Plan as the parsed arguments say; returns ``(plan, config)``."""
+    from .core.planner import Planner
+    overrides = list(args.set)
+    if args.method:
+        overrides.append(f'optimizer.method={args.method}')
+    if args.winding:
+        overrides.append(f'optimizer.passive_winding={args.winding}')
+    config = load_planner_config(args.config, overrides)
+    start = degrees_pose(args.start) if args.start else config.start
+    goal = degrees_pose(args.goal) if args.goal else config.goal
+    planner = Planner(config)
+    return planner.plan(start, goal, T=args.T), planner
+
+
+def result_json(plan):
+    """Return the documented JSON document of a plan."""
+    doc = plan.result.as_dict()
+    task = plan.task
+    doc.update({
+        'units': {'T': 's', 'angles': 'rad', 'positions': 'm', 'forces': 'N'},
+        'start': [task.start.x, task.start.y, task.start.theta],
+        'goal': [task.goal.x, task.goal.y, task.goal.theta],
+        'mode': 'paper',
+    })
+    return doc
+
+
+def write_csv(path, table):
+    """Write the sampled trajectory with the documented header."""
+    rows = np.column_stack([
+        table.t, table.q, table.qd, table.qdd, table.forces, table.rho,
+        table.flat[:, 0], table.flat[:, 1], table.flat[:, 2], table.xi, table.eta,
+        table.sigma1, table.sigma2, table.passive_residual])
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(CSV_COLUMNS)
+        writer.writerows(rows.tolist())
+
+
+def summary_text(plan):
+    """Human-readable lines."""
+    r = plan.result
+    lines = [f'status: {r.status.value}   method: {r.method}   winding: {r.winding}',
+             f'T: {r.T:.6f} s   net turns: {r.turns:+d}   binding: {r.binding_constraint}',
+             f'evaluations: {r.evaluations}   iterations: {r.iterations}   '
+             f'wall time: {1e3 * r.wall_time_s:.1f} ms']
+    if r.intervals:
+        spans = ', '.join(f'[{a:.6f}, {b:.6f}]' for a, b in r.intervals)
+        lines.append(f'feasible intervals of T [s]: {spans}')
+    lines.append(r.message)
+    return '\n'.join(lines)
+
+
+def main(argv=None):
+    """Entry point of ``xr-plan``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        plan, planner = run(args)
+        has_trajectory = np.isfinite(plan.result.T)
+        if args.csv and has_trajectory:
+            write_csv(args.csv, plan.table())
+        if args.plot and has_trajectory:
+            from . import plots
+            plots.write_plan_figures(plan, planner, args.plot)
+    except (ValueError, OSError, ImportError) as exc:
+        print(f'xr-plan: error: {exc}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.json:
+        print(json.dumps(result_json(plan), indent=2))
+    else:
+        print(summary_text(plan))
+    return EXIT_FEASIBLE if plan.result.feasible else EXIT_INFEASIBLE
+
+
+if __name__ == '__main__':
+    sys.exit(main())

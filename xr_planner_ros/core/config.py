@@ -1,0 +1,190 @@
+"""Load the ROS parameter file into typed, validated settings.
+
+``config/ppr.yaml`` is a ROS 2 parameter file: a ``/**`` section shared by
+every node and one section per node. Nested keys are flattened to dotted
+names (``robot.m1``), exactly as ROS does.
+"""
+
+from dataclasses import dataclass
+import math
+
+import yaml
+
+from .constraints import Limits, SamplingSettings, Winding
+from .flatness import Pose2D
+from .model import PPRParameters
+from .optimize import (EvolutionarySettings, Method, OptimizerSettings, PSOSettings,
+                       ScanSettings, SQPSettings)
+from .params import ALL_PLANNER_PARAMS, spec_table
+
+WILDCARD_SECTION = '/**'
+
+
+def flatten(tree, prefix=''):
+    """Flatten nested dicts to ``{'a.b': value}``."""
+    flat = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            flat.update(flatten(value, name + '.'))
+        else:
+            flat[name] = value
+    return flat
+
+
+def read_parameter_file(path, node_name):
+    """Read a ROS parameter file and merge the ``/**`` and ``node_name`` sections.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        YAML parameter file.
+    node_name : str
+        Node section to merge over the shared one.
+
+    Returns
+    -------
+    dict
+        Flat ``{dotted_name: value}``.
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            document = yaml.safe_load(stream) or {}
+    except OSError as exc:
+        raise ValueError(f'cannot read parameter file {path}: {exc.strerror}') from exc
+    except yaml.YAMLError as exc:
+        raise ValueError(f'parameter file {path} is not valid YAML: {exc}') from exc
+    if not isinstance(document, dict):
+        raise ValueError(f'parameter file {path} must hold a mapping of node sections')
+    merged = {}
+    for section in (WILDCARD_SECTION, node_name, '/' + node_name):
+        body = document.get(section) or {}
+        merged.update(flatten(body.get('ros__parameters') or {}))
+    return merged
+
+
+def parse_override(text):
+    """Split ``NAME=VALUE`` into ``(name, value)``."""
+    name, sep, value = text.partition('=')
+    if not sep or not name.strip():
+        raise ValueError(f'--set expects NAME=VALUE, got {text!r}')
+    return name.strip(), value.strip()
+
+
+def resolve(values, specs, overrides=()):
+    """Validate values against the specs, with defaults for what is missing.
+
+    Parameters
+    ----------
+    values : dict
+        Flat values read from the file.
+    specs : tuple of ParamSpec
+        Declared parameters.
+    overrides : iterable of (str, object)
+        Values that replace file values.
+
+    Returns
+    -------
+    dict
+        Every declared parameter, validated.
+    """
+    table = spec_table(specs)
+    merged = dict(values)
+    for name, value in overrides:
+        if name not in table:
+            raise ValueError(f'unknown parameter {name!r}; see the README for the names')
+        merged[name] = value
+    return {name: spec.validate(merged.get(name, spec.default)) for name, spec in table.items()}
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the planner needs, typed.
+
+    Attributes
+    ----------
+    robot : PPRParameters
+        Robot parameters.
+    boundary : dict
+        ``xi_s, xi_g, eta_s, eta_g``.
+    limits : Limits
+        Joint, velocity, acceleration, force and regularity limits.
+    winding : Winding
+        Allowed winding of the passive joint.
+    optimizer : OptimizerSettings
+        Method and settings.
+    sampling : SamplingSettings
+        Check density.
+    start, goal : Pose2D
+        Default task.
+    seed : int
+        Seed of the stochastic methods.
+    """
+
+    robot: PPRParameters
+    boundary: dict
+    limits: Limits
+    winding: Winding
+    optimizer: OptimizerSettings
+    sampling: SamplingSettings
+    start: Pose2D
+    goal: Pose2D
+    seed: int
+
+
+def planner_config(values):
+    """Build a :class:`PlannerConfig` from validated flat values."""
+    v = values
+    robot = PPRParameters(**{k: v[f'robot.{k}'] for k in ('m1', 'm2', 'm3', 'l3', 'd', 'I3',
+                                                          'g0')})
+    limits = Limits(position_min=tuple(v['limits.position_min']),
+                    position_max=tuple(v['limits.position_max']),
+                    velocity=v['limits.velocity'], acceleration=v['limits.acceleration'],
+                    force=v['limits.force'], rho_min=v['limits.rho_min'])
+    optimizer = OptimizerSettings(
+        method=Method(v['optimizer.method']), T_min=v['optimizer.T_min'],
+        T_max=v['optimizer.T_max'], boundary_resolution=v['optimizer.boundary_resolution'],
+        pso=PSOSettings(**_section(v, 'optimizer.pso.')),
+        scan=ScanSettings(**_section(v, 'optimizer.scan.')),
+        sqp=SQPSettings(**_section(v, 'optimizer.sqp.')),
+        evolutionary=EvolutionarySettings(**_section(v, 'optimizer.evolutionary.')))
+    return PlannerConfig(
+        robot=robot, boundary=_section(v, 'boundary.'), limits=limits,
+        winding=Winding(v['optimizer.passive_winding']), optimizer=optimizer,
+        sampling=SamplingSettings(**_section(v, 'sampling.')),
+        start=Pose2D(*v['task.start']), goal=Pose2D(*v['task.goal']),
+        seed=v['optimizer.seed'])
+
+
+def _section(values, prefix):
+    """Sub-dict of the values under a dotted prefix, without the prefix."""
+    return {k[len(prefix):]: val for k, val in values.items()
+            if k.startswith(prefix) and '.' not in k[len(prefix):]}
+
+
+def load_planner_config(path=None, overrides=(), node_name='planner'):
+    """Read, override, validate and type the planner's configuration.
+
+    Parameters
+    ----------
+    path : str, optional
+        ROS parameter file; defaults only when omitted.
+    overrides : iterable of str
+        ``NAME=VALUE`` strings.
+    node_name : str
+        Node section of the file.
+
+    Returns
+    -------
+    PlannerConfig
+        Typed configuration.
+    """
+    values = read_parameter_file(path, node_name) if path else {}
+    pairs = [parse_override(text) for text in overrides]
+    return planner_config(resolve(values, ALL_PLANNER_PARAMS, pairs))
+
+
+def degrees_pose(values):
+    """Pose from ``[x, y, theta_deg]``."""
+    x, y, theta = (float(v) for v in values)
+    return Pose2D(x, y, math.radians(theta))

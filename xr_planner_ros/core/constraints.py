@@ -1,0 +1,215 @@
+"""Constraint check of planned motions, vectorised over a batch of T.
+
+Each constraint is reported as a normalised peak value ``g`` (``g <= 1``
+satisfied) and a margin ``1 - g``: the fraction of the limit left unused.
+The regularity constraint ``|rho| >= rho_min`` is normalised as
+``rho_min / min |rho|``. Samples are dense around every local minimum of
+``|rho|^2``, located exactly from its polynomial, so narrow near-singular
+peaks are never missed between samples.
+"""
+
+from dataclasses import dataclass
+import enum
+import math
+
+import numpy as np
+
+from .flatness import FlatTrajectoryBatch
+
+# Normalised value given to NaN or infinite samples (a singular trajectory).
+SINGULAR_VALUE = 1e12
+
+
+class Winding(enum.Enum):
+    """How many turns the passive link may make on its way to the goal angle."""
+
+    EXACT = 'exact'
+    ANY = 'any'
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits of the active joints and of the regularity index.
+
+    Attributes
+    ----------
+    position_min, position_max : tuple of float
+        Joint ranges of the active joints [m].
+    velocity, acceleration, force : float
+        Symmetric bounds on |q_a'| [m/s], |q_a''| [m/s^2] and |f| [N].
+    rho_min : float
+        Lower bound on |rho| [m/s^2]; 0 disables the check.
+    """
+
+    position_min: tuple
+    position_max: tuple
+    velocity: float
+    acceleration: float
+    force: float
+    rho_min: float = 0.0
+
+    def __post_init__(self):
+        """Reject limits that make no sense."""
+        for name in ('velocity', 'acceleration', 'force'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f'limits.{name} must be positive and finite, got {value}')
+        if not math.isfinite(self.rho_min) or self.rho_min < 0.0:
+            raise ValueError(f'limits.rho_min must be >= 0, got {self.rho_min}')
+        for lo, hi in zip(self.position_min, self.position_max):
+            if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
+                raise ValueError(f'joint range [{lo}, {hi}] is empty or not finite')
+
+
+@dataclass(frozen=True)
+class SamplingSettings:
+    """How densely a trajectory is checked.
+
+    Attributes
+    ----------
+    n_uniform : int
+        Evenly spaced samples on [0, T].
+    n_local : int
+        Extra samples around each local minimum of |rho|.
+    """
+
+    n_uniform: int = 200
+    n_local: int = 21
+
+
+@dataclass(frozen=True)
+class ConstraintReport:
+    """Result of checking a batch of trajectories.
+
+    Attributes
+    ----------
+    T : numpy.ndarray
+        Motion times, ``(B,)``.
+    names : tuple of str
+        Constraint names, one per column of ``values``.
+    values : numpy.ndarray
+        Normalised peak values, ``(B, C)``; ``<= 1`` is satisfied.
+    turns : numpy.ndarray
+        Net turns of the passive link beyond the goal angle, ``(B,)``.
+    winding_ok : numpy.ndarray
+        Whether the turns are allowed by the winding mode, ``(B,)``.
+    """
+
+    T: np.ndarray
+    names: tuple
+    values: np.ndarray
+    turns: np.ndarray
+    winding_ok: np.ndarray
+
+    @property
+    def peak(self):
+        """Largest normalised value of each row, ``(B,)``."""
+        return self.values.max(axis=1)
+
+    @property
+    def feasible(self):
+        """Whether each row satisfies every constraint, ``(B,)``."""
+        return (self.peak <= 1.0) & self.winding_ok
+
+    @property
+    def violation(self):
+        """How far each row is from feasibility (0 when feasible), ``(B,)``."""
+        excess = np.maximum(self.peak - 1.0, 0.0)
+        return np.where(self.winding_ok, excess, excess + 1.0 + np.abs(self.turns))
+
+    def binding(self, row=0):
+        """Name of the constraint closest to (or furthest past) its limit."""
+        if not self.winding_ok[row] and self.values[row].max() <= 1.0:
+            return 'winding'
+        return self.names[int(np.argmax(self.values[row]))]
+
+    def margins(self, row=0):
+        """Margin ``1 - g`` of every constraint of one row, as a dict."""
+        return {name: float(1.0 - v) for name, v in zip(self.names, self.values[row])}
+
+
+class ConstraintChecker:
+    """Checks a task's trajectories for any batch of motion times.
+
+    Parameters
+    ----------
+    robot : PPRRobot
+        The robot (active chain and passive link).
+    task : RestToRestTask
+        Start, goal and boundary compensator values.
+    limits : Limits
+        The limits to check.
+    winding : Winding
+        Allowed winding of the passive joint.
+    sampling : SamplingSettings
+        Sample density.
+    """
+
+    def __init__(self, robot, task, limits, winding=Winding.EXACT,
+                 sampling=SamplingSettings()):
+        self.robot = robot
+        self.task = task
+        self.limits = limits
+        self.winding = Winding(winding)
+        self.sampling = sampling
+        joints = robot.active_joint_names
+        self.names = tuple(
+            [f'position_{j}' for j in joints] + [f'velocity_{j}' for j in joints]
+            + [f'acceleration_{j}' for j in joints] + [f'force_{j}' for j in joints]
+            + ['rho'])
+        self.evaluations = 0
+
+    def trajectory(self, T):
+        """Return the flat trajectory batch for motion times ``T``."""
+        return FlatTrajectoryBatch(self.robot.link, self.task, T)
+
+    def samples(self, T):
+        """Evaluate trajectories at the dense check grid; returns ``(batch, samples)``."""
+        batch = self.trajectory(T)
+        grid = batch.sample_grid(self.sampling.n_uniform, self.sampling.n_local)
+        return batch, batch.state(grid)
+
+    def check(self, T):
+        """Check every constraint for a batch of motion times.
+
+        Parameters
+        ----------
+        T : array_like
+            Motion times [s].
+
+        Returns
+        -------
+        ConstraintReport
+            Normalised peak values, turns and winding status.
+        """
+        T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
+        self.evaluations += T.size
+        _, samples = self.samples(T)
+        values = self.normalised_values(samples)
+        turns = samples.turns
+        winding_ok = (turns == 0) if self.winding is Winding.EXACT else np.ones(T.size, bool)
+        return ConstraintReport(T=T, names=self.names, values=values, turns=turns,
+                                winding_ok=winding_ok)
+
+    def normalised_values(self, samples):
+        """Normalised peak value of every constraint, ``(B, C)``."""
+        lim = self.limits
+        active = self.robot.joint_trajectory(samples.q)
+        lo = np.asarray(lim.position_min, dtype=float)
+        hi = np.asarray(lim.position_max, dtype=float)
+        centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
+        forces = self.robot.inverse_dynamics(samples.q, samples.qd, samples.qdd).forces
+        columns = [_peak(active[j] - centre[j]) / half[j] for j in range(len(lo))]
+        columns += [_peak(samples.qd[j]) / lim.velocity for j in range(len(lo))]
+        columns += [_peak(samples.qdd[j]) / lim.acceleration for j in range(len(lo))]
+        columns += [_peak(forces[j]) / lim.force for j in range(len(lo))]
+        min_rho = np.abs(samples.rho).min(axis=1)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            columns.append(np.where(min_rho > 0.0, lim.rho_min / min_rho, SINGULAR_VALUE))
+        values = np.stack(columns, axis=1)
+        return np.where(np.isfinite(values), np.minimum(values, SINGULAR_VALUE), SINGULAR_VALUE)
+
+
+def _peak(values):
+    """Largest absolute value along the sample axis, ``(B,)``."""
+    return np.maximum(values.max(axis=1), -values.min(axis=1))

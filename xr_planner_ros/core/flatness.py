@@ -1,0 +1,436 @@
+"""Rest-to-rest flat-output trajectories (centre-of-percussion outputs).
+
+The flat output is the position of the passive link's centre of percussion,
+``Y = (x + K cos theta, y + K sin theta)``. Each component is a degree-7
+polynomial in the normalised time ``s = t / T`` meeting position, velocity,
+acceleration and jerk conditions at both ends (method.md, section 3). The
+coefficients are one fixed 8x8 inverse times a boundary vector, so a whole
+batch of candidate ``T`` values is evaluated as one array operation.
+
+Every array below has a leading batch axis ``B`` (one row per ``T``) and a
+sample axis ``N``.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .model import PassiveLink
+
+DEGREE = 7
+N_COEFFS = DEGREE + 1
+MAX_ORDER = 4
+# Near each local minimum of |u|^2 the link turns by up to pi in a time of
+# order r / |u'|; the local samples are spaced evenly in that turning angle.
+LOCAL_ANGLE_SPAN = 1.5
+LOCAL_SCALE_MAX = 0.05
+ROOT_IMAG_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """A planar pose of the passive axis: position [m] and link angle [rad]."""
+
+    x: float
+    y: float
+    theta: float
+
+    def __post_init__(self):
+        """Reject NaN and infinite coordinates."""
+        for name in ('x', 'y', 'theta'):
+            value = getattr(self, name)
+            if not math.isfinite(float(value)):
+                raise ValueError(f'pose.{name} must be finite, got {value!r}')
+
+    def as_array(self):
+        """Return ``[x, y, theta]``."""
+        return np.array([self.x, self.y, self.theta], dtype=float)
+
+
+@dataclass(frozen=True)
+class RestToRestTask:
+    """A rest-to-rest task with the compensator state at both ends.
+
+    Attributes
+    ----------
+    start, goal : Pose2D
+        Start and goal poses.
+    xi_s, xi_g : float
+        CP acceleration along the link at start and goal [m/s^2].
+    eta_s, eta_g : float
+        Its rate at start and goal [m/s^3].
+    """
+
+    start: Pose2D
+    goal: Pose2D
+    xi_s: float = -0.1
+    xi_g: float = -0.1
+    eta_s: float = 0.0
+    eta_g: float = 0.0
+
+    def __post_init__(self):
+        """Reject non-finite compensator values."""
+        for name in ('xi_s', 'xi_g', 'eta_s', 'eta_g'):
+            if not math.isfinite(float(getattr(self, name))):
+                raise ValueError(f'boundary.{name} must be finite')
+
+
+def _derivative_matrix():
+    """Return D with ``D @ c`` the coefficients of the s-derivative."""
+    d = np.zeros((N_COEFFS, N_COEFFS))
+    for i in range(1, N_COEFFS):
+        d[i - 1, i] = i
+    return d
+
+
+def _boundary_matrix():
+    """Return the 8x8 map from coefficients to end values in ``s``."""
+    rows = []
+    powers = np.arange(N_COEFFS)
+    for s in (0.0, 1.0):
+        for order in range(4):
+            fall = np.ones(N_COEFFS)
+            for k in range(order):
+                fall = fall * (powers - k)
+            with np.errstate(invalid='ignore'):
+                value = np.where(powers >= order, s ** np.maximum(powers - order, 0), 0.0)
+            rows.append(fall * value)
+    return np.array(rows)
+
+
+DERIVATIVE = _derivative_matrix()
+BOUNDARY_INVERSE = np.linalg.inv(_boundary_matrix())
+DERIVATIVE_POWERS = np.array([np.linalg.matrix_power(DERIVATIVE, k)
+                              for k in range(MAX_ORDER + 1)])
+
+
+def boundary_values(link, pose, xi, eta):
+    """Flat-output value and derivatives 0..3 at rest.
+
+    Parameters
+    ----------
+    link : PassiveLink
+        The passive link.
+    pose : Pose2D
+        Rest pose.
+    xi, eta : float
+        Compensator state at that instant.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(4, 2)``: ``Y, Y', Y'', Y'''`` (time derivatives).
+    """
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    rho = xi + link.g0 * s
+    return np.array([[pose.x + link.K * c, pose.y + link.K * s],
+                     [0.0, 0.0],
+                     [rho * c, rho * s - link.g0],
+                     [eta * c, eta * s]])
+
+
+def regularity_sign(link, task):
+    """Return the sign of ``rho`` on the task's branch, checking both ends agree."""
+    rho_s = task.xi_s + link.g0 * math.sin(task.start.theta)
+    rho_g = task.xi_g + link.g0 * math.sin(task.goal.theta)
+    if rho_s == 0.0 or rho_g == 0.0:
+        raise ValueError('rho = xi + g0 sin(theta) must be non-zero at start and goal '
+                         f'(got {rho_s:g} and {rho_g:g}): the angle is undefined at rho = 0')
+    if (rho_s > 0) != (rho_g > 0):
+        raise ValueError('rho must have the same sign at start and goal (xi_s and xi_g with '
+                         'a common sign); opposite signs end the link off by pi')
+    return 1.0 if rho_s > 0 else -1.0
+
+
+@dataclass(frozen=True)
+class StateSamples:
+    """Passive-axis state of a batch of trajectories, component first.
+
+    Arrays have shape ``(B, N)`` per component (``B`` indexes T, ``N``
+    samples), stacked on a leading component axis.
+
+    Attributes
+    ----------
+    T : numpy.ndarray
+        Motion times, ``(B,)`` [s].
+    t : numpy.ndarray
+        Sample times, ``(B, N)`` [s].
+    flat : numpy.ndarray
+        CP outputs and time derivatives 0..4, ``(5, 2, B, N)``.
+    q, qd, qdd : numpy.ndarray
+        ``(x, y, theta)`` and derivatives, ``(3, B, N)``; theta is on the
+        continuous branch that starts at the start angle.
+    rho : numpy.ndarray
+        Regularity index ``xi + g0 sin(theta)``, ``(B, N)`` [m/s^2].
+    turns : numpy.ndarray
+        Whole turns by which the final angle exceeds the goal angle, ``(B,)``.
+    """
+
+    T: np.ndarray
+    t: np.ndarray
+    flat: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    rho: np.ndarray
+    turns: np.ndarray
+
+
+@dataclass(frozen=True)
+class CompensatorSamples:
+    """Compensator reference of the dynamic feedback linearisation, ``(B, N)`` each.
+
+    Attributes
+    ----------
+    xi, eta : numpy.ndarray
+        Compensator state: CP acceleration along the link and its rate.
+    sigma1, sigma2 : numpy.ndarray
+        Auxiliary inputs (``eta' = sigma1``; ``sigma2`` the normal acceleration).
+    """
+
+    xi: np.ndarray
+    eta: np.ndarray
+    sigma1: np.ndarray
+    sigma2: np.ndarray
+
+
+class FlatTrajectoryBatch:
+    """Degree-7 rest-to-rest CP trajectories for a batch of motion times.
+
+    Parameters
+    ----------
+    link : PassiveLink
+        The passive link (``K``, ``g0``).
+    task : RestToRestTask
+        Start, goal and compensator boundary values.
+    T : array_like
+        Motion times [s], any shape; flattened to ``(B,)``.
+    """
+
+    def __init__(self, link, task, T):
+        self.link = link
+        self.task = task
+        self.T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
+        if not np.all(np.isfinite(self.T)) or np.any(self.T <= 0.0):
+            raise ValueError('motion times T must be finite and positive')
+        self.sign = regularity_sign(link, task)
+        self.coeffs = self._coefficients()
+
+    def _coefficients(self):
+        """Coefficients in ``s`` for every T, shape ``(B, 8, 2)``."""
+        start = boundary_values(self.link, self.task.start, self.task.xi_s, self.task.eta_s)
+        goal = boundary_values(self.link, self.task.goal, self.task.xi_g, self.task.eta_g)
+        scale = self.T[:, None] ** np.arange(4)[None, :]
+        rhs = np.concatenate([start[None] * scale[..., None], goal[None] * scale[..., None]],
+                             axis=1)
+        return np.einsum('ij,bja->bia', BOUNDARY_INVERSE, rhs)
+
+    def flat_outputs(self, s, max_order=MAX_ORDER):
+        """Evaluate the CP outputs and their time derivatives.
+
+        Parameters
+        ----------
+        s : numpy.ndarray
+            Normalised times, shape ``(N,)`` or ``(B, N)``.
+        max_order : int
+            Highest derivative order.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(max_order + 1, 2, B, N)``.
+        """
+        s = np.broadcast_to(np.asarray(s, dtype=float), (self.T.size, np.shape(s)[-1]))
+        powers = np.empty((self.T.size, N_COEFFS) + s.shape[1:])
+        powers[:, 0] = 1.0
+        for i in range(1, N_COEFFS):
+            np.multiply(powers[:, i - 1], s, out=powers[:, i])
+        orders = max_order + 1
+        time_scale = self.T[:, None] ** -np.arange(orders)
+        stacked = np.einsum('kij,bja,bk->bkai', DERIVATIVE_POWERS[:orders], self.coeffs,
+                            time_scale).reshape(self.T.size, 2 * orders, N_COEFFS)
+        out = np.matmul(stacked, powers)
+        return out.transpose(1, 0, 2).reshape((orders, 2) + s.shape)
+
+    def regularity_polynomial(self):
+        """Coefficients (low to high) in ``s`` of ``|u|^2 = rho^2``, shape ``(B, 11)``."""
+        second = np.einsum('ij,bja->bia', DERIVATIVE_POWERS[2], self.coeffs)[:, :DEGREE - 1]
+        second = second / self.T[:, None, None] ** 2
+        second[:, 0, 1] += self.link.g0
+        outer = np.einsum('bia,bja->bij', second, second)
+        n = DEGREE - 1
+        poly = np.zeros((self.T.size, 2 * n - 1))
+        for i in range(n):
+            poly[:, i:i + n] += outer[:, i, :]
+        return poly
+
+    def near_singular_instants(self):
+        """Locate the local minima of ``|rho(s)|^2`` in ``(0, 1)`` exactly.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(B, M)``: normalised times of local minima, sorted, NaN
+            where a row has fewer than ``M`` minima (``M`` is the largest count).
+        """
+        poly = self.regularity_polynomial()
+        deriv = poly[:, 1:] * np.arange(1, poly.shape[1])
+        roots = _batched_real_roots(deriv)
+        second = _polyval(deriv[:, 1:] * np.arange(1, deriv.shape[1]), roots)
+        keep = (roots > 0.0) & (roots < 1.0) & (second > 0.0)
+        minima = np.sort(np.where(keep, roots, np.nan), axis=1)
+        count = int(keep.sum(axis=1).max()) if keep.size else 0
+        return minima[:, :count]
+
+    def sample_grid(self, n_uniform, n_local):
+        """Sorted normalised sample times, dense near every near-singular instant.
+
+        Parameters
+        ----------
+        n_uniform : int
+            Evenly spaced samples on ``[0, 1]`` (both ends included).
+        n_local : int
+            Samples around each local minimum of ``|rho|``, evenly spaced in
+            the angle the link turns there.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(B, N)``, each row sorted, starting at 0 and ending at 1.
+        """
+        uniform = np.broadcast_to(np.linspace(0.0, 1.0, n_uniform), (self.T.size, n_uniform))
+        minima = self.near_singular_instants() if n_local > 0 else np.zeros((self.T.size, 0))
+        if minima.shape[1] == 0:
+            return np.array(uniform)
+        centre = np.where(np.isnan(minima), 0.0, minima)
+        flat = self.flat_outputs(centre, max_order=3)
+        u = flat[2] + np.array([0.0, self.link.g0])[:, None, None]
+        u_rate = flat[3] * self.T[:, None]
+        scale = np.hypot(*u) / np.maximum(np.hypot(*u_rate), 1e-300)
+        scale = np.clip(scale, 1e-12, LOCAL_SCALE_MAX)
+        angles = np.tan(np.linspace(-LOCAL_ANGLE_SPAN, LOCAL_ANGLE_SPAN, n_local))
+        local = centre[..., None] + scale[..., None] * angles
+        local = np.where(np.isnan(minima)[..., None], 0.0, np.clip(local, 0.0, 1.0))
+        grid = np.concatenate([uniform, local.reshape(self.T.size, -1)], axis=1)
+        return np.sort(grid, axis=1)
+
+    def state(self, s):
+        """Evaluate flat outputs, the state on its branch, and rho.
+
+        Parameters
+        ----------
+        s : numpy.ndarray
+            Sorted normalised times, ``(N,)`` or ``(B, N)``, starting at 0:
+            theta is followed along the samples from the start angle.
+
+        Returns
+        -------
+        StateSamples
+            Component-first state at the samples.
+        """
+        flat = self.flat_outputs(s)
+        K = self.link.K
+        u1, u2 = flat[2, 0], flat[2, 1] + self.link.g0
+        (w1, w2), (z1, z2) = flat[3], flat[4]
+        uu = u1 * u1 + u2 * u2
+        cross = u1 * w2 - u2 * w1
+        theta_d = cross / uu
+        theta_dd = (u1 * z2 - u2 * z1 - 2.0 * theta_d * (u1 * w1 + u2 * w2)) / uu
+        norm = np.sqrt(uu)
+        c, sn = self.sign * u1 / norm, self.sign * u2 / norm
+        theta = self._continuous_angle(c, sn)
+        centripetal = c * theta_d ** 2 + sn * theta_dd
+        normal = sn * theta_d ** 2 - c * theta_dd
+        q = np.stack([flat[0, 0] - K * c, flat[0, 1] - K * sn, theta])
+        qd = np.stack([flat[1, 0] + K * sn * theta_d, flat[1, 1] - K * c * theta_d, theta_d])
+        qdd = np.stack([flat[2, 0] + K * centripetal, flat[2, 1] + K * normal, theta_dd])
+        turns = np.round((theta[:, -1] - self.task.goal.theta) / (2.0 * math.pi)).astype(int)
+        t = np.broadcast_to(np.asarray(s, dtype=float), theta.shape) * self.T[:, None]
+        return StateSamples(T=self.T, t=t, flat=flat, q=q, qd=qd, qdd=qdd,
+                            rho=self.sign * norm, turns=turns)
+
+    def compensator(self, state):
+        """Compensator reference ``(xi, eta, sigma1, sigma2)`` from a state.
+
+        Parameters
+        ----------
+        state : StateSamples
+            Output of :meth:`state`.
+
+        Returns
+        -------
+        CompensatorSamples
+            The reference the dynamic feedback linearisation tracks.
+        """
+        K, g0 = self.link.K, self.link.g0
+        theta, theta_d = state.q[2], state.qd[2]
+        (w1, w2), (z1, z2) = state.flat[3], state.flat[4]
+        c, sn = np.cos(theta), np.sin(theta)
+        rho = state.rho
+        xi = rho - g0 * sn
+        eta = c * w1 + sn * w2 - g0 * c * theta_d
+        b1 = -(xi + 2.0 * g0 * sn) * theta_d ** 2 - (g0 ** 2 / K) * c ** 2
+        b2 = 2.0 * (eta + g0 * c * theta_d) * theta_d - (g0 / K) * rho * c
+        sigma2 = -(K / rho) * (-sn * z1 + c * z2 - b2)
+        sigma1 = c * z1 + sn * z2 - b1 + (g0 / K) * c * sigma2
+        return CompensatorSamples(xi=xi, eta=eta, sigma1=sigma1, sigma2=sigma2)
+
+    def _continuous_angle(self, c, sn):
+        """Angle of ``(c, sn)`` followed along the samples from the start angle.
+
+        Each step adds the wrapped angle between consecutive directions, so
+        the branch is continuous as long as the link turns less than pi
+        between samples (ensured near singular instants by the local samples).
+        """
+        step = np.arctan2(c[:, :-1] * sn[:, 1:] - sn[:, :-1] * c[:, 1:],
+                          c[:, :-1] * c[:, 1:] + sn[:, :-1] * sn[:, 1:])
+        first = np.arctan2(sn[:, :1], c[:, :1])
+        first = first + 2.0 * math.pi * np.round((self.task.start.theta - first) / (2 * math.pi))
+        theta = np.empty_like(c)
+        theta[:, :1] = first
+        np.cumsum(step, axis=1, out=theta[:, 1:])
+        theta[:, 1:] += first
+        return theta
+
+
+def _polyval(coeffs, x):
+    """Evaluate low-to-high polynomials row-wise: ``coeffs (B, n)``, ``x (B, m)``."""
+    out = np.zeros_like(x)
+    for k in range(coeffs.shape[1] - 1, -1, -1):
+        out = out * x + coeffs[:, k:k + 1]
+    return out
+
+
+def _batched_real_roots(coeffs):
+    """Real roots of low-to-high polynomials, one per row, NaN-padded.
+
+    Uses the eigenvalues of the companion matrices of the whole batch in one
+    call, then two Newton steps to polish.
+    """
+    batch, n = coeffs.shape
+    degree = n - 1
+    scale = np.max(np.abs(coeffs), axis=1)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    lead = coeffs[:, -1]
+    tiny = 1e-13 * scale
+    lead = np.where(np.abs(lead) < tiny, np.where(lead < 0, -tiny, tiny), lead)
+    companion = np.zeros((batch, degree, degree))
+    companion[:, np.arange(1, degree), np.arange(degree - 1)] = 1.0
+    companion[:, :, -1] = -coeffs[:, :-1] / lead[:, None]
+    eig = np.linalg.eigvals(companion)
+    real = np.abs(eig.imag) <= ROOT_IMAG_TOL * (1.0 + np.abs(eig.real))
+    roots = np.where(real, eig.real, np.nan)
+    deriv = coeffs[:, 1:] * np.arange(1, n)
+    for _ in range(2):
+        value, slope = _polyval(coeffs, roots), _polyval(deriv, roots)
+        step = np.where(np.abs(slope) > 0.0, value / np.where(slope == 0.0, 1.0, slope), 0.0)
+        roots = roots - np.clip(step, -1e-3, 1e-3)
+    return roots
+
+
+def link_for(robot_or_link):
+    """Return the :class:`PassiveLink` of a robot or a link."""
+    if isinstance(robot_or_link, PassiveLink):
+        return robot_or_link
+    return robot_or_link.link

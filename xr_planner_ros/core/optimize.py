@@ -1,0 +1,436 @@
+"""Minimum-time search over the motion time T.
+
+The feasible set of T is a union of intervals (near-singular values of T
+make the forces blow up), so the methods are:
+
+- ``pso``: our vectorised particle swarm (the whole swarm is one batch),
+  followed by a bisection onto the feasibility boundary below the best
+  particle;
+- ``sqp``: SciPy SLSQP from a given T0 (a local method);
+- ``evolutionary``: SciPy ``differential_evolution`` (vectorised);
+- ``scan``: a dense grid of T plus simultaneous bisection at every
+  feasibility boundary; it lists every feasible interval at least one grid
+  step wide and so certifies the global optimum at that resolution.
+"""
+
+from dataclasses import dataclass, field
+import enum
+import time
+
+import numpy as np
+from scipy import optimize as sciopt
+
+# How far above a local method's last iterate the feasible side is looked for [s].
+SQP_BOUNDARY_STEP = 1e-3
+
+
+class Method(enum.Enum):
+    """Minimum-time search methods."""
+
+    PSO = 'pso'
+    SQP = 'sqp'
+    EVOLUTIONARY = 'evolutionary'
+    SCAN = 'scan'
+
+
+class Status(enum.Enum):
+    """Outcome of a plan."""
+
+    OPTIMAL = 'optimal'          # certified global optimum at the stated resolution
+    CONVERGED = 'converged'      # feasible minimum found, not certified global
+    FEASIBLE = 'feasible'        # the given T satisfies every constraint
+    INFEASIBLE = 'infeasible'    # no feasible T found, or the given T violates a limit
+
+
+@dataclass(frozen=True)
+class PSOSettings:
+    """Particle-swarm parameters (see ``config/ppr.yaml``)."""
+
+    particles: int = 24
+    iterations: int = 40
+    inertia: float = 0.6
+    cognitive: float = 1.5
+    social: float = 1.5
+    tolerance: float = 1e-4
+    stall_iterations: int = 6
+
+
+@dataclass(frozen=True)
+class ScanSettings:
+    """Dense-scan parameters: grid step and boundary resolution [s]."""
+
+    step: float = 0.02
+    resolution: float = 1e-6
+
+
+@dataclass(frozen=True)
+class SQPSettings:
+    """SLSQP start point and iteration cap."""
+
+    T0: float = 30.0
+    max_iterations: int = 100
+
+
+@dataclass(frozen=True)
+class EvolutionarySettings:
+    """``differential_evolution`` population size, iterations and tolerance."""
+
+    popsize: int = 15
+    max_iterations: int = 60
+    tolerance: float = 1e-6
+
+
+@dataclass(frozen=True)
+class OptimizerSettings:
+    """Which method, the T range, and each method's settings."""
+
+    method: Method = Method.PSO
+    T_min: float = 1.0
+    T_max: float = 60.0
+    boundary_resolution: float = 1e-6
+    pso: PSOSettings = PSOSettings()
+    scan: ScanSettings = ScanSettings()
+    sqp: SQPSettings = SQPSettings()
+    evolutionary: EvolutionarySettings = EvolutionarySettings()
+
+    def __post_init__(self):
+        """Reject an empty T range."""
+        if not (np.isfinite(self.T_min) and np.isfinite(self.T_max)):
+            raise ValueError('optimizer.T_min and optimizer.T_max must be finite')
+        if self.T_min <= 0.0 or self.T_min >= self.T_max:
+            raise ValueError(f'need 0 < optimizer.T_min < optimizer.T_max, got '
+                             f'T_min={self.T_min}, T_max={self.T_max}')
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Named result of every minimum-time method.
+
+    Attributes
+    ----------
+    T : float
+        Motion time [s] (NaN when nothing feasible was found).
+    feasible : bool
+        Whether ``T`` satisfies every constraint.
+    status : Status
+        Outcome.
+    method : str
+        Method name.
+    winding : str
+        Winding mode.
+    iterations, evaluations : int
+        Optimiser iterations and trajectory evaluations.
+    wall_time_s : float
+        Wall time of the search [s].
+    intervals : list
+        Feasible ``[T_from, T_to]`` intervals (``scan`` only).
+    binding_constraint : str
+        Constraint closest to its limit at ``T`` (or the one most violated).
+    margins : dict
+        ``1 - g`` per constraint at ``T``.
+    turns : int
+        Net whole turns of the passive link beyond the goal angle.
+    message : str
+        Human-readable summary.
+    """
+
+    T: float
+    feasible: bool
+    status: Status
+    method: str
+    winding: str
+    iterations: int
+    evaluations: int
+    wall_time_s: float
+    binding_constraint: str
+    margins: dict
+    turns: int
+    message: str
+    intervals: list = field(default_factory=list)
+
+    def as_dict(self):
+        """JSON-ready dict (angles in radians, times in seconds)."""
+        return {
+            'T': None if not np.isfinite(self.T) else float(self.T),
+            'feasible': bool(self.feasible), 'status': self.status.value,
+            'method': self.method, 'winding': self.winding, 'turns': int(self.turns),
+            'iterations': int(self.iterations), 'evaluations': int(self.evaluations),
+            'wall_time_s': float(self.wall_time_s),
+            'binding_constraint': self.binding_constraint,
+            'margins': {k: float(v) for k, v in self.margins.items()},
+            'intervals': [[float(a), float(b)] for a, b in self.intervals],
+            'message': self.message,
+        }
+
+
+@dataclass
+class _SearchLog:
+    """Counters a search fills in."""
+
+    iterations: int = 0
+    intervals: list = field(default_factory=list)
+    note: str = ''
+    closest_T: float = None
+
+
+def minimum_time(checker, settings, rng=None):
+    """Find the minimum feasible motion time.
+
+    Parameters
+    ----------
+    checker : ConstraintChecker
+        Constraint check of the task.
+    settings : OptimizerSettings
+        Method, range and per-method settings.
+    rng : numpy.random.Generator, optional
+        Randomness for ``pso`` and ``evolutionary``; seeded by the caller.
+
+    Returns
+    -------
+    PlanResult
+        The named result.
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    method = Method(settings.method)
+    start_evals = checker.evaluations
+    started = time.perf_counter()
+    log = _SearchLog()
+    search = {Method.PSO: _pso, Method.SQP: _sqp, Method.EVOLUTIONARY: _evolutionary,
+              Method.SCAN: _scan}[method]
+    T_best = search(checker, settings, rng, log)
+    if not np.isfinite(T_best) and log.closest_T is None:
+        log.closest_T = 0.5 * (settings.T_min + settings.T_max)
+    return _finish(checker, method, T_best, log, started, start_evals)
+
+
+def evaluate_fixed(checker, T):
+    """Check one given motion time without optimising."""
+    started = time.perf_counter()
+    start_evals = checker.evaluations
+    log = _SearchLog(note='evaluated at the given T')
+    return _finish(checker, None, float(T), log, started, start_evals)
+
+
+def _finish(checker, method, T_best, log, started, start_evals):
+    """Build the result from the search's best T, checking it once more."""
+    T_check = T_best if np.isfinite(T_best) else log.closest_T
+    report = checker.check([T_check])
+    feasible = bool(report.feasible[0]) and np.isfinite(T_best)
+    if method is None:
+        status = Status.FEASIBLE if feasible else Status.INFEASIBLE
+    elif not feasible:
+        status = Status.INFEASIBLE
+    else:
+        status = Status.OPTIMAL if method is Method.SCAN else Status.CONVERGED
+    binding = report.binding(0)
+    turns = int(report.turns[0])
+    message = _message(status, method, T_best if feasible else T_check, binding, turns,
+                       checker, log)
+    return PlanResult(
+        T=float(T_best) if feasible or method is None else float('nan'),
+        feasible=feasible, status=status,
+        method='fixed' if method is None else method.value,
+        winding=checker.winding.value, iterations=log.iterations,
+        evaluations=checker.evaluations - start_evals,
+        wall_time_s=time.perf_counter() - started, binding_constraint=binding,
+        margins=report.margins(0), turns=turns, message=message, intervals=log.intervals)
+
+
+def _message(status, method, T, binding, turns, checker, log):
+    """One-line human-readable summary."""
+    name = 'given T' if method is None else method.value
+    if status is Status.INFEASIBLE:
+        if binding == 'winding':
+            why = (f'the passive link ends {turns:+d} turn(s) away from the goal angle; '
+                   f'{checker.winding.value} winding requires 0')
+        else:
+            why = f'binding constraint {binding}'
+        where = 'at the given T' if method is None else f'closest attempt T={T:.6g} s'
+        return f'{name}: infeasible ({where}: {why}). {log.note}'.strip()
+    text = f'{name}: T={T:.6f} s, binding constraint {binding}, {turns:+d} net turn(s)'
+    return f'{text}. {log.note}'.strip()
+
+
+def refine_boundaries(checker, infeasible, feasible, resolution, points=15, within_limits=False):
+    """Locate feasibility boundaries by simultaneous multi-section.
+
+    Parameters
+    ----------
+    checker : ConstraintChecker
+        Constraint check.
+    infeasible, feasible : numpy.ndarray
+        Brackets: each pair has one infeasible and one feasible end (either order).
+    resolution : float
+        Stop when every bracket is narrower than this [s].
+    points : int
+        Interior points evaluated per bracket and round.
+    within_limits : bool
+        Judge only the continuous limits (``peak <= 1``), not the winding.
+
+    Returns
+    -------
+    numpy.ndarray
+        The feasible end of every refined bracket.
+    """
+    bad = np.array(infeasible, dtype=float)
+    good = np.array(feasible, dtype=float)
+    if bad.size == 0:
+        return good
+    frac = np.linspace(0.0, 1.0, points + 2)[1:-1]
+    while np.max(np.abs(good - bad)) > resolution:
+        probe = good[:, None] + (bad - good)[:, None] * frac
+        report = checker.check(probe.ravel())
+        ok = (report.peak <= 1.0) if within_limits else report.feasible
+        ok = ok.reshape(probe.shape)
+        # Move the feasible end as far as the feasible run from it reaches.
+        run = np.cumprod(ok, axis=1)
+        last_good = run.sum(axis=1)
+        idx = np.arange(good.size)
+        new_good = np.where(last_good > 0, probe[idx, np.maximum(last_good - 1, 0)], good)
+        new_bad = np.where(last_good < points, probe[idx, np.minimum(last_good, points - 1)],
+                           bad)
+        good, bad = new_good, new_bad
+    return good
+
+
+def _penalised(report, T_max):
+    """Objective for the global methods: T if feasible, else above any feasible T."""
+    return np.where(report.feasible, report.T, T_max + 1.0 + report.violation)
+
+
+def _polish_down(checker, settings, T_best, infeasible_below):
+    """Bisect from the best feasible T down to the nearest infeasible T below it."""
+    if not np.isfinite(T_best):
+        return T_best
+    if not np.isfinite(infeasible_below):
+        if checker.check([settings.T_min]).feasible[0]:
+            return settings.T_min
+        infeasible_below = settings.T_min
+    return float(refine_boundaries(checker, [infeasible_below], [T_best],
+                                   settings.boundary_resolution)[0])
+
+
+def _pso(checker, settings, rng, log):
+    """Vectorised global-best particle swarm over T."""
+    cfg = settings.pso
+    lo, hi = settings.T_min, settings.T_max
+    x = rng.uniform(lo, hi, cfg.particles)
+    v = rng.uniform(-(hi - lo), hi - lo, cfg.particles) * 0.1
+    report = checker.check(x)
+    f = _penalised(report, hi)
+    best_x, best_f = x.copy(), f.copy()
+    seen_T, seen_ok = [x], [report.feasible]
+    g = int(np.argmin(best_f))
+    stall = 0
+    for _ in range(cfg.iterations):
+        log.iterations += 1
+        r1, r2 = rng.random(cfg.particles), rng.random(cfg.particles)
+        v = cfg.inertia * v + cfg.cognitive * r1 * (best_x - x) + cfg.social * r2 * (best_x[g] - x)
+        x = np.clip(x + v, lo, hi)
+        report = checker.check(x)
+        f = _penalised(report, hi)
+        seen_T.append(x)
+        seen_ok.append(report.feasible)
+        improved = f < best_f
+        best_x[improved], best_f[improved] = x[improved], f[improved]
+        previous = best_f[g]
+        g = int(np.argmin(best_f))
+        stall = stall + 1 if previous - best_f[g] < cfg.tolerance else 0
+        if stall >= cfg.stall_iterations:
+            break
+    return _best_after_polish(checker, settings, best_x[g], best_f[g] <= hi, seen_T, seen_ok,
+                              log)
+
+
+def _best_after_polish(checker, settings, T_best, found, seen_T, seen_ok, log):
+    """Polish a global method's best T onto the boundary below it."""
+    T_all, ok_all = np.concatenate(seen_T), np.concatenate(seen_ok)
+    if not found:
+        log.closest_T = float(T_best)
+        log.note = 'no sampled T satisfied every constraint'
+        return float('nan')
+    below = T_all[(~ok_all) & (T_all < T_best)]
+    infeasible_below = below.max() if below.size else float('nan')
+    return _polish_down(checker, settings, float(T_best), infeasible_below)
+
+
+def _evolutionary(checker, settings, rng, log):
+    """Run SciPy differential evolution on the penalised objective, vectorised."""
+    cfg = settings.evolutionary
+    seen_T, seen_ok = [], []
+
+    def objective(T):
+        report = checker.check(np.atleast_2d(T)[0])
+        seen_T.append(report.T)
+        seen_ok.append(report.feasible)
+        return _penalised(report, settings.T_max)
+
+    result = sciopt.differential_evolution(
+        objective, bounds=[(settings.T_min, settings.T_max)], popsize=cfg.popsize,
+        maxiter=cfg.max_iterations, tol=cfg.tolerance, rng=rng, polish=False,
+        vectorized=True, updating='deferred')
+    log.iterations = int(result.nit)
+    found = result.fun <= settings.T_max
+    return _best_after_polish(checker, settings, float(result.x[0]), found, seen_T, seen_ok,
+                              log)
+
+
+def _sqp(checker, settings, rng, log):
+    """SLSQP from T0 on the continuous constraints; the final check decides."""
+    cfg = settings.sqp
+    T0 = float(np.clip(cfg.T0, settings.T_min, settings.T_max))
+
+    def margins(x):
+        return 1.0 - checker.check(x).values[0]
+
+    result = sciopt.minimize(
+        lambda x: float(x[0]), x0=[T0], jac=lambda x: np.array([1.0]), method='SLSQP',
+        bounds=[(settings.T_min, settings.T_max)],
+        constraints=[{'type': 'ineq', 'fun': margins}],
+        options={'maxiter': cfg.max_iterations, 'ftol': settings.boundary_resolution})
+    log.iterations = int(result.nit)
+    log.closest_T = float(result.x[0])
+    log.note = f'SLSQP from T0={T0:g} s: {result.message}'
+    return _onto_feasible_side(checker, settings, float(result.x[0]))
+
+
+def _onto_feasible_side(checker, settings, T):
+    """Move a T that a local method left within its tolerance of a boundary onto it."""
+    if checker.check([T]).peak[0] <= 1.0:
+        return T
+    upper = min(T + SQP_BOUNDARY_STEP, settings.T_max)
+    if checker.check([upper]).peak[0] > 1.0:
+        return T
+    return float(refine_boundaries(checker, [T], [upper], settings.boundary_resolution,
+                                   within_limits=True)[0])
+
+
+def _scan(checker, settings, rng, log):
+    """Dense grid plus bisection at every feasibility boundary."""
+    cfg = settings.scan
+    count = int(np.ceil((settings.T_max - settings.T_min) / cfg.step)) + 1
+    grid = np.linspace(settings.T_min, settings.T_max, count)
+    ok = checker.check(grid).feasible
+    log.iterations = 1
+    change = np.flatnonzero(ok[1:] != ok[:-1])
+    left, right = grid[change], grid[change + 1]
+    rising = ~ok[change]
+    bad = np.where(rising, left, right)
+    good = np.where(rising, right, left)
+    edges = refine_boundaries(checker, bad, good, cfg.resolution)
+    starts = list(edges[rising])
+    ends = list(edges[~rising])
+    if ok[0]:
+        starts.insert(0, grid[0])
+    if ok[-1]:
+        ends.append(grid[-1])
+    log.intervals = [[float(a), float(b)] for a, b in zip(starts, ends)]
+    step = grid[1] - grid[0]
+    log.note = (f'scan step {step:.4g} s, boundaries to {cfg.resolution:g} s; '
+                f'{len(log.intervals)} feasible interval(s); a feasible interval narrower '
+                'than one step can be missed')
+    if not log.intervals:
+        report = checker.check(grid)
+        log.closest_T = float(grid[int(np.argmin(report.violation))])
+        return float('nan')
+    return log.intervals[0][0]

@@ -1,0 +1,172 @@
+"""Declared parameters: one table with type, default, range and description.
+
+The same table feeds the offline command (``--set NAME=VALUE``), the YAML
+loader and the ROS nodes' ``ParameterDescriptor`` declarations, so a
+parameter is described and validated in one place. Names are the dotted
+names of the ROS parameter file (``robot.m1``, ``limits.force``...).
+"""
+
+from dataclasses import dataclass
+import math
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter.
+
+    Attributes
+    ----------
+    name : str
+        Dotted name, as in the ROS parameter file.
+    default : bool, int, float, str or list
+        Default value; its type is the parameter's type.
+    description : str
+        What it is, with units.
+    low, high : float, optional
+        Inclusive range of a number (or of every element of a list).
+    choices : tuple of str, optional
+        Allowed values of a string.
+    length : int, optional
+        Required length of a list.
+    read_only : bool
+        Whether a change at run time makes no sense.
+    """
+
+    name: str
+    default: object
+    description: str
+    low: float = None
+    high: float = None
+    choices: tuple = None
+    length: int = None
+    read_only: bool = False
+
+    @property
+    def kind(self):
+        """The Python type of the value (``list`` for arrays)."""
+        return type(self.default)
+
+    def coerce(self, value):
+        """Convert a YAML or command-line value to the declared type."""
+        kind = self.kind
+        if kind is bool:
+            if isinstance(value, str):
+                if value.lower() not in ('true', 'false'):
+                    raise ValueError(f'{self.name} must be true or false, got {value!r}')
+                return value.lower() == 'true'
+            return bool(value)
+        if kind is list:
+            if isinstance(value, str):
+                value = [v for v in value.strip('[]').split(',') if v.strip()]
+            return [float(v) for v in value]
+        return kind(value)
+
+    def validate(self, value):
+        """Return the coerced value, or raise ``ValueError`` saying what is wrong."""
+        try:
+            value = self.coerce(value)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f'{self.name}: expected {self.kind.__name__}, got {value!r}') \
+                from exc
+        numbers = value if isinstance(value, list) else [value]
+        if self.length is not None and len(numbers) != self.length:
+            raise ValueError(f'{self.name}: expected {self.length} values, got {len(numbers)}')
+        if self.choices is not None and value not in self.choices:
+            raise ValueError(f'{self.name}: must be one of {", ".join(self.choices)}, '
+                             f'got {value!r}')
+        if isinstance(value, (int, float, list)) and not isinstance(value, bool):
+            self._check_range(numbers)
+        return value
+
+    def _check_range(self, numbers):
+        for number in numbers:
+            if isinstance(number, float) and not math.isfinite(number):
+                raise ValueError(f'{self.name}: must be finite, got {number}')
+            if self.low is not None and number < self.low:
+                raise ValueError(f'{self.name}: {number} is below the minimum {self.low}')
+            if self.high is not None and number > self.high:
+                raise ValueError(f'{self.name}: {number} is above the maximum {self.high}')
+
+
+BIG = 1e9
+
+ROBOT_PARAMS = (
+    ParamSpec('robot.m1', 2.0, 'mass of the x carriage [kg]', 1e-6, BIG, read_only=True),
+    ParamSpec('robot.m2', 1.5, 'mass of the y carriage [kg]', 1e-6, BIG, read_only=True),
+    ParamSpec('robot.m3', 1.0, 'mass of the passive link [kg]', 1e-6, BIG, read_only=True),
+    ParamSpec('robot.l3', 1.0, 'length of the passive link [m]', 1e-6, BIG, read_only=True),
+    ParamSpec('robot.d', 0.5, 'passive axis to link centre of mass [m]', 1e-6, BIG,
+              read_only=True),
+    ParamSpec('robot.I3', 1.0 / 12.0, 'link inertia about its centre of mass [kg m^2]',
+              0.0, BIG, read_only=True),
+    ParamSpec('robot.g0', 0.0, 'gravity component in the plane of motion [m/s^2]',
+              -100.0, 100.0, read_only=True),
+)
+
+BOUNDARY_PARAMS = (
+    ParamSpec('boundary.xi_s', -0.1, 'CP acceleration along the link at start [m/s^2]',
+              -BIG, BIG),
+    ParamSpec('boundary.xi_g', -0.1, 'CP acceleration along the link at goal [m/s^2]',
+              -BIG, BIG),
+    ParamSpec('boundary.eta_s', 0.0, 'rate of xi at start [m/s^3]', -BIG, BIG),
+    ParamSpec('boundary.eta_g', 0.0, 'rate of xi at goal [m/s^3]', -BIG, BIG),
+)
+
+LIMIT_PARAMS = (
+    ParamSpec('limits.position_min', [-1.0, -1.0], 'lower joint range of x, y [m]',
+              -BIG, BIG, length=2),
+    ParamSpec('limits.position_max', [3.0, 3.0], 'upper joint range of x, y [m]',
+              -BIG, BIG, length=2),
+    ParamSpec('limits.velocity', 4.0, 'bound on |x\'|, |y\'| [m/s]', 1e-9, BIG),
+    ParamSpec('limits.acceleration', 20.0, 'bound on |x\'\'|, |y\'\'| [m/s^2]', 1e-9, BIG),
+    ParamSpec('limits.force', 60.0, 'bound on |f1|, |f2| [N]', 1e-9, BIG),
+    ParamSpec('limits.rho_min', 0.001, 'lower bound on |rho|, the regularity index [m/s^2]',
+              0.0, BIG),
+)
+
+PLANNER_PARAMS = (
+    ParamSpec('task.start', [0.5, 1.0, 0.0], 'default start x [m], y [m], theta [rad]',
+              -BIG, BIG, length=3),
+    ParamSpec('task.goal', [1.5, 2.0, math.pi / 4.0], 'default goal x [m], y [m], theta [rad]',
+              -BIG, BIG, length=3),
+    ParamSpec('optimizer.method', 'pso', 'minimum-time method',
+              choices=('pso', 'sqp', 'evolutionary', 'scan')),
+    ParamSpec('optimizer.passive_winding', 'exact',
+              'exact: theta ends at the goal angle; any: plus whole turns',
+              choices=('exact', 'any')),
+    ParamSpec('optimizer.T_min', 1.0, 'shortest motion time considered [s]', 1e-3, BIG),
+    ParamSpec('optimizer.T_max', 60.0, 'longest motion time considered [s]', 1e-3, BIG),
+    ParamSpec('optimizer.boundary_resolution', 1e-6,
+              'resolution of the bisection onto a feasibility boundary [s]', 1e-12, 1.0),
+    ParamSpec('optimizer.seed', 0, 'seed of the stochastic methods', 0, 2 ** 31 - 1),
+    ParamSpec('optimizer.pso.particles', 24, 'swarm size', 2, 10000),
+    ParamSpec('optimizer.pso.iterations', 40, 'maximum swarm iterations', 1, 100000),
+    ParamSpec('optimizer.pso.inertia', 0.6, 'inertia weight', 0.0, 1.5),
+    ParamSpec('optimizer.pso.cognitive', 1.5, 'acceleration towards the personal best',
+              0.0, 4.0),
+    ParamSpec('optimizer.pso.social', 1.5, 'acceleration towards the global best', 0.0, 4.0),
+    ParamSpec('optimizer.pso.tolerance', 1e-4,
+              'improvement of the best T below which an iteration stalls [s]', 0.0, BIG),
+    ParamSpec('optimizer.pso.stall_iterations', 6, 'stalled iterations before stopping',
+              1, 100000),
+    ParamSpec('optimizer.scan.step', 0.02, 'grid step of the dense scan [s]', 1e-5, BIG),
+    ParamSpec('optimizer.scan.resolution', 1e-6, 'boundary resolution of the scan [s]',
+              1e-12, 1.0),
+    ParamSpec('optimizer.sqp.T0', 30.0, 'SLSQP start [s]', 1e-3, BIG),
+    ParamSpec('optimizer.sqp.max_iterations', 100, 'SLSQP iteration cap', 1, 100000),
+    ParamSpec('optimizer.evolutionary.popsize', 15, 'population size multiplier', 1, 10000),
+    ParamSpec('optimizer.evolutionary.max_iterations', 60, 'generation cap', 1, 100000),
+    ParamSpec('optimizer.evolutionary.tolerance', 1e-6, 'relative convergence tolerance',
+              0.0, 1.0),
+    ParamSpec('sampling.n_uniform', 200, 'evenly spaced check samples on [0, T]', 8, 100000),
+    ParamSpec('sampling.n_local', 21,
+              'extra check samples around each local minimum of |rho|', 0, 10000),
+)
+
+SHARED_PARAMS = ROBOT_PARAMS + BOUNDARY_PARAMS + LIMIT_PARAMS
+ALL_PLANNER_PARAMS = SHARED_PARAMS + PLANNER_PARAMS
+
+
+def spec_table(specs):
+    """Return ``{name: spec}`` for a tuple of specs."""
+    return {spec.name: spec for spec in specs}

@@ -1,0 +1,202 @@
+"""High-level planning API: a task in, a checked minimum-time plan out."""
+
+from dataclasses import dataclass, replace
+import math
+
+import numpy as np
+
+from .constraints import ConstraintChecker
+from .flatness import FlatTrajectoryBatch, RestToRestTask
+from .model import PPRRobot
+from .optimize import evaluate_fixed, Method, minimum_time, PlanResult, Status
+
+# Samples of a published or exported trajectory: evenly spaced, plus dense
+# samples around each near-singular instant.
+EXPORT_UNIFORM = 801
+EXPORT_LOCAL = 41
+SAME_POSE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class TrajectoryTable:
+    """A plan sampled at increasing times (one row per instant).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Times from the start [s], strictly increasing, ``(N,)``.
+    q, qd, qdd : numpy.ndarray
+        ``(x, y, theta)`` and derivatives, ``(N, 3)``.
+    forces : numpy.ndarray
+        Feed-forward forces ``(f1, f2)`` [N], ``(N, 2)``.
+    passive_residual : numpy.ndarray
+        Passive-joint residual [N m], ``(N,)``.
+    rho, xi, eta, sigma1, sigma2 : numpy.ndarray
+        Regularity index and compensator reference, ``(N,)``.
+    flat : numpy.ndarray
+        CP outputs and derivatives 0..4, ``(N, 5, 2)``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    forces: np.ndarray
+    passive_residual: np.ndarray
+    rho: np.ndarray
+    xi: np.ndarray
+    eta: np.ndarray
+    sigma1: np.ndarray
+    sigma2: np.ndarray
+    flat: np.ndarray
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned motion: the search result and, when feasible, its trajectory.
+
+    Attributes
+    ----------
+    result : PlanResult
+        The named search result.
+    task : RestToRestTask
+        The task that was planned.
+    robot : PPRRobot
+        The robot model used.
+    """
+
+    result: PlanResult
+    task: RestToRestTask
+    robot: PPRRobot
+
+    @property
+    def trajectory(self):
+        """The flat trajectory at the plan's T (one-row batch)."""
+        return FlatTrajectoryBatch(self.robot.link, self.task, [self.result.T])
+
+    def table(self, n_uniform=EXPORT_UNIFORM, n_local=EXPORT_LOCAL):
+        """Sample the plan, dense near near-singular instants."""
+        batch = self.trajectory
+        grid = np.unique(batch.sample_grid(n_uniform, n_local)[0])
+        return self._table(batch, grid)
+
+    def evaluate(self, times):
+        """Exact state at given times [s] (clipped to ``[0, T]``), theta on its branch."""
+        times = np.clip(np.atleast_1d(np.asarray(times, dtype=float)), 0.0, self.result.T)
+        batch = self.trajectory
+        dense = batch.sample_grid(EXPORT_UNIFORM, EXPORT_LOCAL)[0]
+        grid, inverse = np.unique(np.concatenate([dense, times / self.result.T]),
+                                  return_inverse=True)
+        table = self._table(batch, grid)
+        pick = inverse[dense.size:]
+        return TrajectoryTable(**{name: getattr(table, name)[pick]
+                                  for name in TrajectoryTable.__dataclass_fields__})
+
+    def _table(self, batch, grid):
+        state = batch.state(grid[None, :])
+        comp = batch.compensator(state)
+        dynamics = self.robot.inverse_dynamics(state.q, state.qd, state.qdd)
+        return TrajectoryTable(
+            t=state.t[0], q=state.q[:, 0].T, qd=state.qd[:, 0].T, qdd=state.qdd[:, 0].T,
+            forces=dynamics.forces[:, 0].T, passive_residual=dynamics.passive_residual[0],
+            rho=state.rho[0], xi=comp.xi[0], eta=comp.eta[0], sigma1=comp.sigma1[0],
+            sigma2=comp.sigma2[0], flat=state.flat[:, :, 0].transpose(2, 0, 1))
+
+
+class Planner:
+    """Plans minimum-time rest-to-rest motions for one robot and configuration.
+
+    Parameters
+    ----------
+    config : PlannerConfig
+        Typed configuration (see :func:`load_planner_config`).
+    """
+
+    def __init__(self, config):
+        self.config = config
+        self.robot = PPRRobot(config.robot)
+
+    def task(self, start, goal):
+        """Build the rest-to-rest task between two poses."""
+        b = self.config.boundary
+        return RestToRestTask(start=start, goal=goal, xi_s=b['xi_s'], xi_g=b['xi_g'],
+                              eta_s=b['eta_s'], eta_g=b['eta_g'])
+
+    def checker(self, task, winding=None):
+        """Constraint checker of a task."""
+        return ConstraintChecker(self.robot, task, self.config.limits,
+                                 winding or self.config.winding, self.config.sampling)
+
+    def plan(self, start, goal, method=None, winding=None, T=None, rng=None):
+        """Plan a minimum-time motion, or check a given T.
+
+        Parameters
+        ----------
+        start, goal : Pose2D
+            Start and goal poses.
+        method : Method or str, optional
+            Overrides the configured method.
+        winding : Winding or str, optional
+            Overrides the configured winding.
+        T : float, optional
+            Evaluate this motion time instead of optimising.
+        rng : numpy.random.Generator, optional
+            Randomness; defaults to one seeded with ``optimizer.seed``.
+
+        Returns
+        -------
+        Plan
+            The result, with the trajectory when feasible.
+
+        Raises
+        ------
+        ValueError
+            For input that cannot be planned at all (start equal to goal,
+            rho = 0 at an end, a non-positive T).
+        """
+        if _same_pose(start, goal):
+            raise ValueError('start equals goal: there is no motion to plan')
+        task = self.task(start, goal)
+        checker = self.checker(task, winding)
+        settings = self.config.optimizer
+        if method is not None:
+            settings = replace(settings, method=Method(method))
+        outside = self._outside_joint_range(start, goal)
+        if outside:
+            result = _rejected(outside, settings, checker)
+        elif T is not None:
+            if not (math.isfinite(T) and T > 0.0):
+                raise ValueError(f'T must be positive and finite, got {T}')
+            result = evaluate_fixed(checker, T)
+        else:
+            rng = np.random.default_rng(self.config.seed) if rng is None else rng
+            result = minimum_time(checker, settings, rng=rng)
+        return Plan(result=result, task=task, robot=self.robot)
+
+    def _outside_joint_range(self, start, goal):
+        """Describe an end pose outside the active joint ranges, or return ''."""
+        lim = self.config.limits
+        for label, pose in (('start', start), ('goal', goal)):
+            active = self.robot.joint_trajectory(pose.as_array())
+            for name, value, lo, hi in zip(self.robot.active_joint_names, active,
+                                           lim.position_min, lim.position_max):
+                if not lo <= value <= hi:
+                    return (f'{label} {name}={float(value):g} m is outside the joint range '
+                            f'[{lo:g}, {hi:g}] m')
+        return ''
+
+
+def _same_pose(a, b):
+    """Whether two poses coincide (angles modulo a turn)."""
+    dtheta = math.remainder(a.theta - b.theta, 2.0 * math.pi)
+    return (abs(a.x - b.x) <= SAME_POSE_TOL and abs(a.y - b.y) <= SAME_POSE_TOL
+            and abs(dtheta) <= SAME_POSE_TOL)
+
+
+def _rejected(reason, settings, checker):
+    """Return an infeasible result for a task rejected before any search."""
+    return PlanResult(T=float('nan'), feasible=False, status=Status.INFEASIBLE,
+                      method=Method(settings.method).value, winding=checker.winding.value,
+                      iterations=0, evaluations=0, wall_time_s=0.0,
+                      binding_constraint='position', margins={}, turns=0,
+                      message=f'infeasible: {reason}')
