@@ -46,6 +46,14 @@ setup(
     entry_points={
         'console_scripts': [
             'xr-plan = xr_planner_ros.cli:main',
+            'xr-demo = xr_planner_ros.demo:main',
+            'demo = xr_planner_ros.demo:main',
+            'planner = xr_planner_ros.nodes.planner:main',
+            'controller = xr_planner_ros.nodes.controller:main',
+            'plant = xr_planner_ros.nodes.plant:main',
+            'record = xr_planner_ros.bag.record:main',
+            'replay = xr_planner_ros.bag.replay:main',
+            'report = xr_planner_ros.bag.report:main',
         ],
     },
 )

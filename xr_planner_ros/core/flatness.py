@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from .model import PassiveLink
+from .polynomials import derivative_powers, hermite_inverse
 
 DEGREE = 7
 N_COEFFS = DEGREE + 1
@@ -76,33 +77,8 @@ class RestToRestTask:
                 raise ValueError(f'boundary.{name} must be finite')
 
 
-def _derivative_matrix():
-    """Return D with ``D @ c`` the coefficients of the s-derivative."""
-    d = np.zeros((N_COEFFS, N_COEFFS))
-    for i in range(1, N_COEFFS):
-        d[i - 1, i] = i
-    return d
-
-
-def _boundary_matrix():
-    """Return the 8x8 map from coefficients to end values in ``s``."""
-    rows = []
-    powers = np.arange(N_COEFFS)
-    for s in (0.0, 1.0):
-        for order in range(4):
-            fall = np.ones(N_COEFFS)
-            for k in range(order):
-                fall = fall * (powers - k)
-            with np.errstate(invalid='ignore'):
-                value = np.where(powers >= order, s ** np.maximum(powers - order, 0), 0.0)
-            rows.append(fall * value)
-    return np.array(rows)
-
-
-DERIVATIVE = _derivative_matrix()
-BOUNDARY_INVERSE = np.linalg.inv(_boundary_matrix())
-DERIVATIVE_POWERS = np.array([np.linalg.matrix_power(DERIVATIVE, k)
-                              for k in range(MAX_ORDER + 1)])
+BOUNDARY_INVERSE = hermite_inverse(4)
+DERIVATIVE_POWERS = derivative_powers(N_COEFFS, MAX_ORDER)
 
 
 def boundary_values(link, pose, xi, eta):

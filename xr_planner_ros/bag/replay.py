@@ -1,0 +1,424 @@
+"""Replay a rosbag2 bag: republish the recorded bytes with their timing and QoS.
+
+Reads sqlite3 and mcap bags, split bags and metadata versions 4 to 9 (through
+:class:`~xr_planner_ros.bag.storage.BagSource`). Each topic is published
+with its recorded QoS (a latched TRANSIENT_LOCAL topic stays latched) and the
+raw CDR bytes are published unchanged. Topics whose message type is not
+installed here are skipped with a warning.
+
+Command line::
+
+    replay BAG [--topics TOPIC ...] [--rate R] [--start-offset S] [--loop]
+               [--clock [HZ]] [--delay S] [--ros-args ...]
+
+Exit codes: 0 replayed (also when interrupted, or when every topic had to be
+skipped: the warnings say why), 1 the bag cannot be read (one-line error on
+stderr), 2 bad arguments.
+"""
+
+import argparse
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Dict, Optional, Sequence, Tuple
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import QoSProfile
+
+from .qos import publisher_qos
+from .ros_support import (command_line, EXIT_ERROR, EXIT_OK, import_message_type,
+                          parse_without_ros_args, print_error)
+from .storage import BagError, BagSource, CDR, NANOSECONDS_PER_SECOND
+
+PROGRAM = 'replay'
+NODE_NAME = 'bag_player'
+CLOCK_TOPIC = '/clock'
+CLOCK_MSGTYPE = 'rosgraph_msgs/msg/Clock'
+DEFAULT_CLOCK_HZ = 40.0
+"""Rate of /clock with a bare ``--clock`` (that of ``ros2 bag play --clock``)."""
+
+DEFAULT_DELAY_S = 0.5
+"""Pause between creating the publishers and the first message, for DDS discovery."""
+
+MAX_SLEEP_S = 0.05
+"""Longest single sleep, so that a stop request or Ctrl-C is seen quickly."""
+
+SPIN_MARGIN_NS = 200_000
+"""The last part of each wait is busy-waited: sleep() alone overshoots by ~0.1 ms."""
+
+ACK_TIMEOUT_S = 2.0
+"""How long to wait at the end for reliable subscribers to acknowledge everything."""
+
+
+@dataclass(frozen=True)
+class ReplayOptions:
+    """How to replay.
+
+    Attributes
+    ----------
+    topics : tuple of str, optional
+        Only these topics (names as in the bag; a leading ``/`` is optional).
+    rate : float
+        Playback speed factor (2.0 plays twice as fast).
+    start_offset_s : float
+        Skip this many seconds from the start of the bag.
+    loop : bool
+        Start again at the end, until stopped.
+    clock_hz : float, optional
+        Publish bag time as rosgraph_msgs/Clock on /clock at this rate.
+    delay_s : float
+        Pause before the first message.
+
+    """
+
+    topics: Optional[Tuple[str, ...]] = None
+    rate: float = 1.0
+    start_offset_s: float = 0.0
+    loop: bool = False
+    clock_hz: Optional[float] = None
+    delay_s: float = DEFAULT_DELAY_S
+
+    def __post_init__(self):
+        if not self.rate > 0:
+            raise ValueError(f'rate must be positive, got {self.rate}')
+        if self.start_offset_s < 0 or self.delay_s < 0:
+            raise ValueError('start offset and delay must not be negative')
+        if self.clock_hz is not None and not self.clock_hz > 0:
+            raise ValueError(f'clock rate must be positive, got {self.clock_hz}')
+
+
+@dataclass(frozen=True)
+class SkippedTopic:
+    """A bag topic that is not replayed, and why."""
+
+    name: str
+    msgtype: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class ReplaySummary:
+    """Outcome of :meth:`BagPlayer.play`.
+
+    Attributes
+    ----------
+    published : dict
+        Messages published per topic.
+    passes : int
+        Complete passes through the bag.
+    interrupted : bool
+        True if stopped (stop(), Ctrl-C or ROS shutdown) before the end.
+    wall_time_s : float
+        Time spent playing, delay included.
+
+    """
+
+    published: Dict[str, int]
+    passes: int
+    interrupted: bool
+    wall_time_s: float
+
+    @property
+    def total(self) -> int:
+        """Total number of messages published."""
+        return sum(self.published.values())
+
+
+@dataclass(frozen=True)
+class PlaybackClock:
+    """Map between bag time and monotonic wall time for one pass at a given rate."""
+
+    bag_start_ns: int
+    wall_start_ns: int
+    rate: float
+
+    def wall_ns(self, bag_ns: int) -> int:
+        """Monotonic time at which the message stamped ``bag_ns`` is due."""
+        return self.wall_start_ns + int((bag_ns - self.bag_start_ns) / self.rate)
+
+    def bag_ns(self, wall_ns: int) -> int:
+        """Bag time that corresponds to monotonic time ``wall_ns``."""
+        return self.bag_start_ns + int((wall_ns - self.wall_start_ns) * self.rate)
+
+
+def _canonical(name: str) -> str:
+    return '/' + name.lstrip('/')
+
+
+class BagPlayer:
+    """Republish a bag's messages from an rclpy node, with recorded timing and QoS.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Node that owns the publishers. Playing does not need it to be spun.
+    bag : str, pathlib.Path or BagSource
+        The bag; a path is opened (and closed by :meth:`close`), a BagSource is used as is.
+    options : ReplayOptions
+        What and how to play.
+
+    Raises
+    ------
+    BagError
+        If the bag cannot be read.
+
+    """
+
+    def __init__(self, node, bag, options: ReplayOptions = ReplayOptions()):
+        self._node = node
+        self._options = options
+        self._owns_source = not isinstance(bag, BagSource)
+        self._source = BagSource(bag) if self._owns_source else bag
+        if self._owns_source:
+            self._source.open()
+        self._stop = threading.Event()
+        self._publishers = {}
+        self._skipped = []
+        self._clock_publisher = None
+        self._next_clock_ns = 0
+        self._create_publishers()
+
+    def __enter__(self) -> 'BagPlayer':
+        return self
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        self.close()
+
+    @property
+    def topics(self) -> tuple:
+        """Names of the topics that will be replayed."""
+        return tuple(self._publishers)
+
+    @property
+    def skipped(self) -> tuple:
+        """Topics of the bag that are not replayed, as :class:`SkippedTopic`."""
+        return tuple(self._skipped)
+
+    def stop(self) -> None:
+        """Ask :meth:`play` (possibly running in another thread) to return soon."""
+        self._stop.set()
+
+    def close(self) -> None:
+        """Destroy the publishers and close the bag if this player opened it."""
+        for publisher in self._publishers.values():
+            self._node.destroy_publisher(publisher)
+        self._publishers.clear()
+        if self._clock_publisher is not None:
+            self._node.destroy_publisher(self._clock_publisher)
+            self._clock_publisher = None
+        if self._owns_source:
+            self._source.close()
+
+    def play(self) -> ReplaySummary:
+        """Play the bag (blocking) and return what was published.
+
+        Raises
+        ------
+        BagError
+            If a data file turns out to be corrupt while it is read.
+
+        """
+        began = time.monotonic()
+        counts = {name: 0 for name in self._publishers}
+        if not self._publishers:
+            self._warn(f'nothing to replay: no topic of {self._source.path} can be published')
+            return ReplaySummary(counts, 0, False, 0.0)
+        start_ns = self._source.start_time_ns + int(
+            self._options.start_offset_s * NANOSECONDS_PER_SECOND)
+        completed = self._pause(self._options.delay_s, start_ns)
+        passes = 0
+        while completed and self._publishers:
+            published_before = sum(counts.values())
+            completed = self._play_pass(start_ns, counts)
+            passes += int(completed)
+            nothing_played = sum(counts.values()) == published_before
+            if not self._options.loop or nothing_played:
+                break
+        if completed:
+            self._wait_for_acknowledgements()
+        return ReplaySummary(counts, passes, not completed, time.monotonic() - began)
+
+    def _create_publishers(self) -> None:
+        wanted = (None if self._options.topics is None
+                  else {_canonical(name) for name in self._options.topics})
+        bag_topics = self._source.topics
+        for topic in bag_topics.values():
+            if wanted is None or _canonical(topic.name) in wanted:
+                self._add_publisher(topic)
+        if wanted:
+            missing = wanted - {_canonical(name) for name in bag_topics}
+            for name in sorted(missing):
+                self._warn(f'topic {name} is not in the bag')
+        for name in self._source.qos_mismatches:
+            if name in self._publishers:
+                self._warn(f'{name}: the QoS in metadata.yaml differs from the data file; '
+                           'messages are read from the data file, metadata QoS is used')
+        if self._options.clock_hz is not None:
+            clock_class = import_message_type(CLOCK_MSGTYPE)
+            self._clock_publisher = self._node.create_publisher(
+                clock_class, CLOCK_TOPIC, QoSProfile(depth=1))
+
+    def _skip(self, topic, reason: str) -> None:
+        self._skipped.append(SkippedTopic(topic.name, topic.msgtype, reason))
+        self._warn(f'skipping {topic.name}: {reason}')
+
+    def _add_publisher(self, topic) -> None:
+        if topic.serialization_format != CDR:
+            return self._skip(topic, f'serialization format {topic.serialization_format!r}')
+        msg_class = import_message_type(topic.msgtype)
+        if msg_class is None:
+            return self._skip(topic, f'message type {topic.msgtype} is not installed here')
+        adapted = publisher_qos(topic.offered_qos_profiles)
+        if not adapted.consistent:
+            self._warn(f'{topic.name}: recorded publishers had different QoS; '
+                       'replaying with RELIABLE/VOLATILE')
+        self._publishers[topic.name] = self._node.create_publisher(
+            msg_class, topic.name, adapted.profile)
+
+    def _warn(self, text: str) -> None:
+        self._node.get_logger().warning(text)
+
+    def _running(self) -> bool:
+        return not self._stop.is_set() and self._node.context.ok()
+
+    def _pause(self, seconds: float, bag_time_ns: int) -> bool:
+        """Wait ``seconds`` with /clock held at ``bag_time_ns``; False if stopped."""
+        target = time.monotonic_ns() + int(seconds * NANOSECONDS_PER_SECOND)
+        return self._wait_until(target, lambda now_ns: bag_time_ns)
+
+    def _play_pass(self, start_ns: int, counts: Dict[str, int]) -> bool:
+        """Play the bag once from ``start_ns``; False if stopped before the end."""
+        clock = PlaybackClock(start_ns, time.monotonic_ns(), self._options.rate)
+        self._next_clock_ns = clock.wall_start_ns
+        for message in self._source.messages(self.topics, start_ns=start_ns):
+            if not self._wait_until(clock.wall_ns(message.timestamp_ns), clock.bag_ns):
+                return False
+            if not self._publish(message.topic, message.data):
+                return False
+            counts[message.topic] += 1
+        return True
+
+    def _publish(self, topic: str, data: bytes) -> bool:
+        try:
+            self._publishers[topic].publish(data)
+        except Exception:
+            if self._node.context.ok():
+                raise
+            return False
+        return True
+
+    def _wait_until(self, target_ns: int, bag_time_of: Callable[[int], int]) -> bool:
+        """Sleep until monotonic ``target_ns``, ticking /clock; False if stopped.
+
+        ``bag_time_of`` maps monotonic time to the bag time /clock shows.
+        """
+        while self._running():
+            now = time.monotonic_ns()
+            wake = target_ns
+            if self._clock_publisher is not None:
+                self._tick_clock(bag_time_of(now), now)
+                wake = min(wake, self._next_clock_ns)
+            if now >= target_ns:
+                return True
+            sleep_ns = wake - now - SPIN_MARGIN_NS
+            if sleep_ns > 0:
+                time.sleep(min(sleep_ns / NANOSECONDS_PER_SECOND, MAX_SLEEP_S))
+        return False
+
+    def _tick_clock(self, bag_ns: int, now_ns: int) -> None:
+        if now_ns < self._next_clock_ns:
+            return
+        period_ns = int(NANOSECONDS_PER_SECOND / self._options.clock_hz)
+        self._clock_publisher.publish(self._clock_message(max(bag_ns, 0)))
+        self._next_clock_ns = max(self._next_clock_ns + period_ns, now_ns + period_ns // 2)
+
+    def _clock_message(self, bag_ns: int):
+        message = self._clock_publisher.msg_type()
+        message.clock.sec, message.clock.nanosec = divmod(bag_ns, NANOSECONDS_PER_SECOND)
+        return message
+
+    def _wait_for_acknowledgements(self) -> None:
+        deadline = time.monotonic() + ACK_TIMEOUT_S
+        for publisher in self._publishers.values():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or not self._node.context.ok():
+                return
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(
+                remaining * NANOSECONDS_PER_SECOND)))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Command-line parser of ``replay``."""
+    parser = argparse.ArgumentParser(
+        prog=PROGRAM, description='Replay a rosbag2 bag (sqlite3 or mcap, split or not) with '
+        'its recorded timing and QoS.')
+    parser.add_argument('bag', type=Path, help='bag folder, or a single .db3/.mcap file')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
+    parser.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
+    parser.add_argument('--start-offset', type=float, default=0.0, metavar='S',
+                        help='skip the first S seconds of the bag')
+    parser.add_argument('--loop', action='store_true', help='play again and again')
+    parser.add_argument('--clock', type=float, nargs='?', const=DEFAULT_CLOCK_HZ, metavar='HZ',
+                        help=f'publish bag time on /clock (default {DEFAULT_CLOCK_HZ:g} Hz)')
+    parser.add_argument('--delay', type=float, default=DEFAULT_DELAY_S, metavar='S',
+                        help='pause before the first message so that subscribers are matched '
+                        f'(default {DEFAULT_DELAY_S:g} s)')
+    return parser
+
+
+def _options_from(arguments, parser: argparse.ArgumentParser) -> ReplayOptions:
+    try:
+        return ReplayOptions(
+            topics=tuple(arguments.topics) if arguments.topics else None, rate=arguments.rate,
+            start_offset_s=arguments.start_offset, loop=arguments.loop,
+            clock_hz=arguments.clock, delay_s=arguments.delay)
+    except ValueError as error:
+        parser.error(str(error))
+
+
+def _report(player: BagPlayer, summary: ReplaySummary, bag: Path) -> None:
+    state = 'interrupted after' if summary.interrupted else 'replayed'
+    print(f'{state} {summary.total} messages on {len(summary.published)} topics from {bag} '
+          f'in {summary.wall_time_s:.2f} s ({len(player.skipped)} topics skipped)', flush=True)
+
+
+def run(player: BagPlayer, bag: Path) -> ReplaySummary:
+    """Play with ``player``, print a one-line summary and return it."""
+    summary = player.play()
+    _report(player, summary, bag)
+    return summary
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Run ``replay``; ``args`` are the command-line arguments without the program name."""
+    argv = command_line(args)
+    parser = build_parser()
+    arguments = parse_without_ros_args(parser, argv)
+    options = _options_from(arguments, parser)
+    source = BagSource(arguments.bag)
+    try:
+        source.open()
+    except BagError as error:
+        print_error(PROGRAM, str(error))
+        return EXIT_ERROR
+    rclpy.init(args=argv)
+    node = rclpy.create_node(NODE_NAME)
+    player = None
+    try:
+        player = BagPlayer(node, source, options)
+        run(player, arguments.bag)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except BagError as error:
+        print_error(PROGRAM, str(error))
+        return EXIT_ERROR
+    finally:
+        if player is not None:
+            player.close()
+        source.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return EXIT_OK

@@ -1,0 +1,43 @@
+"""Small rclpy helpers shared by ``record`` and ``replay``."""
+
+import argparse
+import importlib
+import sys
+from typing import List, Optional, Sequence
+
+from rclpy.utilities import remove_ros_args
+
+EXIT_OK = 0
+EXIT_ERROR = 1
+"""A bag could not be read or written (a one-line message went to stderr)."""
+
+
+def import_message_type(msgtype: str) -> Optional[type]:
+    """Return the rclpy message class for ``'pkg/msg/Name'``, or None if it is not installed."""
+    parts = msgtype.split('/')
+    if len(parts) != 3 or not all(parts):
+        return None
+    package, interface, name = parts
+    try:
+        module = importlib.import_module(f'{package}.{interface}')
+    except ImportError:
+        return None
+    return getattr(module, name, None)
+
+
+def command_line(args: Optional[Sequence[str]]) -> List[str]:
+    """Return the command-line arguments (without the program name) of a ``main``.
+
+    ``args`` of None means ``sys.argv[1:]``.
+    """
+    return list(sys.argv[1:] if args is None else args)
+
+
+def parse_without_ros_args(parser: argparse.ArgumentParser, argv: Sequence[str]):
+    """Parse ``argv`` with ``parser`` after removing the ``--ros-args ...`` part."""
+    return parser.parse_args(remove_ros_args(['program', *argv])[1:])
+
+
+def print_error(program: str, message: str) -> None:
+    """Print the one-line error of a command to stderr."""
+    print(f'{program}: error: {message}', file=sys.stderr)

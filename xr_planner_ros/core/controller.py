@@ -1,0 +1,292 @@
+"""Dynamic feedback linearisation of the passive-link dynamics (paper Eq. 15-21).
+
+The compensator states ``(xi, eta)`` are integrated by the controller
+(``xi' = eta``, ``eta' = sigma1``). With the flat outputs ``Y`` (CP
+position) computed from the measured state and the compensator, the law
+
+    v     = Y_d'''' + k3 e3 + k2 e2 + k1 e1 + k0 e0
+    sigma = A^-1 (R(theta)^T v - b)
+
+makes each CP coordinate a chain of four integrators, so the tracking error
+obeys ``e'''' + k3 e''' + k2 e'' + k1 e' + k0 e = 0`` with the configured
+poles. ``A`` is singular at ``rho = 0``: the division uses
+``max(|rho|, rho_floor)``. After the reference ends the controller holds
+the goal with a PD law on the active joints (the law above needs
+``rho != 0``, which rest does not allow).
+
+Two additions make the sampled loop robust near the singularity, where a
+force error of a fraction of a newton moves the CP acceleration by more
+than ``|rho|``:
+
+- *Zero-order-hold compensation*: the force held over ``[t, t + dt)`` is
+  the interval average (Simpson) of the continuous-time law along the
+  nominal closed loop, predicted with one RK4 step, and the compensator is
+  advanced along the same prediction.
+- *Disturbance observer*: the shortfall between the predicted and the
+  measured active velocities, times the reduced inertia ``B_a`` (paper
+  Eq. 8), accumulates into a force correction that cancels model mismatch.
+"""
+
+from dataclasses import dataclass
+import enum
+
+import numpy as np
+
+from .reference import decoupling_terms, flat_from_compensated_state, flat_reference, rotation
+
+
+class Mode(enum.Enum):
+    """Controller modes, as reported on ``/diagnostics``."""
+
+    IDLE = 'idle'
+    TRACKING = 'tracking'
+    HOLDING = 'holding'
+    FAULT = 'fault'
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Gains and guards of the controller.
+
+    Attributes
+    ----------
+    poles : tuple of float
+        Four closed-loop poles of the CP error dynamics [1/s], all negative.
+    hold_kp, hold_kd : float
+        PD gains of the hold after the motion [1/s^2], [1/s].
+    rho_floor : float
+        Smallest ``|rho|`` the law divides by [m/s^2].
+    force_limit : float
+        Saturation of each force [N]; 0 disables it.
+    zoh_compensation : bool
+        Hold the interval-average force of the predicted closed loop.
+    disturbance_gain : float
+        Gain of the disturbance observer in [0, 1]; 0 disables it.
+    """
+
+    poles: tuple = (-2.0, -2.0, -2.0, -2.0)
+    hold_kp: float = 25.0
+    hold_kd: float = 10.0
+    rho_floor: float = 1e-4
+    force_limit: float = 0.0
+    zoh_compensation: bool = True
+    disturbance_gain: float = 1.0
+
+    def __post_init__(self):
+        """Reject poles that are not stable or not four, and bad guards."""
+        if len(self.poles) != 4 or any(not np.isfinite(p) or p >= 0.0 for p in self.poles):
+            raise ValueError(f'controller poles must be four negative numbers, got {self.poles}')
+        if self.rho_floor <= 0.0:
+            raise ValueError('controller rho_floor must be positive')
+        if self.hold_kp <= 0.0 or self.hold_kd <= 0.0:
+            raise ValueError('controller hold gains must be positive')
+        if not 0.0 <= self.disturbance_gain <= 1.0:
+            raise ValueError('controller disturbance_gain must be in [0, 1]')
+
+    @property
+    def gains(self):
+        """``(k0, k1, k2, k3)`` of ``s^4 + k3 s^3 + k2 s^2 + k1 s + k0``."""
+        coeffs = np.real(np.poly(self.poles))
+        return coeffs[:0:-1]
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One control step.
+
+    Attributes
+    ----------
+    forces : numpy.ndarray
+        Commanded ``(f1, f2)`` [N].
+    mode : Mode
+        Mode during the step.
+    rho : float
+        Regularity index of the compensator ``xi + g0 sin(theta)`` [m/s^2].
+    position_error_m, angle_error_rad : float
+        Tracking error of ``(x, y)`` and of ``theta`` against the reference.
+    rho_limited : bool
+        Whether ``|rho|`` was below the floor (the division was guarded).
+    saturated : bool
+        Whether a force hit the saturation.
+    """
+
+    forces: np.ndarray
+    mode: Mode
+    rho: float
+    position_error_m: float
+    angle_error_rad: float
+    rho_limited: bool = False
+    saturated: bool = False
+
+
+@dataclass(frozen=True)
+class _LawOutput:
+    """Continuous-time law at one extended state."""
+
+    derivative: np.ndarray
+    forces: np.ndarray
+    rho: float
+    rho_limited: bool
+
+
+class DFLController:
+    """Dynamic feedback linearisation controller with hold and fault modes.
+
+    Parameters
+    ----------
+    robot : PPRRobot
+        The controller's model of the robot.
+    settings : ControllerSettings
+        Gains and guards.
+    """
+
+    def __init__(self, robot, settings):
+        self.robot = robot
+        self.link = robot.link
+        self.settings = settings
+        self.gains = settings.gains
+        self.reference = None
+        self.mode = Mode.IDLE
+        self.xi = 0.0
+        self.eta = 0.0
+        self.correction = np.zeros(2)
+        self._predicted_rate = None
+
+    def start(self, reference):
+        """Begin tracking a :class:`SampledReference` (time 0 is its start)."""
+        first = reference.at(0.0)
+        self.reference = reference
+        self.xi, self.eta = float(first.value[3]), float(first.rate[3])
+        self.correction = np.zeros(2)
+        self._predicted_rate = None
+        self.mode = Mode.TRACKING
+
+    def fault(self):
+        """Enter fault: zero force until a new reference starts."""
+        self.mode = Mode.FAULT
+        self._predicted_rate = None
+
+    def step(self, t, q, qd, dt):
+        """Compute the forces for ``[t, t + dt)`` and advance the compensator.
+
+        Parameters
+        ----------
+        t : float
+            Time since the reference start [s].
+        q, qd : numpy.ndarray
+            Measured ``(x, y, theta)`` and rates.
+        dt : float
+            Control period [s], positive.
+
+        Returns
+        -------
+        ControlOutput
+            Forces and status.
+        """
+        if not dt > 0.0:
+            raise ValueError(f'control period must be positive, got {dt}')
+        if self.mode in (Mode.IDLE, Mode.FAULT) or self.reference is None:
+            return ControlOutput(forces=np.zeros(2), mode=self.mode, rho=float('nan'),
+                                 position_error_m=float('nan'), angle_error_rad=float('nan'))
+        if t >= self.reference.duration:
+            self.mode = Mode.HOLDING
+        if self.mode is Mode.HOLDING:
+            return self._hold(q, qd)
+        return self._track(t, np.asarray(q, float), np.asarray(qd, float), dt)
+
+    def _track(self, t, q, qd, dt):
+        """One sampled step of the linearising law, with ZOH and mismatch compensation."""
+        self._observe_disturbance(q, qd, dt)
+        state = np.concatenate([q, qd, [self.xi, self.eta]])
+        first = self._law(t, state)
+        if self.settings.zoh_compensation:
+            forces, predicted = self._interval_average(t, state, first, dt)
+        else:
+            forces = first.forces
+            predicted = state + dt * first.derivative
+            predicted[6] = self.xi + self.eta * dt + 0.5 * first.derivative[7] * dt * dt
+        self.xi, self.eta = float(predicted[6]), float(predicted[7])
+        self._predicted_rate = predicted[3:5]
+        forces, saturated = self._saturate(forces + self.correction)
+        desired = self.reference.at(t).value
+        return ControlOutput(
+            forces=forces, mode=Mode.TRACKING, rho=first.rho,
+            position_error_m=float(np.hypot(*(desired[:2] - q[:2]))),
+            angle_error_rad=float(desired[2] - q[2]), rho_limited=first.rho_limited,
+            saturated=saturated)
+
+    def _interval_average(self, t, state, first, dt):
+        """Simpson average of the law's force along an RK4 prediction over ``dt``."""
+        k1 = first
+        k2 = self._law(t + 0.5 * dt, state + 0.5 * dt * k1.derivative)
+        k3 = self._law(t + 0.5 * dt, state + 0.5 * dt * k2.derivative)
+        k4 = self._law(t + dt, state + dt * k3.derivative)
+        predicted = state + (dt / 6.0) * (k1.derivative + 2.0 * k2.derivative
+                                          + 2.0 * k3.derivative + k4.derivative)
+        forces = (k1.forces + 2.0 * k2.forces + 2.0 * k3.forces + k4.forces) / 6.0
+        return forces, predicted
+
+    def _observe_disturbance(self, q, qd, dt):
+        """Accumulate the force that explains the last step's velocity shortfall."""
+        gain = self.settings.disturbance_gain
+        if gain == 0.0 or self._predicted_rate is None:
+            return
+        shortfall = self._predicted_rate - qd[:2]
+        self.correction = self.correction + gain * self._reduced_inertia(q, qd) @ shortfall / dt
+
+    def _reduced_inertia(self, q, qd):
+        """``B_a``: force per unit active acceleration with the passive joint free."""
+        base = self._forces(q, qd, np.zeros(2))
+        return np.column_stack([self._forces(q, qd, unit) - base for unit in np.eye(2)])
+
+    def _law(self, t, state):
+        """Continuous-time closed loop (nominal model) at an extended state."""
+        q, qd, xi, eta = state[:3], state[3:6], state[6], state[7]
+        desired = self.reference.at(t)
+        flat_d = flat_reference(self.link, desired)
+        error = flat_d[:4] - flat_from_compensated_state(self.link, q, qd, xi, eta)
+        k0, k1, k2, k3 = self.gains
+        v = flat_d[4] + k3 * error[3] + k2 * error[2] + k1 * error[1] + k0 * error[0]
+        theta, theta_d = q[2], qd[2]
+        A, b = decoupling_terms(self.link, theta, theta_d, xi, eta)
+        rho = -A[1, 1] * self.link.K
+        limited = abs(rho) < self.settings.rho_floor
+        if limited:
+            branch = rho if rho != 0.0 else desired.value[3]
+            A[1, 1] = -np.copysign(self.settings.rho_floor, branch) / self.link.K
+        sigma = np.linalg.solve(A, rotation(theta).T @ v - b)
+        accel = rotation(theta) @ np.array([xi + self.link.K * theta_d ** 2, sigma[1]])
+        qdd = self._accelerations(q, accel)
+        derivative = np.concatenate([qd, qdd, [eta, sigma[0]]])
+        return _LawOutput(derivative=derivative, forces=self._forces(q, qd, accel),
+                          rho=float(rho), rho_limited=bool(limited))
+
+    def _hold(self, q, qd):
+        """PD hold of the active joints at the reference's final pose."""
+        goal = self.reference.at(self.reference.duration).value
+        s = self.settings
+        accel = s.hold_kp * (goal[:2] - q[:2]) - s.hold_kd * qd[:2]
+        forces, saturated = self._saturate(self._forces(q, qd, accel))
+        rho = float(self.xi + self.link.g0 * np.sin(q[2]))
+        return ControlOutput(
+            forces=forces, mode=Mode.HOLDING, rho=rho,
+            position_error_m=float(np.hypot(*(goal[:2] - q[:2]))),
+            angle_error_rad=float(goal[2] - q[2]), saturated=saturated)
+
+    def _accelerations(self, q, accel):
+        """Joint accelerations for active accelerations ``accel`` (Eq. 11)."""
+        theta = q[2]
+        theta_dd = (np.sin(theta) * accel[0]
+                    - np.cos(theta) * (accel[1] + self.link.g0)) / self.link.K
+        return np.array([accel[0], accel[1], theta_dd])
+
+    def _forces(self, q, qd, accel):
+        """Model forces that give the active accelerations ``accel`` (Eq. 7)."""
+        return self.robot.inverse_dynamics(q, qd, self._accelerations(q, accel)).forces
+
+    def _saturate(self, forces):
+        """Clip to the force limit, if one is set."""
+        limit = self.settings.force_limit
+        if limit > 0.0 and np.any(np.abs(forces) > limit):
+            return np.clip(forces, -limit, limit), True
+        return forces, False

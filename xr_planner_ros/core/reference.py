@@ -1,0 +1,158 @@
+"""The extended-state reference the controller tracks, at any instant.
+
+A plan is published as samples of the extended state ``(x, y, theta, xi)``
+with first and second derivatives (``xi' = eta``, ``xi'' = sigma1``).
+Between samples each component is the quintic Hermite polynomial that
+matches value, rate and acceleration at both ends, so the reference is C2
+and exact at the samples. From the extended state, the flat outputs and
+their derivatives up to order 4 follow in closed form (method.md sec. 5).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .polynomials import derivative_powers, hermite_inverse
+
+EXTENDED_NAMES = ('x', 'y', 'theta', 'xi')
+QUINTIC_INVERSE = hermite_inverse(3)
+QUINTIC_POWERS = derivative_powers(6, 2)
+
+
+@dataclass(frozen=True)
+class ExtendedState:
+    """Extended state with derivatives at one instant.
+
+    Attributes
+    ----------
+    value, rate, accel : numpy.ndarray
+        ``(x, y, theta, xi)``, their first and second time derivatives.
+    """
+
+    value: np.ndarray
+    rate: np.ndarray
+    accel: np.ndarray
+
+
+class SampledReference:
+    """Quintic-Hermite interpolation of extended-state samples.
+
+    Parameters
+    ----------
+    t : array_like
+        Strictly increasing times from the start [s], ``(N,)``.
+    value, rate, accel : array_like
+        ``(N, 4)`` samples of ``(x, y, theta, xi)`` and derivatives.
+    forces : array_like, optional
+        ``(N, 2)`` feed-forward forces.
+    """
+
+    def __init__(self, t, value, rate, accel, forces=None):
+        self.t = np.asarray(t, dtype=float)
+        self.value = np.asarray(value, dtype=float)
+        self.rate = np.asarray(rate, dtype=float)
+        self.accel = np.asarray(accel, dtype=float)
+        self.forces = None if forces is None else np.asarray(forces, dtype=float)
+        _validate_samples(self.t, self.value, self.rate, self.accel)
+
+    @classmethod
+    def from_table(cls, table):
+        """Build from a :class:`~xr_planner_ros.core.planner.TrajectoryTable`."""
+        value = np.column_stack([table.q, table.xi])
+        rate = np.column_stack([table.qd, table.eta])
+        accel = np.column_stack([table.qdd, table.sigma1])
+        return cls(table.t, value, rate, accel, table.forces)
+
+    @property
+    def duration(self):
+        """Time of the last sample [s]."""
+        return float(self.t[-1])
+
+    def at(self, t):
+        """Interpolated extended state at ``t`` (held at the ends)."""
+        t = float(np.clip(t, self.t[0], self.t[-1]))
+        i = int(np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, self.t.size - 2))
+        h = self.t[i + 1] - self.t[i]
+        tau = (t - self.t[i]) / h
+        ends = np.stack([self.value[i], h * self.rate[i], h * h * self.accel[i],
+                         self.value[i + 1], h * self.rate[i + 1], h * h * self.accel[i + 1]])
+        coeffs = QUINTIC_INVERSE @ ends
+        basis = tau ** np.arange(6)
+        value, rate, accel = (basis @ QUINTIC_POWERS[k] @ coeffs / h ** k for k in range(3))
+        return ExtendedState(value=value, rate=rate, accel=accel)
+
+
+def _validate_samples(t, value, rate, accel):
+    """Reject malformed reference samples with a clear message."""
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError('a reference needs at least two samples')
+    if not np.all(np.diff(t) > 0.0):
+        raise ValueError('reference times must increase strictly')
+    for name, array in (('positions', value), ('velocities', rate),
+                        ('accelerations', accel)):
+        if array.shape != (t.size, len(EXTENDED_NAMES)):
+            raise ValueError(f'reference {name} must have shape ({t.size}, '
+                             f'{len(EXTENDED_NAMES)}), got {array.shape}')
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f'reference {name} contain non-finite values')
+
+
+def rotation(theta):
+    """Planar rotation matrix ``R(theta)``."""
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+def decoupling_terms(link, theta, theta_d, xi, eta):
+    """Matrix ``A`` and vector ``b`` of ``Y'''' = R(theta) (A sigma + b)`` (Eq. 19)."""
+    K, g0 = link.K, link.g0
+    c, s = np.cos(theta), np.sin(theta)
+    rho = xi + g0 * s
+    A = np.array([[1.0, -(g0 / K) * c], [0.0, -rho / K]])
+    b = np.array([-(xi + 2.0 * g0 * s) * theta_d ** 2 - (g0 ** 2 / K) * c ** 2,
+                  2.0 * (eta + g0 * c * theta_d) * theta_d - (g0 / K) * rho * c])
+    return A, b
+
+
+def flat_from_compensated_state(link, q, qd, xi, eta):
+    """Flat outputs ``Y, Y', Y'', Y'''`` from ``(q, q')`` and ``(xi, eta)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(4, 2)``.
+    """
+    K, g0 = link.K, link.g0
+    theta, theta_d = q[2], qd[2]
+    c, s = np.cos(theta), np.sin(theta)
+    R = rotation(theta)
+    return np.array([
+        [q[0] + K * c, q[1] + K * s],
+        [qd[0] - K * s * theta_d, qd[1] + K * c * theta_d],
+        R @ np.array([xi, -g0 * c]),
+        R @ np.array([eta + g0 * c * theta_d, xi * theta_d + g0 * s * theta_d]),
+    ])
+
+
+def flat_reference(link, state):
+    """Flat outputs and derivatives 0..4 of an extended reference state.
+
+    Parameters
+    ----------
+    link : PassiveLink
+        ``K`` and ``g0``.
+    state : ExtendedState
+        ``(x, y, theta, xi)`` with rates and accelerations.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(5, 2)``: ``Y, Y', Y'', Y''', Y''''``.
+    """
+    q, qd = state.value[:3], state.rate[:3]
+    xi, eta = state.value[3], state.rate[3]
+    theta, theta_d, theta_dd = q[2], qd[2], state.accel[2]
+    sigma = np.array([state.accel[3], -link.K * theta_dd - link.g0 * np.cos(theta)])
+    A, b = decoupling_terms(link, theta, theta_d, xi, eta)
+    fourth = rotation(theta) @ (A @ sigma + b)
+    return np.vstack([flat_from_compensated_state(link, q, qd, xi, eta), fourth])
