@@ -1,4 +1,5 @@
-"""``xr-plan``: plan a minimum-time motion offline, without ROS.
+"""
+``xr-plan``: plan a minimum-time motion offline, without ROS.
 
 Exit codes: 0 feasible plan, 1 infeasible (a valid answer, with the reason),
 2 bad input (a one-line error on stderr).

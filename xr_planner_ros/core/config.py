@@ -1,4 +1,5 @@
-"""Load the ROS parameter file into typed, validated settings.
+"""
+Load the ROS parameter file into typed, validated settings.
 
 ``config/ppr.yaml`` is a ROS 2 parameter file: a ``/**`` section shared by
 every node and one section per node. Nested keys are flattened to dotted
@@ -33,7 +34,8 @@ def flatten(tree, prefix=''):
 
 
 def read_parameter_file(path, node_name):
-    """Read a ROS parameter file and merge the ``/**`` and ``node_name`` sections.
+    """
+    Read a ROS parameter file and merge the ``/**`` and ``node_name`` sections.
 
     Parameters
     ----------
@@ -46,6 +48,7 @@ def read_parameter_file(path, node_name):
     -------
     dict
         Flat ``{dotted_name: value}``.
+
     """
     try:
         with open(path, encoding='utf-8') as stream:
@@ -72,7 +75,8 @@ def parse_override(text):
 
 
 def resolve(values, specs, overrides=()):
-    """Validate values against the specs, with defaults for what is missing.
+    """
+    Validate values against the specs, with defaults for what is missing.
 
     Parameters
     ----------
@@ -87,6 +91,7 @@ def resolve(values, specs, overrides=()):
     -------
     dict
         Every declared parameter, validated.
+
     """
     table = spec_table(specs)
     merged = dict(values)
@@ -99,7 +104,8 @@ def resolve(values, specs, overrides=()):
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Everything the planner needs, typed.
+    """
+    Everything the planner needs, typed.
 
     Attributes
     ----------
@@ -119,6 +125,7 @@ class PlannerConfig:
         Default task.
     seed : int
         Seed of the stochastic methods.
+
     """
 
     robot: PPRParameters
@@ -163,7 +170,8 @@ def _section(values, prefix):
 
 
 def load_planner_config(path=None, overrides=(), node_name='planner'):
-    """Read, override, validate and type the planner's configuration.
+    """
+    Read, override, validate and type the planner's configuration.
 
     Parameters
     ----------
@@ -178,6 +186,7 @@ def load_planner_config(path=None, overrides=(), node_name='planner'):
     -------
     PlannerConfig
         Typed configuration.
+
     """
     values = read_parameter_file(path, node_name) if path else {}
     pairs = [parse_override(text) for text in overrides]

@@ -1,4 +1,5 @@
-"""Constraint check of planned motions, vectorised over a batch of T.
+"""
+Constraint check of planned motions, vectorised over a batch of T.
 
 Each constraint is reported as a normalised peak value ``g`` (``g <= 1``
 satisfied) and a margin ``1 - g``: the fraction of the limit left unused.
@@ -29,7 +30,8 @@ class Winding(enum.Enum):
 
 @dataclass(frozen=True)
 class Limits:
-    """Limits of the active joints and of the regularity index.
+    """
+    Limits of the active joints and of the regularity index.
 
     Attributes
     ----------
@@ -39,6 +41,7 @@ class Limits:
         Symmetric bounds on |q_a'| [m/s], |q_a''| [m/s^2] and |f| [N].
     rho_min : float
         Lower bound on |rho| [m/s^2]; 0 disables the check.
+
     """
 
     position_min: tuple
@@ -63,7 +66,8 @@ class Limits:
 
 @dataclass(frozen=True)
 class SamplingSettings:
-    """How densely a trajectory is checked.
+    """
+    How densely a trajectory is checked.
 
     Attributes
     ----------
@@ -71,6 +75,7 @@ class SamplingSettings:
         Evenly spaced samples on [0, T].
     n_local : int
         Extra samples around each local minimum of |rho|.
+
     """
 
     n_uniform: int = 200
@@ -79,7 +84,8 @@ class SamplingSettings:
 
 @dataclass(frozen=True)
 class ConstraintReport:
-    """Result of checking a batch of trajectories.
+    """
+    Result of checking a batch of trajectories.
 
     Attributes
     ----------
@@ -93,6 +99,7 @@ class ConstraintReport:
         Net turns of the passive link beyond the goal angle, ``(B,)``.
     winding_ok : numpy.ndarray
         Whether the turns are allowed by the winding mode, ``(B,)``.
+
     """
 
     T: np.ndarray
@@ -129,7 +136,8 @@ class ConstraintReport:
 
 
 class ConstraintChecker:
-    """Checks a task's trajectories for any batch of motion times.
+    """
+    Checks a task's trajectories for any batch of motion times.
 
     Parameters
     ----------
@@ -143,6 +151,7 @@ class ConstraintChecker:
         Allowed winding of the passive joint.
     sampling : SamplingSettings
         Sample density.
+
     """
 
     def __init__(self, robot, task, limits, winding=Winding.EXACT,
@@ -170,7 +179,8 @@ class ConstraintChecker:
         return batch, batch.state(grid)
 
     def check(self, T):
-        """Check every constraint for a batch of motion times.
+        """
+        Check every constraint for a batch of motion times.
 
         Parameters
         ----------
@@ -181,6 +191,7 @@ class ConstraintChecker:
         -------
         ConstraintReport
             Normalised peak values, turns and winding status.
+
         """
         T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
         self.evaluations += T.size

@@ -1,4 +1,5 @@
-"""Dynamic feedback linearisation of the passive-link dynamics (paper Eq. 15-21).
+"""
+Dynamic feedback linearisation of the passive-link dynamics (paper Eq. 15-21).
 
 The compensator states ``(xi, eta)`` are integrated by the controller
 (``xi' = eta``, ``eta' = sigma1``). With the flat outputs ``Y`` (CP
@@ -46,7 +47,8 @@ class Mode(enum.Enum):
 
 @dataclass(frozen=True)
 class ControllerSettings:
-    """Gains and guards of the controller.
+    """
+    Gains and guards of the controller.
 
     Attributes
     ----------
@@ -62,6 +64,7 @@ class ControllerSettings:
         Hold the interval-average force of the predicted closed loop.
     disturbance_gain : float
         Gain of the disturbance observer in [0, 1]; 0 disables it.
+
     """
 
     poles: tuple = (-2.0, -2.0, -2.0, -2.0)
@@ -92,7 +95,8 @@ class ControllerSettings:
 
 @dataclass(frozen=True)
 class ControlOutput:
-    """One control step.
+    """
+    One control step.
 
     Attributes
     ----------
@@ -108,6 +112,7 @@ class ControlOutput:
         Whether ``|rho|`` was below the floor (the division was guarded).
     saturated : bool
         Whether a force hit the saturation.
+
     """
 
     forces: np.ndarray
@@ -130,7 +135,8 @@ class _LawOutput:
 
 
 class DFLController:
-    """Dynamic feedback linearisation controller with hold and fault modes.
+    """
+    Dynamic feedback linearisation controller with hold and fault modes.
 
     Parameters
     ----------
@@ -138,6 +144,7 @@ class DFLController:
         The controller's model of the robot.
     settings : ControllerSettings
         Gains and guards.
+
     """
 
     def __init__(self, robot, settings):
@@ -167,7 +174,8 @@ class DFLController:
         self._predicted_rate = None
 
     def step(self, t, q, qd, dt):
-        """Compute the forces for ``[t, t + dt)`` and advance the compensator.
+        """
+        Compute the forces for ``[t, t + dt)`` and advance the compensator.
 
         Parameters
         ----------
@@ -182,6 +190,7 @@ class DFLController:
         -------
         ControlOutput
             Forces and status.
+
         """
         if not dt > 0.0:
             raise ValueError(f'control period must be positive, got {dt}')

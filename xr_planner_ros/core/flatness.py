@@ -1,4 +1,5 @@
-"""Rest-to-rest flat-output trajectories (centre-of-percussion outputs).
+"""
+Rest-to-rest flat-output trajectories (centre-of-percussion outputs).
 
 The flat output is the position of the passive link's centre of percussion,
 ``Y = (x + K cos theta, y + K sin theta)``. Each component is a degree-7
@@ -51,7 +52,8 @@ class Pose2D:
 
 @dataclass(frozen=True)
 class RestToRestTask:
-    """A rest-to-rest task with the compensator state at both ends.
+    """
+    A rest-to-rest task with the compensator state at both ends.
 
     Attributes
     ----------
@@ -61,6 +63,7 @@ class RestToRestTask:
         CP acceleration along the link at start and goal [m/s^2].
     eta_s, eta_g : float
         Its rate at start and goal [m/s^3].
+
     """
 
     start: Pose2D
@@ -82,7 +85,8 @@ DERIVATIVE_POWERS = derivative_powers(N_COEFFS, MAX_ORDER)
 
 
 def boundary_values(link, pose, xi, eta):
-    """Flat-output value and derivatives 0..3 at rest.
+    """
+    Flat-output value and derivatives 0..3 at rest.
 
     Parameters
     ----------
@@ -97,6 +101,7 @@ def boundary_values(link, pose, xi, eta):
     -------
     numpy.ndarray
         Shape ``(4, 2)``: ``Y, Y', Y'', Y'''`` (time derivatives).
+
     """
     c, s = math.cos(pose.theta), math.sin(pose.theta)
     rho = xi + link.g0 * s
@@ -121,7 +126,8 @@ def regularity_sign(link, task):
 
 @dataclass(frozen=True)
 class StateSamples:
-    """Passive-axis state of a batch of trajectories, component first.
+    """
+    Passive-axis state of a batch of trajectories, component first.
 
     Arrays have shape ``(B, N)`` per component (``B`` indexes T, ``N``
     samples), stacked on a leading component axis.
@@ -141,6 +147,7 @@ class StateSamples:
         Regularity index ``xi + g0 sin(theta)``, ``(B, N)`` [m/s^2].
     turns : numpy.ndarray
         Whole turns by which the final angle exceeds the goal angle, ``(B,)``.
+
     """
 
     T: np.ndarray
@@ -155,7 +162,8 @@ class StateSamples:
 
 @dataclass(frozen=True)
 class CompensatorSamples:
-    """Compensator reference of the dynamic feedback linearisation, ``(B, N)`` each.
+    """
+    Compensator reference of the dynamic feedback linearisation, ``(B, N)`` each.
 
     Attributes
     ----------
@@ -163,6 +171,7 @@ class CompensatorSamples:
         Compensator state: CP acceleration along the link and its rate.
     sigma1, sigma2 : numpy.ndarray
         Auxiliary inputs (``eta' = sigma1``; ``sigma2`` the normal acceleration).
+
     """
 
     xi: np.ndarray
@@ -172,7 +181,8 @@ class CompensatorSamples:
 
 
 class FlatTrajectoryBatch:
-    """Degree-7 rest-to-rest CP trajectories for a batch of motion times.
+    """
+    Degree-7 rest-to-rest CP trajectories for a batch of motion times.
 
     Parameters
     ----------
@@ -182,6 +192,7 @@ class FlatTrajectoryBatch:
         Start, goal and compensator boundary values.
     T : array_like
         Motion times [s], any shape; flattened to ``(B,)``.
+
     """
 
     def __init__(self, link, task, T):
@@ -203,7 +214,8 @@ class FlatTrajectoryBatch:
         return np.einsum('ij,bja->bia', BOUNDARY_INVERSE, rhs)
 
     def flat_outputs(self, s, max_order=MAX_ORDER):
-        """Evaluate the CP outputs and their time derivatives.
+        """
+        Evaluate the CP outputs and their time derivatives.
 
         Parameters
         ----------
@@ -216,6 +228,7 @@ class FlatTrajectoryBatch:
         -------
         numpy.ndarray
             Shape ``(max_order + 1, 2, B, N)``.
+
         """
         s = np.broadcast_to(np.asarray(s, dtype=float), (self.T.size, np.shape(s)[-1]))
         powers = np.empty((self.T.size, N_COEFFS) + s.shape[1:])
@@ -242,13 +255,15 @@ class FlatTrajectoryBatch:
         return poly
 
     def near_singular_instants(self):
-        """Locate the local minima of ``|rho(s)|^2`` in ``(0, 1)`` exactly.
+        """
+        Locate the local minima of ``|rho(s)|^2`` in ``(0, 1)`` exactly.
 
         Returns
         -------
         numpy.ndarray
             Shape ``(B, M)``: normalised times of local minima, sorted, NaN
             where a row has fewer than ``M`` minima (``M`` is the largest count).
+
         """
         poly = self.regularity_polynomial()
         deriv = poly[:, 1:] * np.arange(1, poly.shape[1])
@@ -260,7 +275,8 @@ class FlatTrajectoryBatch:
         return minima[:, :count]
 
     def sample_grid(self, n_uniform, n_local):
-        """Sorted normalised sample times, dense near every near-singular instant.
+        """
+        Sorted normalised sample times, dense near every near-singular instant.
 
         Parameters
         ----------
@@ -274,6 +290,7 @@ class FlatTrajectoryBatch:
         -------
         numpy.ndarray
             Shape ``(B, N)``, each row sorted, starting at 0 and ending at 1.
+
         """
         uniform = np.broadcast_to(np.linspace(0.0, 1.0, n_uniform), (self.T.size, n_uniform))
         minima = self.near_singular_instants() if n_local > 0 else np.zeros((self.T.size, 0))
@@ -292,7 +309,8 @@ class FlatTrajectoryBatch:
         return np.sort(grid, axis=1)
 
     def state(self, s):
-        """Evaluate flat outputs, the state on its branch, and rho.
+        """
+        Evaluate flat outputs, the state on its branch, and rho.
 
         Parameters
         ----------
@@ -304,6 +322,7 @@ class FlatTrajectoryBatch:
         -------
         StateSamples
             Component-first state at the samples.
+
         """
         flat = self.flat_outputs(s)
         K = self.link.K
@@ -327,7 +346,8 @@ class FlatTrajectoryBatch:
                             rho=self.sign * norm, turns=turns)
 
     def compensator(self, state):
-        """Compensator reference ``(xi, eta, sigma1, sigma2)`` from a state.
+        """
+        Compensator reference ``(xi, eta, sigma1, sigma2)`` from a state.
 
         Parameters
         ----------
@@ -338,6 +358,7 @@ class FlatTrajectoryBatch:
         -------
         CompensatorSamples
             The reference the dynamic feedback linearisation tracks.
+
         """
         K, g0 = self.link.K, self.link.g0
         theta, theta_d = state.q[2], state.qd[2]
@@ -353,7 +374,8 @@ class FlatTrajectoryBatch:
         return CompensatorSamples(xi=xi, eta=eta, sigma1=sigma1, sigma2=sigma2)
 
     def _continuous_angle(self, c, sn):
-        """Angle of ``(c, sn)`` followed along the samples from the start angle.
+        """
+        Angle of ``(c, sn)`` followed along the samples from the start angle.
 
         Each step adds the wrapped angle between consecutive directions, so
         the branch is continuous as long as the link turns less than pi
@@ -379,7 +401,8 @@ def _polyval(coeffs, x):
 
 
 def _batched_real_roots(coeffs):
-    """Real roots of low-to-high polynomials, one per row, NaN-padded.
+    """
+    Real roots of low-to-high polynomials, one per row, NaN-padded.
 
     Uses the eigenvalues of the companion matrices of the whole batch in one
     call, then two Newton steps to polish.

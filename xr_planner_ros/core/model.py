@@ -1,4 +1,5 @@
-"""Robot models for X_(n-1) R_p manipulators.
+"""
+Robot models for X_(n-1) R_p manipulators.
 
 Planning happens in the coordinates ``(x, y, theta)`` of the passive axis.
 A :class:`PassiveLink` holds what flatness needs (``K`` and ``g0``); an
@@ -17,7 +18,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class PassiveLink:
-    """The passive last link, as seen by flatness.
+    """
+    The passive last link, as seen by flatness.
 
     Attributes
     ----------
@@ -25,6 +27,7 @@ class PassiveLink:
         Distance from the passive axis to the centre of percussion [m].
     g0 : float
         Gravity component in the plane of motion [m/s^2].
+
     """
 
     K: float
@@ -33,7 +36,8 @@ class PassiveLink:
 
 @dataclass(frozen=True)
 class PPRParameters:
-    """Physical parameters of the PPR robot.
+    """
+    Physical parameters of the PPR robot.
 
     Attributes
     ----------
@@ -47,6 +51,7 @@ class PPRParameters:
         Inertia of the link about its centre of mass [kg m^2].
     g0 : float
         Gravity component in the plane of motion [m/s^2].
+
     """
 
     m1: float
@@ -100,7 +105,8 @@ class ActiveChain(Protocol):
 
 @dataclass(frozen=True)
 class DynamicsResult:
-    """Inverse-dynamics output.
+    """
+    Inverse-dynamics output.
 
     Attributes
     ----------
@@ -109,6 +115,7 @@ class DynamicsResult:
     passive_residual : numpy.ndarray
         Torque the passive joint would need, shape ``(...)`` [N m];
         zero for a motion that respects the nonholonomic constraint.
+
     """
 
     forces: np.ndarray
@@ -116,12 +123,14 @@ class DynamicsResult:
 
 
 class PPRRobot:
-    """Prismatic-prismatic-revolute robot: q = (x, y, theta).
+    """
+    Prismatic-prismatic-revolute robot: q = (x, y, theta).
 
     Parameters
     ----------
     params : PPRParameters
         Physical parameters.
+
     """
 
     joint_names = ('x', 'y', 'theta')
@@ -145,7 +154,8 @@ class PPRRobot:
         return q[:2]
 
     def inverse_dynamics(self, q, qd, qdd):
-        """Compute active forces and the passive residual.
+        """
+        Compute active forces and the passive residual.
 
         Parameters
         ----------
@@ -157,6 +167,7 @@ class PPRRobot:
         -------
         DynamicsResult
             Forces ``(f1, f2)`` and the passive-joint residual.
+
         """
         theta, theta_d = q[2], qd[2]
         x_dd, y_dd, theta_dd = qdd[0], qdd[1], qdd[2]
@@ -175,7 +186,8 @@ class PPRRobot:
                          [-self.md * s, self.md * c, self.inertia]])
 
     def forward_dynamics(self, q, qd, forces):
-        """Solve ``M(q) q'' = rhs`` for one state.
+        """
+        Solve ``M(q) q'' = rhs`` for one state.
 
         Parameters
         ----------
@@ -188,6 +200,7 @@ class PPRRobot:
         -------
         numpy.ndarray
             Accelerations ``(x'', y'', theta'')``.
+
         """
         theta, theta_d = q[2], qd[2]
         c, s = math.cos(theta), math.sin(theta)
@@ -198,7 +211,8 @@ class PPRRobot:
         return np.linalg.solve(self.mass_matrix(theta), rhs)
 
     def static_forces(self, theta):
-        """Return the forces that hold the carriages at rest at angle ``theta``.
+        """
+        Return the forces that hold the carriages at rest at angle ``theta``.
 
         At rest with ``g0 != 0`` the passive link cannot be held unless it
         hangs vertically; the returned forces cancel the carriage weight only.

@@ -1,4 +1,5 @@
-"""Minimum-time search over the motion time T.
+"""
+Minimum-time search over the motion time T.
 
 The feasible set of T is a union of intervals (near-singular values of T
 make the forces blow up), so the methods are:
@@ -104,7 +105,8 @@ class OptimizerSettings:
 
 @dataclass(frozen=True)
 class PlanResult:
-    """Named result of every minimum-time method.
+    """
+    Named result of every minimum-time method.
 
     Attributes
     ----------
@@ -132,6 +134,7 @@ class PlanResult:
         Net whole turns of the passive link beyond the goal angle.
     message : str
         Human-readable summary.
+
     """
 
     T: float
@@ -174,7 +177,8 @@ class _SearchLog:
 
 
 def minimum_time(checker, settings, rng=None):
-    """Find the minimum feasible motion time.
+    """
+    Find the minimum feasible motion time.
 
     Parameters
     ----------
@@ -189,6 +193,7 @@ def minimum_time(checker, settings, rng=None):
     -------
     PlanResult
         The named result.
+
     """
     rng = np.random.default_rng(0) if rng is None else rng
     method = Method(settings.method)
@@ -252,7 +257,8 @@ def _message(status, method, T, binding, turns, checker, log):
 
 
 def refine_boundaries(checker, infeasible, feasible, resolution, points=15, within_limits=False):
-    """Locate feasibility boundaries by simultaneous multi-section.
+    """
+    Locate feasibility boundaries by simultaneous multi-section.
 
     Parameters
     ----------
@@ -271,6 +277,7 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=15, with
     -------
     numpy.ndarray
         The feasible end of every refined bracket.
+
     """
     bad = np.array(infeasible, dtype=float)
     good = np.array(feasible, dtype=float)

@@ -1,4 +1,5 @@
-"""Declared parameters: one table with type, default, range and description.
+"""
+Declared parameters: one table with type, default, range and description.
 
 The same table feeds the offline command (``--set NAME=VALUE``), the YAML
 loader and the ROS nodes' ``ParameterDescriptor`` declarations, so a
@@ -12,7 +13,8 @@ import math
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One declared parameter.
+    """
+    One declared parameter.
 
     Attributes
     ----------
@@ -30,6 +32,7 @@ class ParamSpec:
         Required length of a list.
     read_only : bool
         Whether a change at run time makes no sense.
+
     """
 
     name: str
@@ -43,7 +46,7 @@ class ParamSpec:
 
     @property
     def kind(self):
-        """The Python type of the value (``list`` for arrays)."""
+        """Return the Python type of the value (``list`` for arrays)."""
         return type(self.default)
 
     def coerce(self, value):

@@ -19,7 +19,8 @@ SAME_POSE_TOL = 1e-9
 
 @dataclass(frozen=True)
 class TrajectoryTable:
-    """A plan sampled at increasing times (one row per instant).
+    """
+    A plan sampled at increasing times (one row per instant).
 
     Attributes
     ----------
@@ -35,6 +36,7 @@ class TrajectoryTable:
         Regularity index and compensator reference, ``(N,)``.
     flat : numpy.ndarray
         CP outputs and derivatives 0..4, ``(N, 5, 2)``.
+
     """
 
     t: np.ndarray
@@ -53,7 +55,8 @@ class TrajectoryTable:
 
 @dataclass(frozen=True)
 class Plan:
-    """A planned motion: the search result and, when feasible, its trajectory.
+    """
+    A planned motion: the search result and, when feasible, its trajectory.
 
     Attributes
     ----------
@@ -63,6 +66,7 @@ class Plan:
         The task that was planned.
     robot : PPRRobot
         The robot model used.
+
     """
 
     result: PlanResult
@@ -71,7 +75,7 @@ class Plan:
 
     @property
     def trajectory(self):
-        """The flat trajectory at the plan's T (one-row batch)."""
+        """Return the flat trajectory at the plan's T (one-row batch)."""
         return FlatTrajectoryBatch(self.robot.link, self.task, [self.result.T])
 
     def table(self, n_uniform=EXPORT_UNIFORM, n_local=EXPORT_LOCAL):
@@ -104,12 +108,14 @@ class Plan:
 
 
 class Planner:
-    """Plans minimum-time rest-to-rest motions for one robot and configuration.
+    """
+    Plans minimum-time rest-to-rest motions for one robot and configuration.
 
     Parameters
     ----------
     config : PlannerConfig
         Typed configuration (see :func:`load_planner_config`).
+
     """
 
     def __init__(self, config):
@@ -128,7 +134,8 @@ class Planner:
                                  winding or self.config.winding, self.config.sampling)
 
     def plan(self, start, goal, method=None, winding=None, T=None, rng=None):
-        """Plan a minimum-time motion, or check a given T.
+        """
+        Plan a minimum-time motion, or check a given T.
 
         Parameters
         ----------
@@ -153,6 +160,7 @@ class Planner:
         ValueError
             For input that cannot be planned at all (start equal to goal,
             rho = 0 at an end, a non-positive T).
+
         """
         if _same_pose(start, goal):
             raise ValueError('start equals goal: there is no motion to plan')

@@ -7,7 +7,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Measurement:
-    """A (possibly noisy) joint-state measurement.
+    """
+    A (possibly noisy) joint-state measurement.
 
     Attributes
     ----------
@@ -15,6 +16,7 @@ class Measurement:
         ``(x, y, theta)`` [m, m, rad] and rates.
     forces : numpy.ndarray
         Forces applied during the last step [N].
+
     """
 
     q: np.ndarray
@@ -23,7 +25,8 @@ class Measurement:
 
 
 class PPRPlant:
-    """PPR forward dynamics under zero-order-hold forces.
+    """
+    PPR forward dynamics under zero-order-hold forces.
 
     Parameters
     ----------
@@ -37,6 +40,7 @@ class PPRPlant:
         Standard deviation of the measurement noise [m or rad, per second].
     rng : numpy.random.Generator, optional
         Randomness of the noise (seeded by the caller).
+
     """
 
     def __init__(self, robot, q0, qd0=(0.0, 0.0, 0.0), substeps=4, position_noise=0.0,

@@ -1,4 +1,5 @@
-"""Polynomial building blocks shared by flatness and reference interpolation.
+"""
+Polynomial building blocks shared by flatness and reference interpolation.
 
 Coefficients are stored low to high: ``p(s) = sum_i c[i] s**i``.
 """
@@ -21,7 +22,8 @@ def derivative_powers(n_coeffs, max_order):
 
 
 def hermite_inverse(n_derivatives):
-    """Inverse of the two-point Hermite boundary matrix on ``[0, 1]``.
+    """
+    Inverse of the two-point Hermite boundary matrix on ``[0, 1]``.
 
     Parameters
     ----------
@@ -33,6 +35,7 @@ def hermite_inverse(n_derivatives):
     numpy.ndarray
         ``(2n, 2n)`` matrix mapping ``[p(0), p'(0), ..., p(1), p'(1), ...]``
         to the coefficients of the unique degree ``2n - 1`` polynomial.
+
     """
     n_coeffs = 2 * n_derivatives
     powers = derivative_powers(n_coeffs, n_derivatives - 1)

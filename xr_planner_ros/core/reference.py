@@ -1,4 +1,5 @@
-"""The extended-state reference the controller tracks, at any instant.
+"""
+The extended-state reference the controller tracks, at any instant.
 
 A plan is published as samples of the extended state ``(x, y, theta, xi)``
 with first and second derivatives (``xi' = eta``, ``xi'' = sigma1``).
@@ -21,12 +22,14 @@ QUINTIC_POWERS = derivative_powers(6, 2)
 
 @dataclass(frozen=True)
 class ExtendedState:
-    """Extended state with derivatives at one instant.
+    """
+    Extended state with derivatives at one instant.
 
     Attributes
     ----------
     value, rate, accel : numpy.ndarray
         ``(x, y, theta, xi)``, their first and second time derivatives.
+
     """
 
     value: np.ndarray
@@ -35,7 +38,8 @@ class ExtendedState:
 
 
 class SampledReference:
-    """Quintic-Hermite interpolation of extended-state samples.
+    """
+    Quintic-Hermite interpolation of extended-state samples.
 
     Parameters
     ----------
@@ -45,6 +49,7 @@ class SampledReference:
         ``(N, 4)`` samples of ``(x, y, theta, xi)`` and derivatives.
     forces : array_like, optional
         ``(N, 2)`` feed-forward forces.
+
     """
 
     def __init__(self, t, value, rate, accel, forces=None):
@@ -115,12 +120,14 @@ def decoupling_terms(link, theta, theta_d, xi, eta):
 
 
 def flat_from_compensated_state(link, q, qd, xi, eta):
-    """Flat outputs ``Y, Y', Y'', Y'''`` from ``(q, q')`` and ``(xi, eta)``.
+    """
+    Flat outputs ``Y, Y', Y'', Y'''`` from ``(q, q')`` and ``(xi, eta)``.
 
     Returns
     -------
     numpy.ndarray
         ``(4, 2)``.
+
     """
     K, g0 = link.K, link.g0
     theta, theta_d = q[2], qd[2]
@@ -135,7 +142,8 @@ def flat_from_compensated_state(link, q, qd, xi, eta):
 
 
 def flat_reference(link, state):
-    """Flat outputs and derivatives 0..4 of an extended reference state.
+    """
+    Flat outputs and derivatives 0..4 of an extended reference state.
 
     Parameters
     ----------
@@ -148,6 +156,7 @@ def flat_reference(link, state):
     -------
     numpy.ndarray
         ``(5, 2)``: ``Y, Y', Y'', Y''', Y''''``.
+
     """
     q, qd = state.value[:3], state.rate[:3]
     xi, eta = state.value[3], state.rate[3]
