@@ -12,6 +12,7 @@ import math
 import yaml
 
 from .constraints import Limits, SamplingSettings, Winding
+from .controller import ControllerSettings
 from .flatness import Pose2D
 from .model import PPRParameters
 from .optimize import (EvolutionarySettings, Method, OptimizerSettings, PSOSettings,
@@ -19,6 +20,7 @@ from .optimize import (EvolutionarySettings, Method, OptimizerSettings, PSOSetti
 from .params import ALL_PLANNER_PARAMS, spec_table
 
 WILDCARD_SECTION = '/**'
+ROBOT_KEYS = ('m1', 'm2', 'm3', 'l3', 'd', 'I3', 'g0')
 
 
 def flatten(tree, prefix=''):
@@ -142,8 +144,7 @@ class PlannerConfig:
 def planner_config(values):
     """Build a :class:`PlannerConfig` from validated flat values."""
     v = values
-    robot = PPRParameters(**{k: v[f'robot.{k}'] for k in ('m1', 'm2', 'm3', 'l3', 'd', 'I3',
-                                                          'g0')})
+    robot = robot_parameters(v)
     limits = Limits(position_min=tuple(v['limits.position_min']),
                     position_max=tuple(v['limits.position_max']),
                     velocity=v['limits.velocity'], acceleration=v['limits.acceleration'],
@@ -188,12 +189,32 @@ def load_planner_config(path=None, overrides=(), node_name='planner'):
         Typed configuration.
 
     """
-    values = read_parameter_file(path, node_name) if path else {}
-    pairs = [parse_override(text) for text in overrides]
-    return planner_config(resolve(values, ALL_PLANNER_PARAMS, pairs))
+    return planner_config(load_values(path, ALL_PLANNER_PARAMS, node_name, overrides))
 
 
 def degrees_pose(values):
     """Pose from ``[x, y, theta_deg]``."""
     x, y, theta = (float(v) for v in values)
     return Pose2D(x, y, math.radians(theta))
+
+
+def robot_parameters(values):
+    """:class:`PPRParameters` from validated flat values."""
+    return PPRParameters(**{k: values[f'robot.{k}'] for k in ROBOT_KEYS})
+
+
+def controller_settings(values):
+    """:class:`ControllerSettings` from validated flat values."""
+    v = values
+    return ControllerSettings(
+        poles=tuple(v['controller.poles']), hold_kp=v['controller.hold_kp'],
+        hold_kd=v['controller.hold_kd'], rho_floor=v['controller.rho_floor'],
+        force_limit=v['controller.force_limit'],
+        zoh_compensation=v['controller.zoh_compensation'],
+        disturbance_gain=v['controller.disturbance_gain'])
+
+
+def load_values(path, specs, node_name, overrides=()):
+    """Read a parameter file section and validate it against ``specs``."""
+    values = read_parameter_file(path, node_name) if path else {}
+    return resolve(values, specs, [parse_override(text) for text in overrides])

@@ -17,8 +17,13 @@ import numpy as np
 
 from .flatness import FlatTrajectoryBatch
 
+
 # Normalised value given to NaN or infinite samples (a singular trajectory).
 SINGULAR_VALUE = 1e12
+
+
+class PlanCancelled(Exception):
+    """Raised by a check when the caller's cancel token is set."""
 
 
 class Winding(enum.Enum):
@@ -167,6 +172,7 @@ class ConstraintChecker:
             + [f'acceleration_{j}' for j in joints] + [f'force_{j}' for j in joints]
             + ['rho'])
         self.evaluations = 0
+        self.cancel = None
 
     def trajectory(self, T):
         """Return the flat trajectory batch for motion times ``T``."""
@@ -193,6 +199,8 @@ class ConstraintChecker:
             Normalised peak values, turns and winding status.
 
         """
+        if self.cancel is not None and self.cancel.is_set():
+            raise PlanCancelled()
         T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
         self.evaluations += T.size
         _, samples = self.samples(T)

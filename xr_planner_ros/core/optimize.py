@@ -21,6 +21,8 @@ import time
 import numpy as np
 from scipy import optimize as sciopt
 
+from .constraints import PlanCancelled
+
 # How far above a local method's last iterate the feasible side is looked for [s].
 SQP_BOUNDARY_STEP = 1e-3
 
@@ -41,6 +43,7 @@ class Status(enum.Enum):
     CONVERGED = 'converged'      # feasible minimum found, not certified global
     FEASIBLE = 'feasible'        # the given T satisfies every constraint
     INFEASIBLE = 'infeasible'    # no feasible T found, or the given T violates a limit
+    CANCELLED = 'cancelled'      # stopped by the caller before it finished
 
 
 @dataclass(frozen=True)
@@ -176,7 +179,7 @@ class _SearchLog:
     closest_T: float = None
 
 
-def minimum_time(checker, settings, rng=None):
+def minimum_time(checker, settings, rng=None, cancel=None):
     """
     Find the minimum feasible motion time.
 
@@ -188,6 +191,9 @@ def minimum_time(checker, settings, rng=None):
         Method, range and per-method settings.
     rng : numpy.random.Generator, optional
         Randomness for ``pso`` and ``evolutionary``; seeded by the caller.
+    cancel : threading.Event, optional
+        Anything with ``is_set()``; when set, the search stops at its next
+        trajectory evaluation and the result has status ``cancelled``.
 
     Returns
     -------
@@ -202,10 +208,26 @@ def minimum_time(checker, settings, rng=None):
     log = _SearchLog()
     search = {Method.PSO: _pso, Method.SQP: _sqp, Method.EVOLUTIONARY: _evolutionary,
               Method.SCAN: _scan}[method]
-    T_best = search(checker, settings, rng, log)
+    checker.cancel = cancel
+    try:
+        T_best = search(checker, settings, rng, log)
+    except PlanCancelled:
+        return _cancelled(checker, method, started, start_evals)
+    finally:
+        checker.cancel = None
     if not np.isfinite(T_best) and log.closest_T is None:
         log.closest_T = 0.5 * (settings.T_min + settings.T_max)
     return _finish(checker, method, T_best, log, started, start_evals)
+
+
+def _cancelled(checker, method, started, start_evals):
+    """Build the result of a search stopped by its caller."""
+    return PlanResult(
+        T=float('nan'), feasible=False, status=Status.CANCELLED, method=method.value,
+        winding=checker.winding.value, iterations=0,
+        evaluations=checker.evaluations - start_evals,
+        wall_time_s=time.perf_counter() - started, binding_constraint='', margins={},
+        turns=0, message=f'{method.value}: cancelled')
 
 
 def evaluate_fixed(checker, T):

@@ -166,6 +166,70 @@ PLANNER_PARAMS = (
               'extra check samples around each local minimum of |rho|', 0, 10000),
 )
 
+PLANNER_NODE_PARAMS = (
+    ParamSpec('planner.start_delay_s', 0.5,
+              'time between publishing a reference and its start [s]', 0.0, 60.0),
+    ParamSpec('planner.state_timeout_s', 0.5,
+              'joint_states older than this are stale [s]', 1e-3, 3600.0),
+    ParamSpec('planner.rest_velocity_tol', 1e-3,
+              'largest |joint velocity| that counts as at rest [m/s, rad/s]', 0.0, BIG),
+    ParamSpec('planner.diagnostics_period_s', 1.0, 'period of /diagnostics [s]', 0.01, 3600.0,
+              read_only=True),
+)
+
+CONTROLLER_PARAMS = (
+    ParamSpec('controller.rate_hz', 200.0, 'control rate [Hz]', 1.0, 5000.0, read_only=True),
+    ParamSpec('controller.lockstep', False,
+              'answer every joint_states message at once instead of running a timer',
+              read_only=True),
+    ParamSpec('controller.poles', [-2.0, -2.0, -2.0, -2.0],
+              'closed-loop poles of the CP error dynamics [1/s]', -1000.0, -1e-6, length=4),
+    ParamSpec('controller.hold_kp', 25.0, 'hold stiffness after the motion [1/s^2]',
+              1e-6, 1e6),
+    ParamSpec('controller.hold_kd', 10.0, 'hold damping after the motion [1/s]', 1e-6, 1e6),
+    ParamSpec('controller.rho_floor', 1e-4, 'smallest |rho| the law divides by [m/s^2]',
+              1e-12, 10.0),
+    ParamSpec('controller.force_limit', 0.0, 'force saturation [N]; 0 disables it',
+              0.0, BIG),
+    ParamSpec('controller.zoh_compensation', True,
+              'hold the interval-average force of the predicted closed loop'),
+    ParamSpec('controller.disturbance_gain', 1.0, 'disturbance observer gain; 0 disables it',
+              0.0, 1.0),
+    ParamSpec('controller.state_timeout_s', 0.1,
+              'joint_states older than this send the controller to fault [s]', 1e-4, 60.0),
+    ParamSpec('controller.start_tolerance_m', 0.01,
+              'largest distance between robot and reference start [m]', 0.0, BIG),
+    ParamSpec('controller.start_tolerance_rad', 0.02,
+              'largest angle between robot and reference start [rad]', 0.0, BIG),
+    ParamSpec('controller.past_tolerance_s', 0.05,
+              'how far in the past a reference may start [s]', 0.0, 60.0),
+    ParamSpec('controller.diagnostics_period_s', 1.0, 'period of /diagnostics [s]', 0.01,
+              3600.0, read_only=True),
+)
+
+PLANT_PARAMS = (
+    ParamSpec('plant.rate_hz', 200.0, 'integration and joint_states rate [Hz]', 1.0, 5000.0,
+              read_only=True),
+    ParamSpec('plant.lockstep', False,
+              'advance one step per controller command (deterministic)', read_only=True),
+    ParamSpec('plant.initial_state', [0.5, 1.0, 0.0], 'initial x [m], y [m], theta [rad]',
+              -BIG, BIG, length=3, read_only=True),
+    ParamSpec('plant.mass_scale', 1.0,
+              'the plant\'s masses and inertia relative to robot.* (model mismatch)',
+              1e-3, 1e3, read_only=True),
+    ParamSpec('plant.substeps', 4, 'RK4 sub-steps per step', 1, 1000, read_only=True),
+    ParamSpec('plant.position_noise', 0.0, 'position noise std [m, rad]', 0.0, 1.0,
+              read_only=True),
+    ParamSpec('plant.velocity_noise', 0.0, 'velocity noise std [m/s, rad/s]', 0.0, 10.0,
+              read_only=True),
+    ParamSpec('plant.noise_seed', 0, 'seed of the sensor noise', 0, 2 ** 31 - 1,
+              read_only=True),
+    ParamSpec('plant.command_timeout_s', 0.1, 'older commands mean zero force [s]',
+              1e-4, 60.0),
+    ParamSpec('plant.max_step_s', 0.05, 'longest integration step after a stall [s]',
+              1e-4, 10.0),
+)
+
 SHARED_PARAMS = ROBOT_PARAMS + BOUNDARY_PARAMS + LIMIT_PARAMS
 ALL_PLANNER_PARAMS = SHARED_PARAMS + PLANNER_PARAMS
 

@@ -133,7 +133,7 @@ class Planner:
         return ConstraintChecker(self.robot, task, self.config.limits,
                                  winding or self.config.winding, self.config.sampling)
 
-    def plan(self, start, goal, method=None, winding=None, T=None, rng=None):
+    def plan(self, start, goal, method=None, winding=None, T=None, rng=None, cancel=None):
         """
         Plan a minimum-time motion, or check a given T.
 
@@ -149,6 +149,8 @@ class Planner:
             Evaluate this motion time instead of optimising.
         rng : numpy.random.Generator, optional
             Randomness; defaults to one seeded with ``optimizer.seed``.
+        cancel : threading.Event, optional
+            Stops the search when set (status ``cancelled``).
 
         Returns
         -------
@@ -178,7 +180,7 @@ class Planner:
             result = evaluate_fixed(checker, T)
         else:
             rng = np.random.default_rng(self.config.seed) if rng is None else rng
-            result = minimum_time(checker, settings, rng=rng)
+            result = minimum_time(checker, settings, rng=rng, cancel=cancel)
         return Plan(result=result, task=task, robot=self.robot)
 
     def _outside_joint_range(self, start, goal):

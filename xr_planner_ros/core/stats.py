@@ -1,0 +1,66 @@
+"""Loop-timing statistics (rate and period jitter)."""
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+DEFAULT_WINDOW = 5000
+
+
+@dataclass(frozen=True)
+class LoopSummary:
+    """
+    Rate and period percentiles of a loop.
+
+    Attributes
+    ----------
+    count : int
+        Periods in the window.
+    rate_hz : float
+        Mean rate over the window.
+    period_p50_ms, period_p99_ms, period_max_ms : float
+        Period percentiles [ms].
+
+    """
+
+    count: int
+    rate_hz: float
+    period_p50_ms: float
+    period_p99_ms: float
+    period_max_ms: float
+
+    def as_dict(self, prefix=''):
+        """Return a flat dict with optional key prefix."""
+        return {f'{prefix}{k}': v for k, v in self.__dict__.items()}
+
+
+def summarise_periods(periods_s):
+    """Summarise loop periods given in seconds."""
+    periods = np.asarray(periods_s, dtype=float)
+    if periods.size == 0:
+        nan = float('nan')
+        return LoopSummary(0, nan, nan, nan, nan)
+    ms = 1e3 * periods
+    return LoopSummary(count=int(periods.size), rate_hz=float(1.0 / periods.mean()),
+                       period_p50_ms=float(np.percentile(ms, 50)),
+                       period_p99_ms=float(np.percentile(ms, 99)),
+                       period_max_ms=float(ms.max()))
+
+
+class LoopTimer:
+    """Collects the periods between successive ticks of a loop."""
+
+    def __init__(self, window=DEFAULT_WINDOW):
+        self.periods = deque(maxlen=window)
+        self.last_ns = None
+
+    def tick(self, now_ns):
+        """Record one loop iteration at ``now_ns``."""
+        if self.last_ns is not None and now_ns > self.last_ns:
+            self.periods.append((now_ns - self.last_ns) * 1e-9)
+        self.last_ns = now_ns
+
+    def summary(self):
+        """Summary of the current window."""
+        return summarise_periods(self.periods)

@@ -1,0 +1,204 @@
+"""
+Controller node: dynamic feedback linearisation at a fixed rate.
+
+Subscribes ``reference`` (latched) and ``joint_states``; publishes the
+forces ``[f1, f2]`` on ``controller/commands`` (std_msgs/Float64MultiArray,
+the ros2_control effort-controller convention) and ``/diagnostics``.
+
+Tracking begins at the first control instant at or after the reference's
+``header.stamp``; reference time is counted from that instant. With
+``controller.lockstep`` every ``joint_states`` message is answered at once
+(deterministic runs with the plant's lockstep mode), otherwise a timer runs
+at ``controller.rate_hz``.
+"""
+
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from .conversions import (command_message, diagnostic_array, reference_from_message,
+                          state_from_joint_state)
+from .parameters import DeclaredParameters
+from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
+from .runner import exit_with, spin_node
+from ..core.config import controller_settings, robot_parameters
+from ..core.controller import DFLController, Mode
+from ..core.model import PPRRobot
+from ..core.params import CONTROLLER_PARAMS, ROBOT_PARAMS
+from ..core.stats import LoopTimer
+
+NS_PER_S = 1_000_000_000
+ACTIVE_JOINTS = ('x', 'y')
+
+
+@dataclass
+class TrackingStats:
+    """Tracking error of the current motion."""
+
+    max_position_error_m: float = 0.0
+    last_position_error_m: float = float('nan')
+    last_angle_error_rad: float = float('nan')
+    min_abs_rho: float = float('inf')
+    rho_limited_steps: int = 0
+    saturated_steps: int = 0
+
+    def update(self, output):
+        """Fold one control output in."""
+        if output.mode is not Mode.TRACKING:
+            if output.mode is Mode.HOLDING:
+                self.last_position_error_m = output.position_error_m
+                self.last_angle_error_rad = output.angle_error_rad
+            return
+        self.max_position_error_m = max(self.max_position_error_m, output.position_error_m)
+        self.last_position_error_m = output.position_error_m
+        self.last_angle_error_rad = output.angle_error_rad
+        self.min_abs_rho = min(self.min_abs_rho, abs(output.rho))
+        self.rho_limited_steps += int(output.rho_limited)
+        self.saturated_steps += int(output.saturated)
+
+
+class ControllerNode(Node):
+    """Thin adapter around :class:`~xr_planner_ros.core.controller.DFLController`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('controller', **kwargs)
+        self.params = DeclaredParameters(self, ROBOT_PARAMS + CONTROLLER_PARAMS,
+                                         check=controller_settings)
+        self.core = DFLController(PPRRobot(robot_parameters(self.params.values)),
+                                  controller_settings(self.params.values))
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.period_s = 1.0 / self.params['controller.rate_hz']
+        self.state = None
+        self.state_received_ns = None
+        self.pending = None
+        self.active_start_ns = None
+        self.last_stamp_ns = None
+        self.last_output = None
+        self.rejection = ''
+        self.stats = TrackingStats()
+        self.loop = LoopTimer()
+        self.command_pub = self.create_publisher(Float64MultiArray, 'controller/commands',
+                                                 COMMAND_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                     DIAGNOSTICS_QOS)
+        self.create_subscription(JointTrajectory, 'reference', self._on_reference,
+                                 REFERENCE_QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
+        if not self.params['controller.lockstep']:
+            self.create_timer(self.period_s, self._on_timer)
+        self.create_timer(self.params['controller.diagnostics_period_s'],
+                          self._publish_diagnostics)
+
+    def _on_parameters_set(self, parameters):
+        if self.params.refresh(parameters):
+            self.core.settings = controller_settings(self.params.values)
+            self.core.gains = self.core.settings.gains
+
+    def _on_reference(self, msg):
+        try:
+            received = reference_from_message(msg)
+            self._check_reference(received)
+        except ValueError as exc:
+            self.rejection = str(exc)
+            self.get_logger().error(f'rejected reference: {exc}')
+            return
+        self.rejection = ''
+        self.pending = received
+        self.get_logger().info(
+            f'reference accepted: {received.reference.duration:.4f} s, starts in '
+            f'{(received.start_ns - self._now_ns()) / NS_PER_S:.3f} s')
+
+    def _check_reference(self, received):
+        """Reject a reference that starts in the past or away from the robot."""
+        late_s = (self._now_ns() - received.start_ns) / NS_PER_S
+        if late_s > self.params['controller.past_tolerance_s']:
+            raise ValueError(f'it starts {late_s:.3f} s in the past')
+        if self.state is None:
+            return
+        first = received.reference.at(0.0).value
+        distance = float(np.hypot(*(first[:2] - self.state.q[:2])))
+        angle = abs(float(first[2] - self.state.q[2]))
+        if distance > self.params['controller.start_tolerance_m'] or \
+                angle > self.params['controller.start_tolerance_rad']:
+            raise ValueError(f'it does not start where the robot is ({distance:.4f} m, '
+                             f'{angle:.4f} rad away)')
+
+    def _on_state(self, msg):
+        try:
+            state = state_from_joint_state(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f'ignoring joint_states: {exc}', throttle_duration_sec=5.0)
+            return
+        self.state = state
+        self.state_received_ns = self._now_ns()
+        if self.params['controller.lockstep']:
+            self._control_lockstep()
+
+    def _on_timer(self):
+        now_ns = self._now_ns()
+        self.loop.tick(now_ns)
+        if self.state is not None and self._state_is_stale(now_ns):
+            self._enter_fault('joint_states are stale')
+        self._control(now_ns)
+
+    def _control_lockstep(self):
+        """Answer one state exactly once (duplicates of a stamp are ignored)."""
+        stamp = self.state.stamp_ns
+        if self.last_stamp_ns is not None and stamp <= self.last_stamp_ns:
+            return
+        self.last_stamp_ns = stamp
+        self.loop.tick(self._now_ns())
+        self._control(stamp)
+
+    def _control(self, now_ns):
+        """One control step at time ``now_ns`` with the latest state."""
+        if self.pending is not None and now_ns >= self.pending.start_ns:
+            self.core.start(self.pending.reference)
+            self.active_start_ns, self.pending = now_ns, None
+            self.stats = TrackingStats()
+        if self.state is None:
+            forces = np.zeros(2)
+        else:
+            t = (now_ns - self.active_start_ns) / NS_PER_S if self.active_start_ns else 0.0
+            output = self.core.step(t, self.state.q, self.state.qd, self.period_s)
+            self.stats.update(output)
+            self.last_output = output
+            forces = output.forces
+        self.command_pub.publish(command_message(forces, ACTIVE_JOINTS))
+
+    def _state_is_stale(self, now_ns):
+        age_s = (now_ns - self.state_received_ns) / NS_PER_S
+        return age_s > self.params['controller.state_timeout_s']
+
+    def _enter_fault(self, reason):
+        if self.core.mode in (Mode.TRACKING, Mode.HOLDING):
+            self.core.fault()
+            self.get_logger().error(f'fault: {reason}; commanding zero force')
+
+    def _publish_diagnostics(self):
+        mode = self.core.mode
+        level = {Mode.FAULT: 'error'}.get(mode, 'warn' if self.rejection else 'ok')
+        summary = self.loop.summary()
+        values = {'mode': mode.value, **self.stats.__dict__,
+                  **summary.as_dict(prefix='loop_'), 'rejected_reference': self.rejection}
+        message = mode.value if not self.rejection else f'{mode.value}; {self.rejection}'
+        self.diagnostics_pub.publish(diagnostic_array(
+            self._now_ns(), f'{self.get_name()}: controller', self.get_namespace(), level,
+            message, values))
+
+    def _now_ns(self):
+        return self.get_clock().now().nanoseconds
+
+
+def main(args=None):
+    """Entry point: ``ros2 run xr_planner_ros controller``."""
+    exit_with(spin_node('controller', ControllerNode, args=args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,221 @@
+"""Conversions between ROS messages and the core's plain types."""
+
+from dataclasses import dataclass
+import math
+
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ..core.flatness import Pose2D
+from ..core.reference import EXTENDED_NAMES, SampledReference
+
+NS_PER_S = 1_000_000_000
+STATE_JOINTS = ('x', 'y', 'theta')
+LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
+          'error': DiagnosticStatus.ERROR, 'stale': DiagnosticStatus.STALE}
+
+
+def to_ns(stamp):
+    """Nanoseconds of a ``builtin_interfaces/Time``."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def time_msg(ns):
+    """``builtin_interfaces/Time`` from nanoseconds."""
+    ns = int(ns)
+    return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def duration_msg(seconds):
+    """``builtin_interfaces/Duration`` from seconds."""
+    ns = int(round(seconds * NS_PER_S))
+    return Duration(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def duration_s(duration):
+    """Seconds of a ``builtin_interfaces/Duration``."""
+    return duration.sec + duration.nanosec * 1e-9
+
+
+def pose_from_pose2d(msg):
+    """Core pose from ``geometry_msgs/Pose2D`` (raises ValueError on NaN)."""
+    return Pose2D(float(msg.x), float(msg.y), float(msg.theta))
+
+
+def yaw_from_quaternion(q):
+    """Yaw [rad] of a quaternion (rotation about z)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def pose_from_pose_stamped(msg):
+    """Core pose from ``geometry_msgs/PoseStamped``, yaw from the quaternion."""
+    p, q = msg.pose.position, msg.pose.orientation
+    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    if not math.isfinite(norm) or norm < 1e-9:
+        raise ValueError('pose orientation is not a valid quaternion')
+    return Pose2D(float(p.x), float(p.y), yaw_from_quaternion(q))
+
+
+def reference_message(table, start_ns, frame_id):
+    """
+    Build the latched reference from a sampled plan.
+
+    Joints are ``x, y, theta`` and the compensator state ``xi``: positions
+    ``(x, y, theta, xi)``, velocities ``(x', y', theta', eta)``,
+    accelerations ``(x'', y'', theta'', sigma1)``; effort holds the
+    feed-forward forces ``(f1, f2)`` and zeros for ``theta`` and ``xi``.
+    """
+    msg = JointTrajectory()
+    msg.header.stamp = time_msg(start_ns)
+    msg.header.frame_id = frame_id
+    msg.joint_names = list(EXTENDED_NAMES)
+    value = np.column_stack([table.q, table.xi])
+    rate = np.column_stack([table.qd, table.eta])
+    accel = np.column_stack([table.qdd, table.sigma1])
+    effort = np.column_stack([table.forces, np.zeros((table.t.size, 2))])
+    for i, t in enumerate(table.t):
+        msg.points.append(JointTrajectoryPoint(
+            positions=value[i].tolist(), velocities=rate[i].tolist(),
+            accelerations=accel[i].tolist(), effort=effort[i].tolist(),
+            time_from_start=duration_msg(t)))
+    return msg
+
+
+@dataclass(frozen=True)
+class ReceivedReference:
+    """A reference taken from a message: absolute start time and the samples."""
+
+    start_ns: int
+    reference: SampledReference
+
+
+def reference_from_message(msg):
+    """
+    Rebuild the sampled reference from a ``JointTrajectory``.
+
+    Raises
+    ------
+    ValueError
+        If joints are missing, arrays do not match, or times do not increase.
+
+    """
+    names = list(msg.joint_names)
+    try:
+        order = [names.index(name) for name in EXTENDED_NAMES]
+    except ValueError as exc:
+        raise ValueError(f'reference joints must include {EXTENDED_NAMES}, got {names}') \
+            from exc
+    if len(msg.points) < 2:
+        raise ValueError('reference has fewer than two points')
+    t = np.array([duration_s(p.time_from_start) for p in msg.points])
+    arrays = []
+    for field in ('positions', 'velocities', 'accelerations'):
+        rows = [getattr(p, field) for p in msg.points]
+        if any(len(row) != len(names) for row in rows):
+            raise ValueError(f'reference {field} do not match joint_names')
+        arrays.append(np.asarray(rows, dtype=float)[:, order])
+    forces = None
+    if all(len(p.effort) == len(names) for p in msg.points):
+        forces = np.asarray([p.effort for p in msg.points], dtype=float)[:, order[:2]]
+    return ReceivedReference(start_ns=to_ns(msg.header.stamp),
+                             reference=SampledReference(t, *arrays, forces=forces))
+
+
+def path_message(table, start_ns, frame_id):
+    """``nav_msgs/Path`` of the axis position and link yaw, stamped with plan times."""
+    msg = Path()
+    msg.header.stamp = time_msg(start_ns)
+    msg.header.frame_id = frame_id
+    for t, (x, y, theta) in zip(table.t, table.q):
+        pose = PoseStamped()
+        pose.header.stamp = time_msg(start_ns + int(round(t * NS_PER_S)))
+        pose.header.frame_id = frame_id
+        pose.pose.position.x, pose.pose.position.y = float(x), float(y)
+        pose.pose.orientation.z = math.sin(theta / 2.0)
+        pose.pose.orientation.w = math.cos(theta / 2.0)
+        msg.poses.append(pose)
+    return msg
+
+
+def joint_state_message(q, qd, forces, stamp_ns):
+    """``sensor_msgs/JointState`` of the PPR robot (effort of theta is 0)."""
+    msg = JointState()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.name = list(STATE_JOINTS)
+    msg.position = [float(v) for v in q]
+    msg.velocity = [float(v) for v in qd]
+    msg.effort = [float(forces[0]), float(forces[1]), 0.0]
+    return msg
+
+
+@dataclass(frozen=True)
+class MeasuredState:
+    """Joint state taken from a message."""
+
+    stamp_ns: int
+    q: np.ndarray
+    qd: np.ndarray
+
+
+def state_from_joint_state(msg):
+    """
+    Take ``(x, y, theta)`` and rates from a ``JointState`` by joint name.
+
+    Raises
+    ------
+    ValueError
+        If a joint or a velocity is missing or a value is not finite.
+
+    """
+    names = list(msg.name)
+    try:
+        index = [names.index(name) for name in STATE_JOINTS]
+    except ValueError as exc:
+        raise ValueError(f'joint_states must name {STATE_JOINTS}, got {names}') from exc
+    if len(msg.position) != len(names) or len(msg.velocity) != len(names):
+        raise ValueError('joint_states need a position and a velocity for every joint')
+    q = np.array([msg.position[i] for i in index])
+    qd = np.array([msg.velocity[i] for i in index])
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        raise ValueError('joint_states contain non-finite values')
+    return MeasuredState(stamp_ns=to_ns(msg.header.stamp), q=q, qd=qd)
+
+
+def command_message(forces, joints):
+    """``Float64MultiArray`` of forces, ordered like the ``joints`` names."""
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='joints', size=len(joints), stride=len(joints))]
+    msg.data = [float(f) for f in forces]
+    return msg
+
+
+def forces_from_command(msg, count):
+    """Forces from a command message (raises ValueError if malformed)."""
+    data = np.asarray(msg.data, dtype=float)
+    if data.shape != (count,) or not np.all(np.isfinite(data)):
+        raise ValueError(f'command must hold {count} finite forces, got {list(msg.data)}')
+    return data
+
+
+def diagnostic_array(stamp_ns, name, hardware_id, level, message, values):
+    """``DiagnosticArray`` with one status; ``level`` is one of :data:`LEVELS`."""
+    status = DiagnosticStatus(level=LEVELS[level], name=name, message=message,
+                              hardware_id=hardware_id)
+    status.values = [KeyValue(key=str(k), value=_format(v)) for k, v in values.items()]
+    msg = DiagnosticArray()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.status = [status]
+    return msg
+
+
+def _format(value):
+    """Text of a diagnostic value."""
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    return str(value)

@@ -1,0 +1,94 @@
+"""
+A single background thread that runs one plan at a time, newest first.
+
+Submitting a request cancels the one in progress (preemption); ``cancel``
+stops it. Results are handed to the request's callback on the worker thread.
+"""
+
+from dataclasses import dataclass, field
+import threading
+
+
+@dataclass
+class PlanRequest:
+    """
+    One planning job.
+
+    Attributes
+    ----------
+    run : callable
+        ``run(cancel_event)`` does the planning and returns its outcome.
+    done : callable
+        ``done(outcome)`` is called with what ``run`` returned.
+    label : str
+        What the job is, for logs.
+
+    """
+
+    run: object
+    done: object
+    label: str = ''
+    cancel: threading.Event = field(default_factory=threading.Event)
+
+
+class PlanWorker:
+    """Runs :class:`PlanRequest` jobs off the executor thread."""
+
+    def __init__(self):
+        self._lock = threading.Condition()
+        self._pending = None
+        self._current = None
+        self._stopping = False
+        self._thread = threading.Thread(target=self._loop, name='plan_worker', daemon=True)
+        self._thread.start()
+
+    def submit(self, request):
+        """Queue a job, cancelling the running and any queued one; returns what it preempted."""
+        with self._lock:
+            preempted = [job for job in (self._current, self._pending) if job is not None]
+            for job in preempted:
+                job.cancel.set()
+            if self._pending is not None:
+                self._pending.done(None)
+            self._pending = request
+            self._lock.notify()
+        return [job.label for job in preempted]
+
+    def cancel(self):
+        """Cancel the running and queued jobs; returns whether anything was cancelled."""
+        with self._lock:
+            jobs = [job for job in (self._current, self._pending) if job is not None]
+            for job in jobs:
+                job.cancel.set()
+            if self._pending is not None:
+                self._pending.done(None)
+                self._pending = None
+        return bool(jobs)
+
+    @property
+    def busy(self):
+        """Whether a job is running or queued."""
+        with self._lock:
+            return self._current is not None or self._pending is not None
+
+    def stop(self):
+        """Cancel everything and end the thread."""
+        self.cancel()
+        with self._lock:
+            self._stopping = True
+            self._lock.notify()
+        self._thread.join(timeout=5.0)
+
+    def _loop(self):
+        while True:
+            with self._lock:
+                while self._pending is None and not self._stopping:
+                    self._lock.wait()
+                if self._stopping:
+                    return
+                self._current, self._pending = self._pending, None
+            job = self._current
+            outcome = job.run(job.cancel)
+            with self._lock:
+                self._current = None
+            job.done(outcome)

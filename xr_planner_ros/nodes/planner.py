@@ -1,0 +1,256 @@
+"""
+Planner node: goals in, latched minimum-time references out.
+
+Topics (relative): subscribes ``goal`` (geometry_msgs/Pose2D) and
+``joint_states``; publishes ``reference`` (trajectory_msgs/JointTrajectory,
+latched) and ``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
+query that does not execute) and ``cancel`` (std_srvs/Trigger).
+"""
+
+from dataclasses import dataclass
+import enum
+import threading
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Pose2D as Pose2DMsg
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from .conversions import (diagnostic_array, path_message, pose_from_pose2d,
+                          pose_from_pose_stamped, reference_message, state_from_joint_state)
+from .parameters import DeclaredParameters
+from .plan_worker import PlanRequest, PlanWorker
+from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
+from .runner import exit_with, spin_node
+from ..core.config import planner_config
+from ..core.params import ALL_PLANNER_PARAMS, PLANNER_NODE_PARAMS
+from ..core.planner import Planner
+from ..core.optimize import Status
+
+NS_PER_S = 1_000_000_000
+FRAME_ID = 'world'
+SERVICE_WAIT_S = 600.0
+PLANNER_THREADS = 3
+
+
+class PlannerState(enum.Enum):
+    """What the planner is doing, as reported on ``/diagnostics``."""
+
+    IDLE = 'idle'
+    PLANNING = 'planning'
+    PLANNED = 'planned'
+    FAILED = 'failed'
+    CANCELLED = 'cancelled'
+    REFUSED = 'refused'
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one planning job produced: a plan, or the reason there is none."""
+
+    plan: object = None
+    error: str = ''
+
+
+class PlannerNode(Node):
+    """Thin adapter from goals and plan requests to the core planner."""
+
+    def __init__(self, **kwargs):
+        super().__init__('planner', **kwargs)
+        self.params = DeclaredParameters(self, ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS,
+                                         check=_check_config)
+        self.planner = Planner(planner_config(self.params.values))
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.latest_state = None
+        self.latest_state_ns = None
+        self.status = {'state': PlannerState.IDLE.value}
+        self.worker = PlanWorker()
+        self.reference_pub = self.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                     DIAGNOSTICS_QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
+        self.create_subscription(Pose2DMsg, 'goal', self._on_goal, GOAL_QOS)
+        self.create_service(GetPlan, 'plan', self._on_get_plan,
+                            callback_group=ReentrantCallbackGroup())
+        self.create_service(Trigger, 'cancel', self._on_cancel,
+                            callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status)
+
+    def destroy_node(self):
+        """Stop the worker before the node goes."""
+        self.worker.stop()
+        return super().destroy_node()
+
+    def _on_parameters_set(self, parameters):
+        if self.params.refresh(parameters):
+            self.planner = Planner(planner_config(self.params.values))
+
+    def _on_state(self, msg):
+        try:
+            self.latest_state = state_from_joint_state(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f'ignoring joint_states: {exc}', throttle_duration_sec=5.0)
+            return
+        self.latest_state_ns = self._now_ns()
+
+    def _on_goal(self, msg):
+        try:
+            goal = pose_from_pose2d(msg)
+            start = self._start_pose()
+        except ValueError as exc:
+            self._report(PlannerState.REFUSED, reason=str(exc))
+            return
+        self._submit(start, goal, f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})',
+                     self._publish_reference)
+
+    def _on_get_plan(self, request, response):
+        try:
+            goal = pose_from_pose_stamped(request.goal)
+            start = self._request_start(request.start)
+        except ValueError as exc:
+            self._report(PlannerState.REFUSED, reason=str(exc))
+            response.plan = self._empty_path()
+            return response
+        finished = threading.Event()
+        box = {}
+
+        def deliver(outcome):
+            box['outcome'] = outcome
+            finished.set()
+
+        self._submit(start, goal, 'plan service', deliver)
+        finished.wait(SERVICE_WAIT_S)
+        outcome = box.get('outcome')
+        response.plan = self._path_of(outcome) if outcome and outcome.plan else self._empty_path()
+        return response
+
+    def _on_cancel(self, request, response):
+        response.success = self.worker.cancel()
+        response.message = 'cancelled the running plan' if response.success else \
+            'no plan was running'
+        self.get_logger().info(response.message)
+        return response
+
+    def _submit(self, start, goal, label, done):
+        """Queue a planning job; a newer job preempts an older one."""
+        planner = self.planner
+
+        def run(cancel):
+            try:
+                return Outcome(plan=planner.plan(start, goal, cancel=cancel))
+            except ValueError as exc:
+                return Outcome(error=str(exc))
+
+        def finish(outcome):
+            self._record_outcome(outcome)
+            done(outcome)
+
+        self._report(PlannerState.PLANNING, reason=label)
+        preempted = self.worker.submit(PlanRequest(run=run, done=finish, label=label))
+        for old in preempted:
+            self.get_logger().info(f'{label} preempts {old}')
+
+    def _record_outcome(self, outcome):
+        """Log and report the result of one job."""
+        if outcome is None:
+            return
+        if outcome.error:
+            self._report(PlannerState.FAILED, reason=outcome.error)
+            return
+        result = outcome.plan.result
+        if result.status is Status.CANCELLED:
+            self._report(PlannerState.CANCELLED, result=result, reason='cancelled')
+        elif result.feasible:
+            self._report(PlannerState.PLANNED, result=result)
+        else:
+            self._report(PlannerState.FAILED, result=result, reason=result.message)
+
+    def _publish_reference(self, outcome):
+        if outcome is None or outcome.plan is None or not outcome.plan.result.feasible:
+            return
+        start_ns = self._now_ns() + int(self.params['planner.start_delay_s'] * NS_PER_S)
+        self.reference_pub.publish(reference_message(outcome.plan.table(), start_ns, FRAME_ID))
+
+    def _path_of(self, outcome):
+        if not outcome.plan.result.feasible:
+            return self._empty_path()
+        return path_message(outcome.plan.table(), self._now_ns(), FRAME_ID)
+
+    def _empty_path(self):
+        path = Path()
+        path.header.stamp = self.get_clock().now().to_msg()
+        path.header.frame_id = FRAME_ID
+        return path
+
+    def _start_pose(self):
+        """Start from the latest state if fresh and at rest, else the configured start."""
+        if self.latest_state is None:
+            return self.planner.config.start
+        age_s = (self._now_ns() - self.latest_state_ns) / NS_PER_S
+        if age_s > self.params['planner.state_timeout_s']:
+            raise ValueError(f'joint_states are stale ({age_s:.3f} s old): refusing to plan '
+                             'from an unknown state')
+        speed = float(np.max(np.abs(self.latest_state.qd)))
+        if speed > self.params['planner.rest_velocity_tol']:
+            raise ValueError(f'the robot is moving (|velocity| up to {speed:.3g}): plans '
+                             'start at rest')
+        q = self.latest_state.q
+        return type(self.planner.config.start)(float(q[0]), float(q[1]), float(q[2]))
+
+    def _request_start(self, pose_stamped):
+        """A GetPlan start with an all-zero quaternion means 'from the current state'."""
+        o = pose_stamped.pose.orientation
+        if o.x == o.y == o.z == o.w == 0.0:
+            return self._start_pose()
+        return pose_from_pose_stamped(pose_stamped)
+
+    def _report(self, state, result=None, reason=''):
+        """Log the state and keep it for ``/diagnostics``."""
+        status = {'state': state.value, 'reason': reason}
+        if result is not None:
+            status.update({'T': result.T, 'method': result.method, 'winding': result.winding,
+                           'solve_time_s': result.wall_time_s, 'turns': result.turns,
+                           'binding_constraint': result.binding_constraint,
+                           'evaluations': result.evaluations})
+        self.status = status
+        logger = self.get_logger()
+        if state in (PlannerState.FAILED, PlannerState.REFUSED):
+            logger.error(f'{state.value}: {reason}')
+        elif state is PlannerState.PLANNED:
+            logger.info(f'planned: {result.message} ({1e3 * result.wall_time_s:.1f} ms)')
+        else:
+            logger.info(f'{state.value}: {reason}')
+        self._publish_status()
+
+    def _publish_status(self):
+        state = self.status['state']
+        level = {'failed': 'error', 'refused': 'warn', 'cancelled': 'warn'}.get(state, 'ok')
+        message = self.status.get('reason') or state
+        if state == PlannerState.PLANNED.value:
+            message = f'planned T={self.status["T"]:.6f} s'
+        self.diagnostics_pub.publish(diagnostic_array(
+            self._now_ns(), f'{self.get_name()}: planner', self.get_namespace(), level,
+            message, self.status))
+
+    def _now_ns(self):
+        return self.get_clock().now().nanoseconds
+
+
+def _check_config(values):
+    """Reject parameter combinations the core refuses (e.g. T_min >= T_max)."""
+    planner_config(values)
+
+
+def main(args=None):
+    """Entry point: ``ros2 run xr_planner_ros planner``."""
+    exit_with(spin_node('planner', PlannerNode, args=args, threads=PLANNER_THREADS))
+
+
+if __name__ == '__main__':
+    main()

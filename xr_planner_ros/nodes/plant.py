@@ -1,0 +1,128 @@
+"""
+Plant node: a simulated PPR robot closing the loop.
+
+Subscribes ``controller/commands``; publishes ``joint_states`` and, with
+``use_sim_time`` or in lockstep mode, ``/clock``. In wall mode a steady
+timer integrates the forward dynamics at ``plant.rate_hz`` under the latest
+command (zero force once it is older than ``plant.command_timeout_s``). In
+lockstep mode each step waits for the controller's answer to the state just
+published, so a run is the same on a loaded machine; the simulated clock
+starts at 1 s and advances by one period per step.
+"""
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+import numpy as np
+
+from .conversions import forces_from_command, joint_state_message, time_msg
+from .parameters import DeclaredParameters
+from .qos import CLOCK_QOS, COMMAND_QOS, STATE_QOS
+from .runner import exit_with, spin_node
+from ..core.config import robot_parameters
+from ..core.model import PPRRobot
+from ..core.params import PLANT_PARAMS, ROBOT_PARAMS
+from ..core.plant import PPRPlant
+
+NS_PER_S = 1_000_000_000
+ACTIVE_JOINTS = 2
+HANDSHAKE_PERIOD_S = 0.2
+# Simulated time starts at 1 s: some ROS tools treat time 0 as "no clock yet".
+SIM_START_NS = NS_PER_S
+
+
+class PlantNode(Node):
+    """Thin adapter around :class:`~xr_planner_ros.core.plant.PPRPlant`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('plant', **kwargs)
+        self.params = DeclaredParameters(self, ROBOT_PARAMS + PLANT_PARAMS)
+        p = self.params
+        robot = PPRRobot(robot_parameters(p.values).scaled(p['plant.mass_scale']))
+        self.plant = PPRPlant(robot, p['plant.initial_state'], substeps=p['plant.substeps'],
+                              position_noise=p['plant.position_noise'],
+                              velocity_noise=p['plant.velocity_noise'],
+                              rng=np.random.default_rng(p['plant.noise_seed']))
+        self.add_post_set_parameters_callback(self.params.refresh)
+        self.lockstep = p['plant.lockstep']
+        self.publish_clock = self.lockstep or self.get_parameter('use_sim_time').value
+        self.period_ns = int(round(NS_PER_S / p['plant.rate_hz']))
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.sim_ns = SIM_START_NS
+        self.command = np.zeros(ACTIVE_JOINTS)
+        self.command_received_ns = None
+        self.last_step_ns = None
+        self.commands_seen = 0
+        self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self.clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS) \
+            if self.publish_clock else None
+        self.create_subscription(Float64MultiArray, 'controller/commands', self._on_command,
+                                 COMMAND_QOS)
+        if self.lockstep:
+            self.create_timer(HANDSHAKE_PERIOD_S, self._handshake, clock=self.steady)
+        else:
+            self.create_timer(self.period_ns / NS_PER_S, self._on_timer, clock=self.steady)
+        self._publish_state()
+
+    def _on_command(self, msg):
+        try:
+            forces = forces_from_command(msg, ACTIVE_JOINTS)
+        except ValueError as exc:
+            self.get_logger().warn(f'ignoring command: {exc}', throttle_duration_sec=5.0)
+            return
+        self.commands_seen += 1
+        if self.lockstep:
+            self._advance(forces, self.period_ns)
+            return
+        self.command, self.command_received_ns = forces, self.steady.now().nanoseconds
+
+    def _on_timer(self):
+        now = self.steady.now().nanoseconds
+        if self.last_step_ns is None:
+            self.last_step_ns = now
+            return
+        step_ns = min(now - self.last_step_ns, int(self.params['plant.max_step_s'] * NS_PER_S))
+        self.last_step_ns = now
+        if step_ns <= 0:
+            return
+        self._advance(self._current_command(now), step_ns)
+
+    def _current_command(self, now_ns):
+        """The latest command, or zero force when it is stale."""
+        if self.command_received_ns is None:
+            return np.zeros(ACTIVE_JOINTS)
+        age_s = (now_ns - self.command_received_ns) / NS_PER_S
+        if age_s > self.params['plant.command_timeout_s']:
+            self.get_logger().warn('commands are stale: applying zero force',
+                                   throttle_duration_sec=5.0)
+            return np.zeros(ACTIVE_JOINTS)
+        return self.command
+
+    def _advance(self, forces, step_ns):
+        """Integrate one step under constant forces and publish the new state."""
+        self.plant.step(forces, step_ns / NS_PER_S)
+        self.sim_ns += step_ns
+        self._publish_state()
+
+    def _handshake(self):
+        """Lockstep: repeat the first state until the controller answers."""
+        if self.commands_seen == 0:
+            self._publish_state()
+
+    def _publish_state(self):
+        stamp = self.sim_ns if self.publish_clock else self.get_clock().now().nanoseconds
+        if self.clock_pub is not None:
+            self.clock_pub.publish(ClockMsg(clock=time_msg(stamp)))
+        m = self.plant.measure()
+        self.state_pub.publish(joint_state_message(m.q, m.qd, m.forces, stamp))
+
+
+def main(args=None):
+    """Entry point: ``ros2 run xr_planner_ros plant``."""
+    exit_with(spin_node('plant', PlantNode, args=args))
+
+
+if __name__ == '__main__':
+    main()
