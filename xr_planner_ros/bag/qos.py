@@ -1,4 +1,5 @@
-"""Conversions between rclpy QoS profiles and the QoS stored in rosbag2 metadata.
+"""
+Conversions between rclpy QoS profiles and the QoS stored in rosbag2 metadata.
 
 The recorder stores what each publisher *offers* (as the ROS graph reports it)
 and subscribes with a profile compatible with all of them; the player
@@ -15,15 +16,8 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                 QosReliability, QosTime)
 
-from .storage import NANOSECONDS_PER_SECOND
-
-INFINITE_QOS_TIME = QosTime(9223372036, 854775807)
-"""How rosbag2 (Iron and later) writes an infinite duration (RMW_DURATION_INFINITE)."""
-
-LEGACY_INFINITE_QOS_TIME = QosTime(2147483647, 4294967295)
-"""How rosbag2 Foxy/Galactic wrote an infinite duration."""
-
-UNSPECIFIED_QOS_TIME = QosTime(0, 0)
+from .storage import (INFINITE_QOS_TIME, LEGACY_INFINITE_QOS_TIME, NANOSECONDS_PER_SECOND,
+                      UNSPECIFIED_QOS_TIME)
 
 DEFAULT_PUBLISH_DEPTH = 10
 """History depth of a replay publisher when the bag does not tell it (rosbag2's default)."""
@@ -34,7 +28,8 @@ RECORD_QUEUE_DEPTH = 1000
 
 @dataclass(frozen=True)
 class AdaptedQos:
-    """A QoS profile chosen from recorded offers.
+    """
+    A QoS profile chosen from recorded offers.
 
     Attributes
     ----------
@@ -79,7 +74,8 @@ def offered_qos(profile: QoSProfile) -> Qos:
 
 
 def subscription_qos(offers: Sequence[Qos], depth: int = RECORD_QUEUE_DEPTH) -> QoSProfile:
-    """Return a subscription profile compatible with every offer, as ``ros2 bag record`` does.
+    """
+    Return a subscription profile compatible with every offer, as ``ros2 bag record`` does.
 
     RELIABLE only if all publishers are reliable, TRANSIENT_LOCAL (to receive
     latched messages) only if all publishers are transient-local.
@@ -119,7 +115,8 @@ def _depth(offers: Sequence[Qos]) -> int:
 
 
 def publisher_qos(offers: Sequence[Qos]) -> AdaptedQos:
-    """Return the profile to replay a topic with, from the QoS recorded for it.
+    """
+    Return the profile to replay a topic with, from the QoS recorded for it.
 
     Reliability, durability, liveliness, deadline, lifespan and lease come from
     the recording when all offers agree; otherwise (or without any record) the

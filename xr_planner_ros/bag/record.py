@@ -1,4 +1,5 @@
-"""Record topics into a rosbag2 bag (sqlite3 or mcap, metadata version 9).
+"""
+Record topics into a rosbag2 bag (sqlite3 or mcap, metadata version 9).
 
 The bytes are written exactly as received (``raw=True`` subscriptions, no
 re-serialisation), stamped with their receive time. Each topic is subscribed
@@ -37,8 +38,8 @@ from rclpy.task import Future
 from .qos import offered_qos, RECORD_QUEUE_DEPTH, subscription_qos
 from .ros_support import (command_line, EXIT_ERROR, EXIT_OK, import_message_type,
                           parse_without_ros_args, print_error)
-from .storage import (BagError, CDR, default_bag_path, jazzy_typestore, open_writer,
-                      StorageFormat, TYPESTORE)
+from .background_writer import BackgroundWriter
+from .storage import BagError, default_bag_path, jazzy_typestore, StorageFormat, TYPESTORE
 
 PROGRAM = 'record'
 NODE_NAME = 'bag_recorder'
@@ -55,14 +56,14 @@ class TopicRecording:
 
     name: str
     msgtype: str
-    connection: object
     subscription: object
     message_count: int = 0
 
 
 @dataclass(frozen=True)
 class RecordingSummary:
-    """What a closed recording contains.
+    """
+    What a closed recording contains.
 
     Attributes
     ----------
@@ -86,7 +87,8 @@ class RecordingSummary:
 
 
 class Recorder:
-    """Record topics of the ROS graph into a bag, using an existing node.
+    """
+    Record topics of the ROS graph into a bag, using an existing node.
 
     Parameters
     ----------
@@ -147,7 +149,8 @@ class Recorder:
         self.close()
 
     def start(self) -> Path:
-        """Create the bag, subscribe to the topics already published, return the bag path.
+        """
+        Create the bag, subscribe to the topics already published, return the bag path.
 
         Raises
         ------
@@ -157,7 +160,7 @@ class Recorder:
         """
         if self._writer is not None or self._summary is not None:
             raise BagError('a Recorder can be started only once')
-        self._writer = open_writer(self._path, self._storage)
+        self._writer = BackgroundWriter(self._path, self._storage, self._typestore)
         self._node.get_logger().info(f'recording to {self._path} ({self._storage.value})')
         self.discover()
         self._timer = self._node.create_timer(self._discovery_period_s, self.discover)
@@ -189,10 +192,10 @@ class Recorder:
         with self._lock:
             writer, self._writer = self._writer, None
             recordings = list(self._recordings.values())
-            if writer is not None:
-                writer.close()
         for item in recordings:
             self._node.destroy_subscription(item.subscription)
+        if writer is not None:
+            writer.close()
         counts = {item.name: item.message_count for item in recordings}
         self._summary = RecordingSummary(self._path, self._storage, counts)
         if self._node.context.ok():  # after a Ctrl-C the log could not reach /rosout
@@ -223,10 +226,8 @@ class Recorder:
             return self._refuse(name, f'type {msgtype} is not installed')
         offers = [offered_qos(info.qos_profile) for info in publishers]
         with self._lock:
-            connection = self._writer.add_connection(
-                name, msgtype, typestore=self._typestore, serialization_format=CDR,
-                offered_qos_profiles=offers)
-            recording = TopicRecording(name, msgtype, connection, None)
+            self._writer.add_connection(name, msgtype, offers)
+            recording = TopicRecording(name, msgtype, None)
             recording.subscription = self._node.create_subscription(
                 msg_class, name, functools.partial(self._on_message, recording),
                 subscription_qos(offers, self._queue_depth), raw=True)
@@ -239,7 +240,7 @@ class Recorder:
         with self._lock:
             if self._writer is None:
                 return
-            self._writer.write(recording.connection, stamp, data)
+            self._writer.write(recording.name, stamp, data)
             recording.message_count += 1
 
 

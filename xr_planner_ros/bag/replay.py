@@ -1,4 +1,5 @@
-"""Replay a rosbag2 bag: republish the recorded bytes with their timing and QoS.
+"""
+Replay a rosbag2 bag: republish the recorded bytes with their timing and QoS.
 
 Reads sqlite3 and mcap bags, split bags and metadata versions 4 to 9 (through
 :class:`~xr_planner_ros.bag.storage.BagSource`). Each topic is published
@@ -9,7 +10,7 @@ installed here are skipped with a warning.
 Command line::
 
     replay BAG [--topics TOPIC ...] [--rate R] [--start-offset S] [--loop]
-               [--clock [HZ]] [--delay S] [--ros-args ...]
+               [--clock [HZ]] [--delay S] [--wait-for-subscribers [S]] [--ros-args ...]
 
 Exit codes: 0 replayed (also when interrupted, or when every topic had to be
 skipped: the warnings say why), 1 the bag cannot be read (one-line error on
@@ -43,6 +44,9 @@ DEFAULT_CLOCK_HZ = 40.0
 DEFAULT_DELAY_S = 0.5
 """Pause between creating the publishers and the first message, for DDS discovery."""
 
+DEFAULT_SUBSCRIBER_WAIT_S = 10.0
+"""Longest wait for subscribers with a bare ``--wait-for-subscribers``."""
+
 MAX_SLEEP_S = 0.05
 """Longest single sleep, so that a stop request or Ctrl-C is seen quickly."""
 
@@ -55,7 +59,8 @@ ACK_TIMEOUT_S = 2.0
 
 @dataclass(frozen=True)
 class ReplayOptions:
-    """How to replay.
+    """
+    How to replay.
 
     Attributes
     ----------
@@ -71,6 +76,8 @@ class ReplayOptions:
         Publish bag time as rosgraph_msgs/Clock on /clock at this rate.
     delay_s : float
         Pause before the first message.
+    wait_for_subscribers_s : float, optional
+        First wait up to this long until every replayed topic has a subscriber.
 
     """
 
@@ -80,12 +87,13 @@ class ReplayOptions:
     loop: bool = False
     clock_hz: Optional[float] = None
     delay_s: float = DEFAULT_DELAY_S
+    wait_for_subscribers_s: Optional[float] = None
 
     def __post_init__(self):
         if not self.rate > 0:
             raise ValueError(f'rate must be positive, got {self.rate}')
-        if self.start_offset_s < 0 or self.delay_s < 0:
-            raise ValueError('start offset and delay must not be negative')
+        if min(self.start_offset_s, self.delay_s, self.wait_for_subscribers_s or 0.0) < 0:
+            raise ValueError('start offset, delay and wait must not be negative')
         if self.clock_hz is not None and not self.clock_hz > 0:
             raise ValueError(f'clock rate must be positive, got {self.clock_hz}')
 
@@ -101,7 +109,8 @@ class SkippedTopic:
 
 @dataclass(frozen=True)
 class ReplaySummary:
-    """Outcome of :meth:`BagPlayer.play`.
+    """
+    Outcome of :meth:`BagPlayer.play`.
 
     Attributes
     ----------
@@ -149,7 +158,8 @@ def _canonical(name: str) -> str:
 
 
 class BagPlayer:
-    """Republish a bag's messages from an rclpy node, with recorded timing and QoS.
+    """
+    Republish a bag's messages from an rclpy node, with recorded timing and QoS.
 
     Parameters
     ----------
@@ -213,7 +223,8 @@ class BagPlayer:
             self._source.close()
 
     def play(self) -> ReplaySummary:
-        """Play the bag (blocking) and return what was published.
+        """
+        Play the bag (blocking) and return what was published.
 
         Raises
         ------
@@ -228,7 +239,8 @@ class BagPlayer:
             return ReplaySummary(counts, 0, False, 0.0)
         start_ns = self._source.start_time_ns + int(
             self._options.start_offset_s * NANOSECONDS_PER_SECOND)
-        completed = self._pause(self._options.delay_s, start_ns)
+        completed = (self._await_subscribers(start_ns)
+                     and self._pause(self._options.delay_s, start_ns))
         passes = 0
         while completed and self._publishers:
             published_before = sum(counts.values())
@@ -284,6 +296,23 @@ class BagPlayer:
     def _running(self) -> bool:
         return not self._stop.is_set() and self._node.context.ok()
 
+    def _unmatched(self) -> list:
+        return [name for name, publisher in self._publishers.items()
+                if publisher.get_subscription_count() == 0]
+
+    def _await_subscribers(self, bag_time_ns: int) -> bool:
+        """Wait (if asked) until every topic has a subscriber; False if stopped."""
+        if self._options.wait_for_subscribers_s is None:
+            return True
+        deadline = time.monotonic() + self._options.wait_for_subscribers_s
+        while self._unmatched() and time.monotonic() < deadline:
+            if not self._pause(MAX_SLEEP_S, bag_time_ns):
+                return False
+        if self._unmatched():
+            self._warn(f'no subscriber after {self._options.wait_for_subscribers_s:g} s on '
+                       f'{", ".join(self._unmatched())}; playing anyway')
+        return True
+
     def _pause(self, seconds: float, bag_time_ns: int) -> bool:
         """Wait ``seconds`` with /clock held at ``bag_time_ns``; False if stopped."""
         target = time.monotonic_ns() + int(seconds * NANOSECONDS_PER_SECOND)
@@ -293,7 +322,8 @@ class BagPlayer:
         """Play the bag once from ``start_ns``; False if stopped before the end."""
         clock = PlaybackClock(start_ns, time.monotonic_ns(), self._options.rate)
         self._next_clock_ns = clock.wall_start_ns
-        for message in self._source.messages(self.topics, start_ns=start_ns):
+        skip_until = start_ns if self._options.start_offset_s > 0 else None
+        for message in self._source.messages(self.topics, start_ns=skip_until):
             if not self._wait_until(clock.wall_ns(message.timestamp_ns), clock.bag_ns):
                 return False
             if not self._publish(message.topic, message.data):
@@ -311,7 +341,8 @@ class BagPlayer:
         return True
 
     def _wait_until(self, target_ns: int, bag_time_of: Callable[[int], int]) -> bool:
-        """Sleep until monotonic ``target_ns``, ticking /clock; False if stopped.
+        """
+        Sleep until monotonic ``target_ns``, ticking /clock; False if stopped.
 
         ``bag_time_of`` maps monotonic time to the bag time /clock shows.
         """
@@ -366,6 +397,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--delay', type=float, default=DEFAULT_DELAY_S, metavar='S',
                         help='pause before the first message so that subscribers are matched '
                         f'(default {DEFAULT_DELAY_S:g} s)')
+    parser.add_argument('--wait-for-subscribers', type=float, nargs='?',
+                        const=DEFAULT_SUBSCRIBER_WAIT_S, metavar='S',
+                        help='before the delay, wait up to S seconds (default '
+                        f'{DEFAULT_SUBSCRIBER_WAIT_S:g}) until every replayed topic has a '
+                        'subscriber')
     return parser
 
 
@@ -374,7 +410,8 @@ def _options_from(arguments, parser: argparse.ArgumentParser) -> ReplayOptions:
         return ReplayOptions(
             topics=tuple(arguments.topics) if arguments.topics else None, rate=arguments.rate,
             start_offset_s=arguments.start_offset, loop=arguments.loop,
-            clock_hz=arguments.clock, delay_s=arguments.delay)
+            clock_hz=arguments.clock, delay_s=arguments.delay,
+            wait_for_subscribers_s=arguments.wait_for_subscribers)
     except ValueError as error:
         parser.error(str(error))
 

@@ -26,7 +26,8 @@ def import_message_type(msgtype: str) -> Optional[type]:
 
 
 def command_line(args: Optional[Sequence[str]]) -> List[str]:
-    """Return the command-line arguments (without the program name) of a ``main``.
+    """
+    Return the command-line arguments (without the program name) of a ``main``.
 
     ``args`` of None means ``sys.argv[1:]``.
     """

@@ -1,4 +1,5 @@
-"""Bag access shared by the bag tools, built on ``rosbags`` alone (no ROS needed).
+"""
+Bag access shared by the bag tools, built on ``rosbags`` alone (no ROS needed).
 
 :class:`BagSource` opens a rosbag2 folder (metadata versions 4 to 9, one or
 several sqlite3 or mcap files) or a single ``.db3``/``.mcap`` file, and turns
@@ -17,7 +18,8 @@ from enum import Enum
 from pathlib import Path
 from typing import Iterable, Iterator, Optional, Sequence
 
-from rosbags.interfaces import Connection, Qos
+from rosbags.interfaces import (Connection, Qos, QosDurability, QosHistory, QosLiveliness,
+                                QosReliability, QosTime)
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_typestore, Stores
 
@@ -31,6 +33,14 @@ CDR = 'cdr'
 DEFAULT_BAG_PREFIX = 'rosbag2_'
 DEFAULT_BAG_TIME_FORMAT = '%Y_%m_%d-%H_%M_%S'
 NANOSECONDS_PER_SECOND = 1_000_000_000
+
+INFINITE_QOS_TIME = QosTime(9223372036, 854775807)
+"""How rosbag2 (Iron and later) writes an infinite duration (RMW_DURATION_INFINITE)."""
+
+LEGACY_INFINITE_QOS_TIME = QosTime(2147483647, 4294967295)
+"""How rosbag2 Foxy/Galactic wrote an infinite duration."""
+
+UNSPECIFIED_QOS_TIME = QosTime(0, 0)
 
 # What a damaged data file can raise while it is read, besides ReaderError.
 _DATA_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, TypeError,
@@ -55,7 +65,8 @@ class StorageFormat(Enum):
 
     @classmethod
     def parse(cls, value) -> 'StorageFormat':
-        """Return the format named by ``value`` (a name such as ``'mcap'`` or a member).
+        """
+        Return the format named by ``value`` (a name such as ``'mcap'`` or a member).
 
         Raises
         ------
@@ -74,7 +85,8 @@ class StorageFormat(Enum):
 
 @dataclass(frozen=True)
 class BagTopic:
-    """One topic of a bag as its metadata describes it.
+    """
+    One topic of a bag as its metadata describes it.
 
     Attributes
     ----------
@@ -100,7 +112,8 @@ class BagTopic:
 
 @dataclass(frozen=True)
 class BagMessage:
-    """One serialized message read from a bag.
+    """
+    One serialized message read from a bag.
 
     Attributes
     ----------
@@ -121,6 +134,13 @@ class BagMessage:
     data: bytes
 
 
+def offered_qos_record(durability: QosDurability = QosDurability.VOLATILE,
+                       reliability: QosReliability = QosReliability.RELIABLE) -> Qos:
+    """Return a QoS record as the ROS graph reports a publisher's (history and depth unknown)."""
+    return Qos(QosHistory.UNKNOWN, 0, reliability, durability, INFINITE_QOS_TIME,
+               INFINITE_QOS_TIME, QosLiveliness.AUTOMATIC, INFINITE_QOS_TIME, False)
+
+
 def jazzy_typestore():
     """Return a new ``rosbags`` typestore with the ROS 2 Jazzy message definitions."""
     return get_typestore(TYPESTORE)
@@ -133,7 +153,8 @@ def default_bag_path(now: Optional[datetime.datetime] = None) -> Path:
 
 
 def open_writer(path, storage=StorageFormat.MCAP) -> Writer:
-    """Create and open a rosbag2 writer (metadata version 9) at a new ``path``.
+    """
+    Create and open a rosbag2 writer (metadata version 9) at a new ``path``.
 
     Raises
     ------
@@ -159,12 +180,35 @@ def _one_line(error: BaseException) -> str:
     return text or type(error).__name__
 
 
+@dataclass(frozen=True)
+class _TimeSpan:
+    """Timestamps of the first and the last message (ns)."""
+
+    first_ns: int
+    last_ns: int
+
+
+def _storages(reader: Reader) -> list:
+    """Return the storage readers of the data files (each split file of a folder)."""
+    return list(getattr(reader.storage, 'storages', None) or [reader.storage])
+
+
+def _time_span(reader: Reader) -> _TimeSpan:
+    """Time span from the data files (a folder's metadata.yaml may be wrong about it)."""
+    spans = [(item.metadata.start_time, item.metadata.end_time - 1)
+             for item in _storages(reader) if item.metadata.message_count]
+    if not spans:
+        return _TimeSpan(0, 0)
+    return _TimeSpan(min(first for first, _ in spans), max(last for _, last in spans))
+
+
 def _same_qos(left: Sequence[Qos], right: Sequence[Qos]) -> bool:
     return list(left) == list(right)
 
 
 class BagSource:
-    """A rosbag2 bag opened for reading, with clear errors.
+    """
+    A rosbag2 bag opened for reading, with clear errors.
 
     Parameters
     ----------
@@ -187,6 +231,7 @@ class BagSource:
         self._topics: dict = {}
         self._storage_connections: list = []
         self._qos_mismatches: tuple = ()
+        self._span = _TimeSpan(0, 0)
 
     def __enter__(self) -> 'BagSource':
         self.open()
@@ -196,7 +241,8 @@ class BagSource:
         self.close()
 
     def open(self) -> None:
-        """Open the bag and check it can be read.
+        """
+        Open the bag and check it can be read.
 
         Raises
         ------
@@ -216,7 +262,9 @@ class BagSource:
         except _DATA_ERRORS as error:
             raise BagError(f'cannot read bag {self.path}: {_one_line(error)}') from error
         self._reader = reader
-        self._storage_connections = self._collect_storage_connections(reader)
+        self._storage_connections = [conn for storage in _storages(reader)
+                                     for conn in storage.connections]
+        self._span = _time_span(reader)
         self._topics = self._collect_topics(reader.connections)
         self._qos_mismatches = self._find_qos_mismatches(reader.connections)
 
@@ -240,15 +288,15 @@ class BagSource:
 
     @property
     def start_time_ns(self) -> int:
-        """Timestamp of the earliest message (ns)."""
+        """Timestamp of the earliest message (ns), from the data files' own indexes."""
         self._require_open()
-        return self._reader.start_time
+        return self._span.first_ns
 
     @property
-    def end_time_ns(self) -> int:
-        """Timestamp just after the latest message (ns)."""
+    def duration_ns(self) -> int:
+        """Time from the earliest to the latest message (ns); 0 for an empty bag."""
         self._require_open()
-        return self._reader.end_time
+        return self._span.last_ns - self._span.first_ns
 
     @property
     def message_count(self) -> int:
@@ -263,7 +311,8 @@ class BagSource:
         Raises
         ------
         BagError
-            If a data file turns out to be corrupt while it is read.
+            If a data file turns out to be corrupt while it is read, or (when read
+            from the start) yields fewer messages than its own index announces.
 
         """
         self._require_open()
@@ -272,11 +321,17 @@ class BagSource:
                        if wanted is None or conn.topic in wanted]
         if not connections:
             return
+        announced = sum(conn.msgcount for conn in connections)
+        read = 0
         try:
             for connection, timestamp, data in self._reader.messages(connections, start=start_ns):
+                read += 1
                 yield BagMessage(connection.topic, connection.msgtype, timestamp, bytes(data))
         except _DATA_ERRORS as error:
             raise BagError(f'corrupt data in bag {self.path}: {_one_line(error)}') from error
+        if start_ns is None and read < announced:
+            raise BagError(f'corrupt data in bag {self.path}: read {read} of the {announced} '
+                           'messages its index announces')
 
     def count_messages(self, topics: Optional[Iterable[str]] = None) -> dict:
         """Count the messages actually stored per topic, by reading them all."""
@@ -288,14 +343,6 @@ class BagSource:
     def _require_open(self) -> None:
         if self._reader is None:
             raise BagError(f'bag {self.path} is not open')
-
-    @staticmethod
-    def _collect_storage_connections(reader: Reader) -> list:
-        """Return the connections of the data files (of every split file of a folder)."""
-        storages = getattr(reader.storage, 'storages', None)
-        if storages is None:
-            return list(reader.connections)
-        return [conn for storage in storages for conn in storage.connections]
 
     @staticmethod
     def _collect_topics(connections: Sequence[Connection]) -> dict:

@@ -23,9 +23,15 @@ than ``|rho|``:
   the interval average (Simpson) of the continuous-time law along the
   nominal closed loop, predicted with one RK4 step, and the compensator is
   advanced along the same prediction.
-- *Disturbance observer*: the shortfall between the predicted and the
-  measured active velocities, times the reduced inertia ``B_a`` (paper
-  Eq. 8), accumulates into a force correction that cancels model mismatch.
+- *Disturbance observer*: between two consecutive measurements the plant
+  held a known force (it reports it as ``effort``). The nominal model
+  predicts the active velocities under that force; the shortfall of the
+  measured ones, times the reduced inertia ``B_a`` (paper Eq. 8) over the
+  interval, estimates the force the model misses (mismatch); it is
+  low-pass filtered (``disturbance_gain``) and added to the command. It
+  needs no assumption on actuation latency.
+- *Delay compensation*: a measurement older than the control instant is
+  carried forward to it with the nominal model under the force being applied.
 """
 
 from dataclasses import dataclass
@@ -34,6 +40,9 @@ import enum
 import numpy as np
 
 from .reference import decoupling_terms, flat_from_compensated_state, flat_reference, rotation
+
+# The observer trusts measurement intervals up to this long [s].
+OBSERVER_MAX_INTERVAL_S = 0.05
 
 
 class Mode(enum.Enum):
@@ -124,6 +133,48 @@ class ControlOutput:
     saturated: bool = False
 
 
+class LatencyEstimator:
+    """
+    Estimate the delay between sending a command and the plant applying it.
+
+    The plant reports, with each measurement, the force it held since the
+    previous measurement. The first measurement that reports a sent force
+    shows that it arrived at the previous measurement's time stamp.
+
+    Parameters
+    ----------
+    smoothing : float
+        Weight of a new sample in the running estimate, in (0, 1].
+    max_latency : float
+        Samples above this are ignored [s].
+
+    """
+
+    def __init__(self, smoothing=0.1, max_latency=0.05):
+        self.smoothing = smoothing
+        self.max_latency = max_latency
+        self.estimate = 0.0
+        self.samples = 0
+        self._sent = {}
+        self._previous_stamp = None
+
+    def sent(self, t, forces):
+        """Record a command sent at time ``t``."""
+        self._sent[tuple(float(f) for f in forces)] = t
+
+    def measured(self, stamp, applied):
+        """Process a measurement taken at ``stamp`` reporting ``applied``."""
+        sent_t = self._sent.pop(tuple(float(f) for f in applied[:2]), None)
+        if sent_t is not None and self._previous_stamp is not None:
+            sample = self._previous_stamp - sent_t
+            if 0.0 <= sample <= self.max_latency:
+                weight = 1.0 if self.samples == 0 else self.smoothing
+                self.estimate += weight * (sample - self.estimate)
+                self.samples += 1
+            self._sent = {k: v for k, v in self._sent.items() if v > sent_t}
+        self._previous_stamp = stamp
+
+
 @dataclass(frozen=True)
 class _LawOutput:
     """Continuous-time law at one extended state."""
@@ -157,7 +208,8 @@ class DFLController:
         self.xi = 0.0
         self.eta = 0.0
         self.correction = np.zeros(2)
-        self._predicted_rate = None
+        self._previous = None
+        self._applied = np.zeros(2)
 
     def start(self, reference):
         """Begin tracking a :class:`SampledReference` (time 0 is its start)."""
@@ -165,15 +217,45 @@ class DFLController:
         self.reference = reference
         self.xi, self.eta = float(first.value[3]), float(first.rate[3])
         self.correction = np.zeros(2)
-        self._predicted_rate = None
+        self._previous = None
         self.mode = Mode.TRACKING
 
     def fault(self):
         """Enter fault: zero force until a new reference starts."""
         self.mode = Mode.FAULT
-        self._predicted_rate = None
+        self._previous = None
+        self._applied = np.zeros(2)
 
-    def step(self, t, q, qd, dt):
+    def observe(self, measured_t, q, qd, applied=None):
+        """
+        Update the disturbance observer with one measurement.
+
+        Parameters
+        ----------
+        measured_t : float
+            Time of the measurement, on the scale of :meth:`step`'s ``t``.
+        q, qd : numpy.ndarray
+            Measured state.
+        applied : numpy.ndarray, optional
+            Force the plant held since the previous measurement (its
+            reported effort); default: the last commanded force.
+
+        """
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
+        previous, self._previous = self._previous, (float(measured_t), q, qd)
+        gain = self.settings.disturbance_gain
+        if self.mode is not Mode.TRACKING or gain == 0.0 or previous is None:
+            return
+        interval = measured_t - previous[0]
+        if not 0.0 < interval <= OBSERVER_MAX_INTERVAL_S:
+            return
+        force = self._applied if applied is None else np.asarray(applied, float)[:2]
+        _, predicted_rate = self._predict(previous[1], previous[2], force, interval)
+        shortfall = predicted_rate[:2] - qd[:2]
+        estimate = self._reduced_inertia(q, qd) @ shortfall / interval
+        self.correction = (1.0 - gain) * self.correction + gain * estimate
+
+    def step(self, t, q, qd, dt, measured_t=None, latency=0.0):
         """
         Compute the forces for ``[t, t + dt)`` and advance the compensator.
 
@@ -185,6 +267,13 @@ class DFLController:
             Measured ``(x, y, theta)`` and rates.
         dt : float
             Control period [s], positive.
+        measured_t : float, optional
+            Time of the measurement on the same scale as ``t`` (default
+            ``t``); an older measurement is carried forward with the nominal
+            model under the force being applied.
+        latency : float
+            Expected delay until the new force acts [s]: the law is
+            evaluated at ``t + latency``, where the force will take effect.
 
         Returns
         -------
@@ -199,13 +288,20 @@ class DFLController:
                                  position_error_m=float('nan'), angle_error_rad=float('nan'))
         if t >= self.reference.duration:
             self.mode = Mode.HOLDING
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
         if self.mode is Mode.HOLDING:
-            return self._hold(q, qd)
-        return self._track(t, np.asarray(q, float), np.asarray(qd, float), dt)
+            output = self._hold(q, qd)
+        else:
+            acting_t = t + max(float(latency), 0.0)
+            lag = acting_t - (t if measured_t is None else float(measured_t))
+            if lag > 0.0:
+                q, qd = self._predict(q, qd, self._applied, lag)
+            output = self._track(acting_t, q, qd, dt)
+        self._applied = output.forces
+        return output
 
     def _track(self, t, q, qd, dt):
         """One sampled step of the linearising law, with ZOH and mismatch compensation."""
-        self._observe_disturbance(q, qd, dt)
         state = np.concatenate([q, qd, [self.xi, self.eta]])
         first = self._law(t, state)
         if self.settings.zoh_compensation:
@@ -215,7 +311,6 @@ class DFLController:
             predicted = state + dt * first.derivative
             predicted[6] = self.xi + self.eta * dt + 0.5 * first.derivative[7] * dt * dt
         self.xi, self.eta = float(predicted[6]), float(predicted[7])
-        self._predicted_rate = predicted[3:5]
         forces, saturated = self._saturate(forces + self.correction)
         desired = self.reference.at(t).value
         return ControlOutput(
@@ -235,13 +330,19 @@ class DFLController:
         forces = (k1.forces + 2.0 * k2.forces + 2.0 * k3.forces + k4.forces) / 6.0
         return forces, predicted
 
-    def _observe_disturbance(self, q, qd, dt):
-        """Accumulate the force that explains the last step's velocity shortfall."""
-        gain = self.settings.disturbance_gain
-        if gain == 0.0 or self._predicted_rate is None:
-            return
-        shortfall = self._predicted_rate - qd[:2]
-        self.correction = self.correction + gain * self._reduced_inertia(q, qd) @ shortfall / dt
+    def _predict(self, q, qd, force, lag):
+        """Nominal state ``lag`` seconds later under a constant force (one RK4 step)."""
+        state = np.concatenate([q, qd])
+
+        def rate(x):
+            return np.concatenate([x[3:], self.robot.forward_dynamics(x[:3], x[3:], force)])
+
+        k1 = rate(state)
+        k2 = rate(state + 0.5 * lag * k1)
+        k3 = rate(state + 0.5 * lag * k2)
+        k4 = rate(state + lag * k3)
+        state = state + (lag / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return state[:3], state[3:]
 
     def _reduced_inertia(self, q, qd):
         """``B_a``: force per unit active acceleration with the passive joint free."""

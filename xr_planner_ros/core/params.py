@@ -226,6 +226,8 @@ PLANT_PARAMS = (
               read_only=True),
     ParamSpec('plant.command_timeout_s', 0.1, 'older commands mean zero force [s]',
               1e-4, 60.0),
+    ParamSpec('plant.force_limit', 120.0, 'actuator saturation of the plant [N]', 1e-6, BIG,
+              read_only=True),
     ParamSpec('plant.max_step_s', 0.05, 'longest integration step after a stall [s]',
               1e-4, 10.0),
 )

@@ -44,7 +44,7 @@ class PPRPlant:
     """
 
     def __init__(self, robot, q0, qd0=(0.0, 0.0, 0.0), substeps=4, position_noise=0.0,
-                 velocity_noise=0.0, rng=None):
+                 velocity_noise=0.0, rng=None, force_limit=float('inf')):
         if substeps < 1:
             raise ValueError('plant substeps must be at least 1')
         self.robot = robot
@@ -55,6 +55,7 @@ class PPRPlant:
         self.position_noise = float(position_noise)
         self.velocity_noise = float(velocity_noise)
         self.rng = np.random.default_rng(0) if rng is None else rng
+        self.force_limit = float(force_limit)
 
     def _derivative(self, state, forces):
         q, qd = state[:3], state[3:]
@@ -67,6 +68,7 @@ class PPRPlant:
         forces = np.asarray(forces, dtype=float)
         if forces.shape != (2,) or not np.all(np.isfinite(forces)):
             raise ValueError(f'plant forces must be two finite numbers, got {forces}')
+        forces = np.clip(forces, -self.force_limit, self.force_limit)
         self.forces = forces
         state = np.concatenate([self.q, self.qd])
         h = dt / self.substeps

@@ -27,7 +27,7 @@ from .parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.config import controller_settings, robot_parameters
-from ..core.controller import DFLController, Mode
+from ..core.controller import DFLController, LatencyEstimator, Mode
 from ..core.model import PPRRobot
 from ..core.params import CONTROLLER_PARAMS, ROBOT_PARAMS
 from ..core.stats import LoopTimer
@@ -82,6 +82,8 @@ class ControllerNode(Node):
         self.rejection = ''
         self.stats = TrackingStats()
         self.loop = LoopTimer()
+        self.latency = LatencyEstimator()
+        self.origin_ns = self._now_ns()
         self.command_pub = self.create_publisher(Float64MultiArray, 'controller/commands',
                                                  COMMAND_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
@@ -136,6 +138,11 @@ class ControllerNode(Node):
             return
         self.state = state
         self.state_received_ns = self._now_ns()
+        if state.effort is not None:
+            self.latency.measured(self._seconds(state.stamp_ns), state.effort)
+            if self.active_start_ns is not None:
+                self.core.observe((state.stamp_ns - self.active_start_ns) / NS_PER_S,
+                                  state.q, state.qd, state.effort)
         if self.params['controller.lockstep']:
             self._control_lockstep()
 
@@ -164,11 +171,16 @@ class ControllerNode(Node):
         if self.state is None:
             forces = np.zeros(2)
         else:
-            t = (now_ns - self.active_start_ns) / NS_PER_S if self.active_start_ns else 0.0
-            output = self.core.step(t, self.state.q, self.state.qd, self.period_s)
+            origin = self.active_start_ns or now_ns
+            t = (now_ns - origin) / NS_PER_S
+            measured_t = (self.state.stamp_ns - origin) / NS_PER_S
+            latency = 0.0 if self.params['controller.lockstep'] else self.latency.estimate
+            output = self.core.step(t, self.state.q, self.state.qd, self.period_s,
+                                    measured_t=min(measured_t, t), latency=latency)
             self.stats.update(output)
             self.last_output = output
             forces = output.forces
+        self.latency.sent(self._seconds(now_ns), forces)
         self.command_pub.publish(command_message(forces, ACTIVE_JOINTS))
 
     def _state_is_stale(self, now_ns):
@@ -185,7 +197,9 @@ class ControllerNode(Node):
         level = {Mode.FAULT: 'error'}.get(mode, 'warn' if self.rejection else 'ok')
         summary = self.loop.summary()
         values = {'mode': mode.value, **self.stats.__dict__,
-                  **summary.as_dict(prefix='loop_'), 'rejected_reference': self.rejection}
+                  **summary.as_dict(prefix='loop_'), 'rejected_reference': self.rejection,
+                  'latency_ms': 1e3 * self.latency.estimate,
+                  'disturbance_n': ' '.join(f'{f:.4g}' for f in self.core.correction)}
         message = mode.value if not self.rejection else f'{mode.value}; {self.rejection}'
         self.diagnostics_pub.publish(diagnostic_array(
             self._now_ns(), f'{self.get_name()}: controller', self.get_namespace(), level,
@@ -193,6 +207,10 @@ class ControllerNode(Node):
 
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
+
+    def _seconds(self, ns):
+        """Seconds since the node started (keeps float precision)."""
+        return (ns - self.origin_ns) / NS_PER_S
 
 
 def main(args=None):

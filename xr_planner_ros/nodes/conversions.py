@@ -156,11 +156,12 @@ def joint_state_message(q, qd, forces, stamp_ns):
 
 @dataclass(frozen=True)
 class MeasuredState:
-    """Joint state taken from a message."""
+    """Joint state taken from a message (``effort``: active forces, or None)."""
 
     stamp_ns: int
     q: np.ndarray
     qd: np.ndarray
+    effort: np.ndarray = None
 
 
 def state_from_joint_state(msg):
@@ -184,7 +185,10 @@ def state_from_joint_state(msg):
     qd = np.array([msg.velocity[i] for i in index])
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
         raise ValueError('joint_states contain non-finite values')
-    return MeasuredState(stamp_ns=to_ns(msg.header.stamp), q=q, qd=qd)
+    effort = None
+    if len(msg.effort) == len(names):
+        effort = np.array([msg.effort[i] for i in index[:2]])
+    return MeasuredState(stamp_ns=to_ns(msg.header.stamp), q=q, qd=qd, effort=effort)
 
 
 def command_message(forces, joints):

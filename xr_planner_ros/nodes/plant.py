@@ -4,7 +4,11 @@ Plant node: a simulated PPR robot closing the loop.
 Subscribes ``controller/commands``; publishes ``joint_states`` and, with
 ``use_sim_time`` or in lockstep mode, ``/clock``. In wall mode a steady
 timer integrates the forward dynamics at ``plant.rate_hz`` under the latest
-command (zero force once it is older than ``plant.command_timeout_s``). In
+command (zero force once it is older than ``plant.command_timeout_s``); a
+state is published whenever a new command switches the force and, when no
+command came, once per period. ``effort`` always reports the force held
+since the previous publication, which is what the controller's disturbance
+observer and latency estimate rely on. In
 lockstep mode each step waits for the controller's answer to the state just
 published, so a run is the same on a loaded machine; the simulated clock
 starts at 1 s and advances by one period per step.
@@ -29,6 +33,8 @@ from ..core.plant import PPRPlant
 NS_PER_S = 1_000_000_000
 ACTIVE_JOINTS = 2
 HANDSHAKE_PERIOD_S = 0.2
+# The timer publishes only if nothing was published for this many periods.
+PUBLISH_SLACK = 0.99
 # Simulated time starts at 1 s: some ROS tools treat time 0 as "no clock yet".
 SIM_START_NS = NS_PER_S
 
@@ -44,7 +50,8 @@ class PlantNode(Node):
         self.plant = PPRPlant(robot, p['plant.initial_state'], substeps=p['plant.substeps'],
                               position_noise=p['plant.position_noise'],
                               velocity_noise=p['plant.velocity_noise'],
-                              rng=np.random.default_rng(p['plant.noise_seed']))
+                              rng=np.random.default_rng(p['plant.noise_seed']),
+                              force_limit=p['plant.force_limit'])
         self.add_post_set_parameters_callback(self.params.refresh)
         self.lockstep = p['plant.lockstep']
         self.publish_clock = self.lockstep or self.get_parameter('use_sim_time').value
@@ -54,6 +61,7 @@ class PlantNode(Node):
         self.command = np.zeros(ACTIVE_JOINTS)
         self.command_received_ns = None
         self.last_step_ns = None
+        self.last_publish_ns = None
         self.commands_seen = 0
         self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS) \
@@ -75,19 +83,31 @@ class PlantNode(Node):
         self.commands_seen += 1
         if self.lockstep:
             self._advance(forces, self.period_ns)
+            self._publish_state()
             return
-        self.command, self.command_received_ns = forces, self.steady.now().nanoseconds
+        now = self.steady.now().nanoseconds
+        self._integrate_until(now)
+        self._publish_state()
+        self.command, self.command_received_ns = forces, now
 
     def _on_timer(self):
+        """Wall mode: keep joint_states flowing when no command switched the force."""
         now = self.steady.now().nanoseconds
+        if self.last_publish_ns is not None and \
+                now - self.last_publish_ns < PUBLISH_SLACK * self.period_ns:
+            return
+        self._integrate_until(now)
+        self._publish_state()
+
+    def _integrate_until(self, now_ns):
+        """Wall mode: integrate from the last step to ``now_ns`` under the held force."""
         if self.last_step_ns is None:
-            self.last_step_ns = now
+            self.last_step_ns = now_ns
             return
-        step_ns = min(now - self.last_step_ns, int(self.params['plant.max_step_s'] * NS_PER_S))
-        self.last_step_ns = now
-        if step_ns <= 0:
-            return
-        self._advance(self._current_command(now), step_ns)
+        step_ns = min(now_ns - self.last_step_ns, int(self.params['plant.max_step_s'] * NS_PER_S))
+        self.last_step_ns = now_ns
+        if step_ns > 0:
+            self._advance(self._current_command(now_ns), step_ns)
 
     def _current_command(self, now_ns):
         """The latest command, or zero force when it is stale."""
@@ -101,10 +121,9 @@ class PlantNode(Node):
         return self.command
 
     def _advance(self, forces, step_ns):
-        """Integrate one step under constant forces and publish the new state."""
+        """Integrate one step under constant forces (zero-order hold)."""
         self.plant.step(forces, step_ns / NS_PER_S)
         self.sim_ns += step_ns
-        self._publish_state()
 
     def _handshake(self):
         """Lockstep: repeat the first state until the controller answers."""
@@ -112,6 +131,8 @@ class PlantNode(Node):
             self._publish_state()
 
     def _publish_state(self):
+        """Publish the state; ``effort`` is the force held since the last publication."""
+        self.last_publish_ns = self.steady.now().nanoseconds
         stamp = self.sim_ns if self.publish_clock else self.get_clock().now().nanoseconds
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMsg(clock=time_msg(stamp)))

@@ -1,0 +1,121 @@
+"""
+``xr-demo``: the closed-loop demo on the paper's task, one command.
+
+Starts the planner, controller and plant as separate processes with the
+configuration file, publishes the goal, waits until the motion and the
+settling time are over, and prints T, the final error and loop statistics
+(``--json`` for a JSON summary). Exits non-zero on failure. ROS traffic is
+kept on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+
+from .demo_run import DemoOptions, run_demo
+from .resources import default_config_path
+
+EXIT_OK, EXIT_FAILED = 0, 1
+
+
+def build_parser():
+    """Command-line parser of ``xr-demo``."""
+    parser = argparse.ArgumentParser(prog='xr-demo', description=__doc__.split('\n\n')[1])
+    parser.add_argument('--config', default=None, help='ROS parameter file '
+                        '(default: the installed config/ppr.yaml)')
+    parser.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'THETA_DEG'),
+                        help='goal pose (default: task.goal of the config)')
+    timing = parser.add_mutually_exclusive_group()
+    timing.add_argument('--lockstep', dest='lockstep', action='store_true', default=True,
+                        help='deterministic run on simulated time: the plant steps on each '
+                        'command (the default)')
+    timing.add_argument('--wall-time', dest='lockstep', action='store_false',
+                        help='real-time run: plant and controller on wall-clock timers '
+                        '(sensitive to this machine\'s stalls near the singularity)')
+    parser.add_argument('--rate', type=float, help='controller and plant rate [Hz]')
+    parser.add_argument('--mass-scale', type=float, default=1.0,
+                        help="plant's masses relative to the controller's model")
+    parser.add_argument('--settle', type=float, default=2.0,
+                        help='time after T before the final error is taken [s]')
+    parser.add_argument('--timeout', type=float, default=180.0, help='wall-time limit [s]')
+    parser.add_argument('--tolerance-m', type=float, default=1e-3,
+                        help='largest final position error that counts as success [m]')
+    parser.add_argument('--tolerance-deg', type=float, default=0.1,
+                        help='largest final angle error that counts as success [deg]')
+    parser.add_argument('--namespace', default='/xr_demo', help='namespace of the three nodes')
+    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                        help='ROS parameter override for every node (repeatable)')
+    parser.add_argument('--out', help='folder for node logs (default: a new temporary one)')
+    parser.add_argument('--json', action='store_true', help='print a JSON summary')
+    return parser
+
+
+def options_from(args):
+    """Turn parsed arguments into :class:`DemoOptions`."""
+    goal = None
+    if args.goal:
+        goal = (args.goal[0], args.goal[1], math.radians(args.goal[2]))
+    return DemoOptions(config=str(args.config or default_config_path()), goal=goal,
+                       lockstep=args.lockstep, rate_hz=args.rate, mass_scale=args.mass_scale,
+                       settle_s=args.settle, timeout_s=args.timeout,
+                       namespace=args.namespace, out_dir=args.out,
+                       overrides=tuple(args.set))
+
+
+def summary_text(summary):
+    """Human-readable lines of a demo summary."""
+    lines = [
+        f"T = {summary['T']:.6f} s ({summary['method']}, {summary['mode']})",
+        f"final error: {1e3 * summary['final_position_error_m']:.4g} mm, "
+        f"{math.degrees(summary['final_angle_error_rad']):.4g} deg",
+        f"max tracking error: {1e3 * summary['max_tracking_error_m']:.4g} mm",
+        f"controller: {summary['controller_rate_hz']:.1f} Hz, period p50 "
+        f"{summary['controller_period_p50_ms']:.3f} ms, p99 "
+        f"{summary['controller_period_p99_ms']:.3f} ms, max "
+        f"{summary['controller_period_max_ms']:.3f} ms",
+    ]
+    if summary.get('bag'):
+        lines.append(f"bag: {summary['bag']}")
+    return '\n'.join(lines)
+
+
+def succeeded(summary, args):
+    """Whether the run reached the goal within the tolerances."""
+    return (summary.get('error') is None
+            and summary['final_position_error_m'] <= args.tolerance_m
+            and abs(math.degrees(summary['final_angle_error_rad'])) <= args.tolerance_deg)
+
+
+def _json_ready(value):
+    """Replace NaN and infinities (not valid JSON) by null."""
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def main(argv=None):
+    """Entry point of ``xr-demo`` (also ``ros2 run xr_planner_ros demo``)."""
+    args = build_parser().parse_args(argv)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    summary = run_demo(options_from(args))
+    ok = succeeded(summary, args)
+    summary['success'] = ok
+    if args.json:
+        print(json.dumps(_json_ready(summary), indent=2))
+    elif summary.get('error'):
+        print(f"xr-demo: failed: {summary['error']}", file=sys.stderr)
+    else:
+        print(summary_text(summary))
+        if not ok:
+            print('xr-demo: failed: final error above tolerance', file=sys.stderr)
+    return EXIT_OK if ok else EXIT_FAILED
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,279 @@
+"""
+The closed-loop demo's orchestration: processes, goal, monitoring, summary.
+
+Each node runs in its own process (``python -m xr_planner_ros.nodes.<name>``
+with the parameter file); an in-process monitor node publishes the goal and
+measures the run from ``reference``, ``joint_states`` and ``/diagnostics``.
+"""
+
+from dataclasses import dataclass
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Pose2D
+import numpy as np
+import rclpy
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from .core.config import load_planner_config
+from .nodes.conversions import reference_from_message, state_from_joint_state
+from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
+
+NODES = ('plant', 'controller', 'planner')
+NS_PER_S = 1_000_000_000
+SPIN_STEP_S = 0.02
+STARTUP_TIMEOUT_S = 60.0
+STOP_TIMEOUT_S = 10.0
+
+
+@dataclass(frozen=True)
+class DemoOptions:
+    """
+    What the demo runs.
+
+    Attributes
+    ----------
+    config : str
+        ROS parameter file.
+    goal : tuple, optional
+        ``(x, y, theta_rad)``; default ``task.goal`` of the config.
+    lockstep : bool
+        Deterministic lockstep mode with simulated time.
+    rate_hz : float, optional
+        Controller and plant rate; default from the config.
+    mass_scale : float
+        Plant masses relative to the model (mismatch).
+    settle_s : float
+        Time after T before the final error is taken.
+    timeout_s : float
+        Wall-time limit of the whole run.
+    namespace : str
+        Namespace of the three nodes.
+    out_dir : str, optional
+        Where node logs go (default: a fresh temporary folder).
+    overrides : tuple of str
+        ``NAME=VALUE`` ROS parameters passed to every node.
+
+    """
+
+    config: str
+    goal: tuple = None
+    lockstep: bool = False
+    rate_hz: float = None
+    mass_scale: float = 1.0
+    settle_s: float = 2.0
+    timeout_s: float = 180.0
+    namespace: str = '/xr_demo'
+    out_dir: str = None
+    overrides: tuple = ()
+
+
+class DemoMonitor:
+    """In-process node that sends the goal and watches the run."""
+
+    def __init__(self, namespace, use_sim_time):
+        self.node = rclpy.create_node(
+            'xr_demo_monitor', namespace=namespace,
+            parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
+        self.states = []
+        self.reference = None
+        self.reference_msg = None
+        self.planner_status = None
+        self.controller_status = None
+        self.goal_pub = self.node.create_publisher(Pose2D, 'goal', GOAL_QOS)
+        self.node.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
+        self.node.create_subscription(JointTrajectory, 'reference', self._on_reference,
+                                      REFERENCE_QOS)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                      DIAGNOSTICS_QOS)
+
+    def _on_state(self, msg):
+        self.states.append(state_from_joint_state(msg))
+
+    def _on_reference(self, msg):
+        self.reference_msg = msg
+        self.reference = reference_from_message(msg)
+
+    def _on_diagnostics(self, msg):
+        namespace = self.node.get_namespace()
+        for status in msg.status:
+            if status.hardware_id != namespace:
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.endswith(': planner'):
+                self.planner_status = values
+            elif status.name.endswith(': controller'):
+                self.controller_status = values
+
+    def spin_until(self, condition, deadline, processes):
+        """Spin until ``condition()`` holds; raise on timeout or a dead node."""
+        while not condition():
+            if time.monotonic() > deadline:
+                raise TimeoutError('timed out')
+            for name, proc in processes.items():
+                if proc.poll() is not None:
+                    raise RuntimeError(f'node {name} exited with code {proc.returncode}')
+            rclpy.spin_once(self.node, timeout_sec=SPIN_STEP_S)
+
+    def destroy(self):
+        """Destroy the monitor node."""
+        self.node.destroy_node()
+
+
+def node_command(name, options):
+    """Command line of one node process."""
+    command = [sys.executable, '-m', f'xr_planner_ros.nodes.{name}', '--ros-args',
+               '-r', f'__ns:={options.namespace}', '--params-file', options.config]
+    overrides = []
+    if options.lockstep:
+        overrides += ['use_sim_time:=true', f'{name}.lockstep:=true'] \
+            if name in ('plant', 'controller') else ['use_sim_time:=true']
+    if options.rate_hz and name in ('plant', 'controller'):
+        overrides.append(f'{name}.rate_hz:={float(options.rate_hz)}')
+    if name == 'plant':
+        overrides.append(f'plant.mass_scale:={float(options.mass_scale)}')
+    for item in overrides + [text.replace('=', ':=', 1) for text in options.overrides]:
+        command += ['-p', item]
+    return command
+
+
+def start_processes(options, log_dir):
+    """Start the three node processes, logs in ``log_dir``."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    processes = {}
+    for name in NODES:
+        log = open(Path(log_dir) / f'{name}.log', 'w', encoding='utf-8')
+        processes[name] = subprocess.Popen(node_command(name, options), stdout=log,
+                                           stderr=subprocess.STDOUT, env=env)
+        log.close()
+    return processes
+
+
+def stop_processes(processes):
+    """SIGINT every node, then wait; returns their exit codes."""
+    for proc in processes.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    codes = {}
+    for name, proc in processes.items():
+        try:
+            codes[name] = proc.wait(timeout=STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            codes[name] = proc.wait()
+    return codes
+
+
+def tracking_errors(states, received, T):
+    """Position errors of the states against the reference during ``[0, T]``."""
+    errors = []
+    for state in states:
+        t = (state.stamp_ns - received.start_ns) / NS_PER_S
+        if 0.0 <= t <= T:
+            desired = received.reference.at(t).value
+            errors.append(math.hypot(*(desired[:2] - state.q[:2])))
+    return np.array(errors)
+
+
+def run_demo(options):
+    """
+    Run the closed-loop demo and return its summary as a dict.
+
+    The dict has ``error`` set (and the other figures NaN) on failure.
+    """
+    config = load_planner_config(options.config)
+    goal = options.goal or (config.goal.x, config.goal.y, config.goal.theta)
+    log_dir = Path(options.out_dir or _fresh_dir())
+    log_dir.mkdir(parents=True, exist_ok=True)
+    rclpy.init()
+    monitor = DemoMonitor(options.namespace, options.lockstep)
+    processes = start_processes(options, log_dir)
+    summary = {'logs': str(log_dir), 'mode': 'lockstep' if options.lockstep else 'wall time'}
+    try:
+        summary.update(_drive(monitor, processes, goal, options))
+    except (TimeoutError, RuntimeError, ValueError) as exc:
+        summary.update(_failure(str(exc), monitor))
+    finally:
+        monitor.destroy()
+        summary['exit_codes'] = stop_processes(processes)
+        rclpy.try_shutdown()
+    if any(code != 0 for code in summary['exit_codes'].values()) and not summary.get('error'):
+        summary['error'] = f"a node exited with an error: {summary['exit_codes']}"
+    return summary
+
+
+def _drive(monitor, processes, goal, options):
+    """Send the goal, wait for the motion, and measure it."""
+    deadline = time.monotonic() + options.timeout_s
+    startup = min(deadline, time.monotonic() + STARTUP_TIMEOUT_S)
+    monitor.spin_until(lambda: monitor.states and monitor.goal_pub.get_subscription_count(),
+                       startup, processes)
+    monitor.goal_pub.publish(Pose2D(x=float(goal[0]), y=float(goal[1]), theta=float(goal[2])))
+
+    def planned():
+        status = monitor.planner_status or {}
+        if status.get('state') in ('failed', 'refused'):
+            raise RuntimeError(f"planner: {status.get('reason')}")
+        return monitor.reference is not None
+
+    monitor.spin_until(planned, deadline, processes)
+    received = monitor.reference
+    T = received.reference.duration
+    end_ns = received.start_ns + int((T + options.settle_s) * NS_PER_S)
+    monitor.spin_until(lambda: monitor.states[-1].stamp_ns >= end_ns and
+                       monitor.controller_status is not None, deadline, processes)
+    return _measure(monitor, received, goal, T)
+
+
+def _measure(monitor, received, goal, T):
+    """Figures of a finished run."""
+    final = monitor.states[-1]
+    errors = tracking_errors(monitor.states, received, T)
+    planner = monitor.planner_status or {}
+    controller = monitor.controller_status or {}
+    return {
+        'T': T, 'method': planner.get('method', ''),
+        'goal': [float(g) for g in goal],
+        'final_state': [float(v) for v in final.q],
+        'final_position_error_m': float(math.hypot(final.q[0] - goal[0], final.q[1] - goal[1])),
+        'final_angle_error_rad': float(final.q[2] - goal[2]),
+        'max_tracking_error_m': float(errors.max()) if errors.size else float('nan'),
+        'rms_tracking_error_m': float(np.sqrt(np.mean(errors ** 2))) if errors.size else
+        float('nan'),
+        'controller_mode': controller.get('mode', ''),
+        'controller_rate_hz': _number(controller.get('loop_rate_hz')),
+        'controller_period_p50_ms': _number(controller.get('loop_period_p50_ms')),
+        'controller_period_p99_ms': _number(controller.get('loop_period_p99_ms')),
+        'controller_period_max_ms': _number(controller.get('loop_period_max_ms')),
+        'min_abs_rho': _number(controller.get('min_abs_rho')),
+        'error': None,
+    }
+
+
+def _failure(reason, monitor):
+    nan = float('nan')
+    keys = ('T', 'final_position_error_m', 'final_angle_error_rad', 'max_tracking_error_m',
+            'controller_rate_hz', 'controller_period_p99_ms')
+    figures = {key: nan for key in keys}
+    figures['error'] = reason
+    return figures
+
+
+def _number(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return float('nan')
+
+
+def _fresh_dir():
+    import tempfile
+    return tempfile.mkdtemp(prefix='xr_demo_')
