@@ -1,3 +1,17 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``xr-plan``: plan a minimum-time motion offline, without ROS.
 
@@ -21,9 +35,18 @@ CSV_COLUMNS = ('t', 'x', 'y', 'theta', 'x_dot', 'y_dot', 'theta_dot', 'x_ddot', 
 EXIT_FEASIBLE, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
 
 
+class OneLineErrorParser(argparse.ArgumentParser):
+    """Argument parser whose errors are one line and exit with code 2."""
+
+    def error(self, message):
+        """Print ``prog: error: message`` and exit 2."""
+        print(f'{self.prog}: error: {message}', file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
 def build_parser():
     """Command-line parser of ``xr-plan``."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineErrorParser(
         prog='xr-plan', description='Minimum-time rest-to-rest plan for the PPR robot. '
         'Angles on the command line are in degrees; JSON and CSV use radians.')
     parser.add_argument('--config', help='ROS parameter file (default: built-in values, '

@@ -1,4 +1,19 @@
-"""A rosbags writer that lives in a thread of its own.
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A rosbags writer that lives in a thread of its own.
 
 sqlite3 objects may only be used by the thread that created them, while rclpy
 callbacks run in whatever thread the executor picks; and disk writes should not
@@ -34,7 +49,8 @@ _CLOSE = None
 
 
 class BackgroundWriter:
-    """Write a rosbag2 bag from any thread; the bag is created before the constructor returns.
+    """
+    Write a rosbag2 bag from any thread; the bag is created before the constructor returns.
 
     Parameters
     ----------
@@ -81,7 +97,8 @@ class BackgroundWriter:
         return self._queue.qsize()
 
     def close(self) -> None:
-        """Write what is queued, close the bag (metadata.yaml) and stop the thread.
+        """
+        Write what is queued, close the bag (metadata.yaml) and stop the thread.
 
         Raises
         ------

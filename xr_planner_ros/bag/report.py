@@ -1,4 +1,19 @@
-"""Evaluate a recorded PPR run from its bag, without ROS (``rosbags`` and numpy only).
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Evaluate a recorded PPR run from its bag, without ROS (``rosbags`` and numpy only).
 
 Metrics
 -------
@@ -64,7 +79,8 @@ def stamp_ns(stamp) -> int:
 
 
 def hermite(times, positions, velocities, query):
-    """Interpolate a piecewise cubic Hermite curve (linear if ``velocities`` is None).
+    """
+    Interpolate a piecewise cubic Hermite curve (linear if ``velocities`` is None).
 
     Parameters
     ----------
@@ -98,7 +114,8 @@ def hermite(times, positions, velocities, query):
 
 @dataclass(frozen=True)
 class ReferenceTrajectory:
-    """One ``reference`` message: the planned x, y, theta over time.
+    """
+    One ``reference`` message: the planned x, y, theta over time.
 
     Attributes
     ----------
@@ -247,7 +264,8 @@ class BagAnalysis:
 
 
 def find_topic(names: Iterable[str], name: str, namespace: Optional[str] = None):
-    """Return the bag topic for relative ``name`` (``'joint_states'``), or None.
+    """
+    Return the bag topic for relative ``name`` (``'joint_states'``), or None.
 
     With ``namespace`` the topic must be ``<namespace>/<name>``; without it, any
     single topic named ``name`` in any namespace matches.
@@ -354,7 +372,8 @@ def track(references: Sequence[ReferenceTrajectory], states: StateSeries) -> Tra
 
 
 def load_run(bag_path, namespace: Optional[str] = None) -> RunData:
-    """Read what the report needs from a bag.
+    """
+    Read what the report needs from a bag.
 
     Raises
     ------
@@ -444,7 +463,8 @@ def analyze_bag(bag_path, force_limit_n: float = DEFAULT_FORCE_LIMIT_N,
 
 def compute_report(bag_path, force_limit_n: float = DEFAULT_FORCE_LIMIT_N,
                    namespace: Optional[str] = None) -> dict:
-    """Return the report of a bag as a flat, JSON-ready dictionary.
+    """
+    Return the report of a bag as a flat, JSON-ready dictionary.
 
     Keys include ``final_position_error_m``, ``final_angle_error_rad``,
     ``max_tracking_error_m``, ``rms_tracking_error_m``, ``force_peak_n``,

@@ -1,4 +1,19 @@
-"""A synthetic closed-loop-like PPR run with known errors, for tests and benchmarks.
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A synthetic closed-loop-like PPR run with known errors, for tests and benchmarks.
 
 The reference is a smooth cubic rest-to-rest motion (so cubic Hermite
 interpolation of its points is exact), the "measured" joint states follow it
@@ -56,7 +71,8 @@ class ScheduledMessage:
 
 @dataclass(frozen=True)
 class SyntheticRun:
-    """Parameters of the synthetic run (units m, rad, s, N, Hz).
+    """
+    Parameters of the synthetic run (units m, rad, s, N, Hz).
 
     The known answers: tracking and final position error ``hypot(*position_offset)``,
     angle error ``abs(angle_offset)``, controller rate ``command_rate_hz``,
@@ -192,7 +208,8 @@ def messages(run: SyntheticRun, types, start_ns: int) -> Iterator[tuple]:
 def write_bag(path, run: SyntheticRun = SyntheticRun(), storage=StorageFormat.MCAP,
               start_ns: int = 1_700_000_000 * NANOSECONDS_PER_SECOND,
               namespace: str = '') -> dict:
-    """Write the run as a bag with rosbags only; return the message count per topic.
+    """
+    Write the run as a bag with rosbags only; return the message count per topic.
 
     Topics are ``<namespace>/<topic>`` except ``/diagnostics``; the reference is
     stored with a TRANSIENT_LOCAL QoS as the recorder would.

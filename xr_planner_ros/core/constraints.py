@@ -1,3 +1,17 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Constraint check of planned motions, vectorised over a batch of T.
 
@@ -20,6 +34,10 @@ from .flatness import FlatTrajectoryBatch
 
 # Normalised value given to NaN or infinite samples (a singular trajectory).
 SINGULAR_VALUE = 1e12
+# Peak refinement between samples: points per bracket and rounds (each round
+# shrinks the bracket around the best point by (points + 1) / 2).
+PEAK_REFINE_POINTS = 3
+PEAK_REFINE_ROUNDS = 5
 
 
 class PlanCancelled(Exception):
@@ -203,30 +221,73 @@ class ConstraintChecker:
             raise PlanCancelled()
         T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
         self.evaluations += T.size
-        _, samples = self.samples(T)
-        values = self.normalised_values(samples)
+        batch = self.trajectory(T)
+        grid = batch.sample_grid(self.sampling.n_uniform, self.sampling.n_local)
+        samples = batch.state(grid)
+        values = self.normalised_values(samples, batch, grid)
         turns = samples.turns
         winding_ok = (turns == 0) if self.winding is Winding.EXACT else np.ones(T.size, bool)
         return ConstraintReport(T=T, names=self.names, values=values, turns=turns,
                                 winding_ok=winding_ok)
 
-    def normalised_values(self, samples):
-        """Normalised peak value of every constraint, ``(B, C)``."""
+    def normalised_values(self, samples, batch=None, grid=None):
+        """
+        Normalised peak value of every constraint, ``(B, C)``.
+
+        With ``batch`` and ``grid`` (the trajectories and the normalised
+        times of ``samples``), every peak is refined between the samples
+        around it, so peaks that fall between samples are not missed.
+        """
+        magnitudes = np.abs(self._normalised_quantities(samples))
+        peaks = magnitudes.max(axis=2)
+        if batch is not None:
+            peaks = self._refine_peaks(batch, grid, magnitudes, peaks)
+        min_rho = np.abs(samples.rho).min(axis=1)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            rho_value = np.where(min_rho > 0.0, self.limits.rho_min / min_rho, SINGULAR_VALUE)
+        values = np.concatenate([peaks.T, rho_value[:, None]], axis=1)
+        return np.where(np.isfinite(values), np.minimum(values, SINGULAR_VALUE), SINGULAR_VALUE)
+
+    def _normalised_quantities(self, samples):
+        """Signed quantities over their limits, ``(J, B, N)``: positions, rates, forces."""
         lim = self.limits
         active = self.robot.joint_trajectory(samples.q)
         lo = np.asarray(lim.position_min, dtype=float)
         hi = np.asarray(lim.position_max, dtype=float)
         centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
         forces = self.robot.inverse_dynamics(samples.q, samples.qd, samples.qdd).forces
-        columns = [_peak(active[j] - centre[j]) / half[j] for j in range(len(lo))]
-        columns += [_peak(samples.qd[j]) / lim.velocity for j in range(len(lo))]
-        columns += [_peak(samples.qdd[j]) / lim.acceleration for j in range(len(lo))]
-        columns += [_peak(forces[j]) / lim.force for j in range(len(lo))]
-        min_rho = np.abs(samples.rho).min(axis=1)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            columns.append(np.where(min_rho > 0.0, lim.rho_min / min_rho, SINGULAR_VALUE))
-        values = np.stack(columns, axis=1)
-        return np.where(np.isfinite(values), np.minimum(values, SINGULAR_VALUE), SINGULAR_VALUE)
+        joints = range(len(lo))
+        return np.stack([(active[j] - centre[j]) / half[j] for j in joints]
+                        + [samples.qd[j] / lim.velocity for j in joints]
+                        + [samples.qdd[j] / lim.acceleration for j in joints]
+                        + [forces[j] / lim.force for j in joints])
+
+    def _refine_peaks(self, batch, grid, magnitudes, peaks):
+        """Search between the samples around each peak, all brackets in one batch."""
+        count, rows, width = magnitudes.shape
+        best = np.argmax(magnitudes, axis=2)
+        row = np.arange(rows)
+        low = grid[row, np.maximum(best - 1, 0)]
+        high = grid[row, np.minimum(best + 1, width - 1)]
+        centre = grid[row, best]
+        fractions = np.linspace(0.0, 1.0, PEAK_REFINE_POINTS + 2)[1:-1]
+        which = np.arange(count)[:, None, None]
+        for _ in range(PEAK_REFINE_ROUNDS):
+            probe = low[..., None] + (high - low)[..., None] * fractions
+            s = probe.transpose(1, 0, 2).reshape(rows, -1)
+            values = np.abs(self._normalised_quantities(batch.state(s)))
+            values = values.reshape(count, rows, count, -1)[which, row[None, :, None],
+                                                            which, np.arange(fractions.size)]
+            values = values[:, :, 0, :] if values.ndim == 4 else values
+            pick = np.argmax(values, axis=2)
+            found = np.take_along_axis(values, pick[..., None], axis=2)[..., 0]
+            better = found > peaks
+            peaks = np.where(better, found, peaks)
+            centre = np.where(better, np.take_along_axis(probe, pick[..., None], 2)[..., 0],
+                              centre)
+            span = (high - low) / (PEAK_REFINE_POINTS + 1)
+            low, high = np.maximum(centre - span, 0.0), np.minimum(centre + span, 1.0)
+        return peaks
 
 
 def _peak(values):

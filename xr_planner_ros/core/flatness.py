@@ -1,3 +1,17 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Rest-to-rest flat-output trajectories (centre-of-percussion outputs).
 
@@ -28,6 +42,9 @@ MAX_ORDER = 4
 LOCAL_ANGLE_SPAN = 1.5
 LOCAL_SCALE_MAX = 0.05
 ROOT_IMAG_TOL = 1e-7
+# Roots this close to s = 0 or 1 are the rest ends (d|rho|^2/ds = 0 there when
+# eta = 0), not near-singular instants inside the motion.
+END_ROOT_GAP = 1e-9
 
 
 @dataclass(frozen=True)
@@ -203,6 +220,14 @@ class FlatTrajectoryBatch:
             raise ValueError('motion times T must be finite and positive')
         self.sign = regularity_sign(link, task)
         self.coeffs = self._coefficients()
+        self.derivative_coefficients = self._derivative_coefficients()
+
+    def _derivative_coefficients(self):
+        """Coefficients of the time derivatives 0..4, ``(B, 2 * 5, 8)``, order-major."""
+        orders = MAX_ORDER + 1
+        per_order = np.matmul(DERIVATIVE_POWERS[None], self.coeffs[:, None])
+        per_order = per_order * (self.T[:, None] ** -np.arange(orders))[:, :, None, None]
+        return per_order.transpose(0, 1, 3, 2).reshape(self.T.size, 2 * orders, N_COEFFS)
 
     def _coefficients(self):
         """Coefficients in ``s`` for every T, shape ``(B, 8, 2)``."""
@@ -236,9 +261,7 @@ class FlatTrajectoryBatch:
         for i in range(1, N_COEFFS):
             np.multiply(powers[:, i - 1], s, out=powers[:, i])
         orders = max_order + 1
-        time_scale = self.T[:, None] ** -np.arange(orders)
-        stacked = np.einsum('kij,bja,bk->bkai', DERIVATIVE_POWERS[:orders], self.coeffs,
-                            time_scale).reshape(self.T.size, 2 * orders, N_COEFFS)
+        stacked = self.derivative_coefficients[:, :2 * orders]
         out = np.matmul(stacked, powers)
         return out.transpose(1, 0, 2).reshape((orders, 2) + s.shape)
 
@@ -269,7 +292,7 @@ class FlatTrajectoryBatch:
         deriv = poly[:, 1:] * np.arange(1, poly.shape[1])
         roots = _batched_real_roots(deriv)
         second = _polyval(deriv[:, 1:] * np.arange(1, deriv.shape[1]), roots)
-        keep = (roots > 0.0) & (roots < 1.0) & (second > 0.0)
+        keep = (roots > END_ROOT_GAP) & (roots < 1.0 - END_ROOT_GAP) & (second > 0.0)
         minima = np.sort(np.where(keep, roots, np.nan), axis=1)
         count = int(keep.sum(axis=1).max()) if keep.size else 0
         return minima[:, :count]

@@ -1,3 +1,17 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Minimum-time search over the motion time T.
 
@@ -242,7 +256,7 @@ def _finish(checker, method, T_best, log, started, start_evals):
     """Build the result from the search's best T, checking it once more."""
     T_check = T_best if np.isfinite(T_best) else log.closest_T
     report = checker.check([T_check])
-    feasible = bool(report.feasible[0]) and np.isfinite(T_best)
+    feasible = bool(report.feasible[0] and np.isfinite(T_best))
     if method is None:
         status = Status.FEASIBLE if feasible else Status.INFEASIBLE
     elif not feasible:

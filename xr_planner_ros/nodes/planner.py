@@ -1,3 +1,17 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Planner node: goals in, latched minimum-time references out.
 
@@ -204,7 +218,7 @@ class PlannerNode(Node):
         return type(self.planner.config.start)(float(q[0]), float(q[1]), float(q[2]))
 
     def _request_start(self, pose_stamped):
-        """A GetPlan start with an all-zero quaternion means 'from the current state'."""
+        """Resolve a GetPlan start; an all-zero quaternion means 'from the current state'."""
         o = pose_stamped.pose.orientation
         if o.x == o.y == o.z == o.w == 0.0:
             return self._start_pose()

@@ -1,3 +1,17 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Plant node: a simulated PPR robot closing the loop.
 
@@ -110,7 +124,7 @@ class PlantNode(Node):
             self._advance(self._current_command(now_ns), step_ns)
 
     def _current_command(self, now_ns):
-        """The latest command, or zero force when it is stale."""
+        """Return the latest command, or zero force when it is stale."""
         if self.command_received_ns is None:
             return np.zeros(ACTIVE_JOINTS)
         age_s = (now_ns - self.command_received_ns) / NS_PER_S
