@@ -59,3 +59,41 @@ planner:
     sampling:
       n_uniform: 200
       n_local: 21
+    planner:
+      start_delay_s: 0.5          # reference starts this long after publication
+      state_timeout_s: 0.5        # older joint_states are stale
+      rest_velocity_tol: 0.001    # |velocity| that counts as at rest
+      diagnostics_period_s: 1.0
+
+controller:
+  ros__parameters:
+    controller:
+      rate_hz: 200.0
+      lockstep: false
+      poles: [-1.0, -1.0, -1.0, -1.0]   # CP error dynamics [1/s]
+      hold_kp: 25.0
+      hold_kd: 10.0
+      rho_floor: 0.0001                 # smallest |rho| divided by [m/s^2]
+      force_limit: 0.0                  # 0: no saturation in the controller
+      zoh_compensation: true
+      disturbance_gain: 1.0
+      state_timeout_s: 0.1              # older joint_states: fault, zero force
+      start_tolerance_m: 0.01
+      start_tolerance_rad: 0.02
+      past_tolerance_s: 0.05
+      diagnostics_period_s: 1.0
+
+plant:
+  ros__parameters:
+    plant:
+      rate_hz: 200.0
+      lockstep: false
+      initial_state: [0.5, 1.0, 0.0]    # x, y, theta [m, m, rad]
+      mass_scale: 1.0                   # plant masses / model masses (mismatch)
+      substeps: 4
+      position_noise: 0.0
+      velocity_noise: 0.0
+      noise_seed: 0
+      command_timeout_s: 0.1
+      force_limit: 120.0                # actuator saturation [N]
+      max_step_s: 0.05

@@ -32,13 +32,23 @@ from xr_planner_ros.core.config import (degrees_pose, load_planner_config, parse
 from xr_planner_ros.core.constraints import Winding
 from xr_planner_ros.core.model import PPRRobot
 from xr_planner_ros.core.optimize import Method
-from xr_planner_ros.core.params import (ALL_PLANNER_PARAMS, PLANNER_PARAMS, SHARED_PARAMS,
+from xr_planner_ros.core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS,
+                                        PLANNER_NODE_PARAMS, PLANNER_PARAMS, PLANT_PARAMS,
+                                        SHARED_PARAMS,
                                         spec_table)
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 PARAMETER_FILE = PACKAGE_ROOT / 'config' / 'ppr.yaml'
 WILDCARD = '/**'
 PLANNER_NODE = 'planner'
+NODE_SECTIONS = {
+    WILDCARD: SHARED_PARAMS,
+    PLANNER_NODE: PLANNER_PARAMS + PLANNER_NODE_PARAMS,
+    'controller': CONTROLLER_PARAMS,
+    'plant': PLANT_PARAMS,
+}
+EVERY_SPEC = SHARED_PARAMS + PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS \
+    + PLANT_PARAMS
 ROS_PARAMETERS = 'ros__parameters'
 PAPER_START = (0.5, 1.0, 0.0)
 PAPER_GOAL = (1.5, 2.0, math.pi / 4.0)
@@ -70,22 +80,23 @@ def section(document, node):
 
 def test_parameter_file_has_the_ros2_layout(document):
     """Check node sections holding only a ``ros__parameters`` mapping."""
-    assert set(document) == {WILDCARD, PLANNER_NODE}
+    assert set(document) == set(NODE_SECTIONS)
     for node, body in document.items():
         assert isinstance(body, dict) and list(body) == [ROS_PARAMETERS], node
         assert isinstance(body[ROS_PARAMETERS], dict), node
 
 
 def test_shared_and_planner_parameters_are_in_their_sections(document):
-    """Put robot, boundary and limits under ``/**``, the rest under ``planner``."""
-    assert set(section(document, WILDCARD)) == {spec.name for spec in SHARED_PARAMS}
-    assert set(section(document, PLANNER_NODE)) == {spec.name for spec in PLANNER_PARAMS}
+    """Put robot, boundary and limits under ``/**``, each node's own under its name."""
+    for node, specs in NODE_SECTIONS.items():
+        assert set(section(document, node)) == {spec.name for spec in specs}, node
 
 
 def test_every_file_value_equals_its_spec_default(document):
     """Compare every value of the file with the default in core/params.py."""
-    values = {**section(document, WILDCARD), **section(document, PLANNER_NODE)}
-    specs = spec_table(ALL_PLANNER_PARAMS)
+    values = {name: value for node in NODE_SECTIONS
+              for name, value in section(document, node).items()}
+    specs = spec_table(EVERY_SPEC)
     assert set(values) == set(specs)
     for name, value in values.items():
         assert value == specs[name].default, name
@@ -93,8 +104,9 @@ def test_every_file_value_equals_its_spec_default(document):
 
 def test_every_file_value_has_the_ros_type_of_its_spec(document):
     """Write doubles as floats, integers as integers, lists of doubles as float lists."""
-    values = {**section(document, WILDCARD), **section(document, PLANNER_NODE)}
-    specs = spec_table(ALL_PLANNER_PARAMS)
+    values = {name: value for node in NODE_SECTIONS
+              for name, value in section(document, node).items()}
+    specs = spec_table(EVERY_SPEC)
     for name, value in values.items():
         kind = specs[name].kind
         assert type(value) is kind, \

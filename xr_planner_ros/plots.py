@@ -34,7 +34,9 @@ BAR_INSTANTS = 15
 PEAK_GRID_POINTS = 1500
 LIMIT_STYLE = {'color': 'tab:red', 'linestyle': '--', 'linewidth': 1.0}
 PLAN_T_STYLE = {'color': 'black', 'linestyle': ':', 'linewidth': 1.2}
-FEASIBLE_SHADE = {'color': 'tab:green', 'alpha': 0.25, 'linewidth': 0.0}
+FEASIBLE_SHADE = {'color': 'tab:green', 'alpha': 0.35, 'linewidth': 0.0}
+FEASIBLE_EDGE = {'color': 'tab:green', 'linewidth': 1.5}
+WINDING_STYLE = {'color': 'tab:gray', 'linewidth': 3.0, 'alpha': 0.6}
 # Floor of the log-scale plots, so that exact zeros stay drawable.
 LOG_FLOOR = 1e-12
 # Vertical range of the peak-vs-T plot: decades shown below and above the limit.
@@ -219,10 +221,14 @@ def _draw_peak_vs_T(fig, plan, planner):
     T_grid = np.linspace(settings.T_min, settings.T_max, PEAK_GRID_POINTS)
     report = planner.checker(plan.task, plan.result.winding).check(T_grid)
     ax = fig.subplots()
-    ax.semilogy(T_grid, np.maximum(report.peak, LOG_FLOOR), color='tab:blue',
-                label='peak normalised constraint')
+    peak = np.maximum(report.peak, LOG_FLOOR)
+    ax.semilogy(T_grid, peak, color='tab:blue', label='peak normalised constraint')
+    wrong_turns = np.where(report.winding_ok, np.nan, peak)
+    ax.semilogy(T_grid, wrong_turns, label='link ends with extra turns (winding)',
+                **WINDING_STYLE)
     for i, (T_from, T_to) in enumerate(_feasible_spans(plan, T_grid, report.feasible)):
         ax.axvspan(T_from, T_to, label='feasible T' if i == 0 else None, **FEASIBLE_SHADE)
+        ax.axvline(T_from, **FEASIBLE_EDGE)
     ax.axhline(1.0, label='limit', **LIMIT_STYLE)
     ax.axvline(plan.result.T, label=f'plan T = {plan.result.T:.4f} s', **PLAN_T_STYLE)
     ax.set_ylim(10.0 ** -PEAK_DECADES_BELOW, 10.0 ** PEAK_DECADES_ABOVE)

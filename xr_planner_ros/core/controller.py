@@ -90,7 +90,7 @@ class ControllerSettings:
 
     """
 
-    poles: tuple = (-2.0, -2.0, -2.0, -2.0)
+    poles: tuple = (-1.0, -1.0, -1.0, -1.0)
     hold_kp: float = 25.0
     hold_kd: float = 10.0
     rho_floor: float = 1e-4

@@ -196,7 +196,7 @@ CONTROLLER_PARAMS = (
     ParamSpec('controller.lockstep', False,
               'answer every joint_states message at once instead of running a timer',
               read_only=True),
-    ParamSpec('controller.poles', [-2.0, -2.0, -2.0, -2.0],
+    ParamSpec('controller.poles', [-1.0, -1.0, -1.0, -1.0],
               'closed-loop poles of the CP error dynamics [1/s]', -1000.0, -1e-6, length=4),
     ParamSpec('controller.hold_kp', 25.0, 'hold stiffness after the motion [1/s^2]',
               1e-6, 1e6),

@@ -23,13 +23,16 @@ Tracking begins at the first control instant at or after the reference's
 ``header.stamp``; reference time is counted from that instant. With
 ``controller.lockstep`` every ``joint_states`` message is answered at once
 (deterministic runs with the plant's lockstep mode), otherwise a timer runs
-at ``controller.rate_hz``.
+at ``controller.rate_hz``. Loop statistics on ``/diagnostics`` are always
+measured on the steady (wall) clock: in lockstep they are the simulation's
+throughput.
 """
 
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -96,6 +99,7 @@ class ControllerNode(Node):
         self.rejection = ''
         self.stats = TrackingStats()
         self.loop = LoopTimer()
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.latency = LatencyEstimator()
         self.origin_ns = self._now_ns()
         self.command_pub = self.create_publisher(Float64MultiArray, 'controller/commands',
@@ -162,7 +166,7 @@ class ControllerNode(Node):
 
     def _on_timer(self):
         now_ns = self._now_ns()
-        self.loop.tick(now_ns)
+        self.loop.tick(self.steady.now().nanoseconds)
         if self.state is not None and self._state_is_stale(now_ns):
             self._enter_fault('joint_states are stale')
         self._control(now_ns)
@@ -173,7 +177,7 @@ class ControllerNode(Node):
         if self.last_stamp_ns is not None and stamp <= self.last_stamp_ns:
             return
         self.last_stamp_ns = stamp
-        self.loop.tick(self._now_ns())
+        self.loop.tick(self.steady.now().nanoseconds)
         self._control(stamp)
 
     def _control(self, now_ns):
