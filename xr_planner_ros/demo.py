@@ -61,7 +61,12 @@ def build_parser():
     parser.add_argument('--namespace', default='/xr_demo', help='namespace of the three nodes')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         help='ROS parameter override for every node (repeatable)')
-    parser.add_argument('--out', help='folder for node logs (default: a new temporary one)')
+    parser.add_argument('--out', help='folder for node logs and the bag '
+                        '(default: a new temporary one)')
+    parser.add_argument('--no-bag', dest='record', action='store_false',
+                        help='do not record the run to a bag')
+    parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap',
+                        help='bag storage (default mcap)')
     parser.add_argument('--json', action='store_true', help='print a JSON summary')
     return parser
 
@@ -75,7 +80,7 @@ def options_from(args):
                        lockstep=args.lockstep, rate_hz=args.rate, mass_scale=args.mass_scale,
                        settle_s=args.settle, timeout_s=args.timeout,
                        namespace=args.namespace, out_dir=args.out,
-                       overrides=tuple(args.set))
+                       overrides=tuple(args.set), record=args.record, storage=args.storage)
 
 
 def summary_text(summary):

@@ -75,6 +75,10 @@ class DemoOptions:
         Where node logs go (default: a fresh temporary folder).
     overrides : tuple of str
         ``NAME=VALUE`` ROS parameters passed to every node.
+    record : bool
+        Record the run to a bag (``<out_dir>/bag``).
+    storage : str
+        Bag storage: ``mcap`` or ``sqlite3``.
 
     """
 
@@ -88,6 +92,8 @@ class DemoOptions:
     namespace: str = '/xr_demo'
     out_dir: str = None
     overrides: tuple = ()
+    record: bool = True
+    storage: str = 'mcap'
 
 
 class DemoMonitor:
@@ -209,6 +215,7 @@ def run_demo(options):
     log_dir.mkdir(parents=True, exist_ok=True)
     rclpy.init()
     monitor = DemoMonitor(options.namespace, options.lockstep)
+    recorder = _start_recorder(monitor, log_dir, options)
     processes = start_processes(options, log_dir)
     summary = {'logs': str(log_dir), 'mode': 'lockstep' if options.lockstep else 'wall time'}
     try:
@@ -216,6 +223,7 @@ def run_demo(options):
     except (TimeoutError, RuntimeError, ValueError) as exc:
         summary.update(_failure(str(exc), monitor))
     finally:
+        summary['bag'] = _close_recorder(recorder)
         monitor.destroy()
         summary['exit_codes'] = stop_processes(processes)
         rclpy.try_shutdown()
@@ -270,6 +278,24 @@ def _measure(monitor, received, goal, T):
         'min_abs_rho': _number(controller.get('min_abs_rho')),
         'error': None,
     }
+
+
+def _start_recorder(monitor, log_dir, options):
+    """Record the run's topics to ``<log_dir>/bag`` (None when disabled)."""
+    if not options.record:
+        return None
+    from .bag.record import Recorder
+    recorder = Recorder(monitor.node, Path(log_dir) / 'bag', storage=options.storage)
+    recorder.start()
+    return recorder
+
+
+def _close_recorder(recorder):
+    """Close the bag; return its path (None when not recording)."""
+    if recorder is None:
+        return None
+    recorder.close()
+    return str(recorder.path)
 
 
 def _failure(reason, monitor):

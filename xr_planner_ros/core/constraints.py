@@ -38,6 +38,10 @@ SINGULAR_VALUE = 1e12
 # shrinks the bracket around the best point by (points + 1) / 2).
 PEAK_REFINE_POINTS = 3
 PEAK_REFINE_ROUNDS = 5
+# During a search, peaks below this fraction of their limit are not refined:
+# they cannot decide feasibility (sampling is accurate to about 1.5 %). Final
+# results are checked with every peak refined, so their margins are exact.
+SEARCH_REFINE_ABOVE = 0.9
 
 
 class PlanCancelled(Exception):
@@ -191,6 +195,7 @@ class ConstraintChecker:
             + ['rho'])
         self.evaluations = 0
         self.cancel = None
+        self.refine_above = 0.0
 
     def trajectory(self, T):
         """Return the flat trajectory batch for motion times ``T``."""
@@ -263,31 +268,36 @@ class ConstraintChecker:
                         + [forces[j] / lim.force for j in joints])
 
     def _refine_peaks(self, batch, grid, magnitudes, peaks):
-        """Search between the samples around each peak, all brackets in one batch."""
-        count, rows, width = magnitudes.shape
-        best = np.argmax(magnitudes, axis=2)
-        row = np.arange(rows)
-        low = grid[row, np.maximum(best - 1, 0)]
-        high = grid[row, np.minimum(best + 1, width - 1)]
-        centre = grid[row, best]
+        """
+        Search between the samples around every peak close to its limit.
+
+        Pairs (constraint, T) whose sampled peak exceeds ``refine_above``
+        times the limit are gathered into one sub-batch and refined together
+        (every pair by default; searches refine only those near the limit).
+        """
+        pairs = np.argwhere(peaks > self.refine_above)
+        if pairs.size == 0:
+            return peaks
+        which, rows = pairs[:, 0], pairs[:, 1]
+        width = grid.shape[1]
+        best = np.argmax(magnitudes[which, rows], axis=1)
+        low = grid[rows, np.maximum(best - 1, 0)]
+        high = grid[rows, np.minimum(best + 1, width - 1)]
+        found = peaks[which, rows]
+        sub_batch = self.trajectory(batch.T[rows])
         fractions = np.linspace(0.0, 1.0, PEAK_REFINE_POINTS + 2)[1:-1]
-        which = np.arange(count)[:, None, None]
+        index = np.arange(rows.size)
         for _ in range(PEAK_REFINE_ROUNDS):
-            probe = low[..., None] + (high - low)[..., None] * fractions
-            s = probe.transpose(1, 0, 2).reshape(rows, -1)
-            values = np.abs(self._normalised_quantities(batch.state(s)))
-            values = values.reshape(count, rows, count, -1)[which, row[None, :, None],
-                                                            which, np.arange(fractions.size)]
-            values = values[:, :, 0, :] if values.ndim == 4 else values
-            pick = np.argmax(values, axis=2)
-            found = np.take_along_axis(values, pick[..., None], axis=2)[..., 0]
-            better = found > peaks
-            peaks = np.where(better, found, peaks)
-            centre = np.where(better, np.take_along_axis(probe, pick[..., None], 2)[..., 0],
-                              centre)
+            probe = low[:, None] + (high - low)[:, None] * fractions
+            values = np.abs(self._normalised_quantities(sub_batch.state(probe)))[which, index]
+            pick = np.argmax(values, axis=1)
+            centre = probe[index, pick]
+            found = np.maximum(found, values[index, pick])
             span = (high - low) / (PEAK_REFINE_POINTS + 1)
             low, high = np.maximum(centre - span, 0.0), np.minimum(centre + span, 1.0)
-        return peaks
+        refined = peaks.copy()
+        refined[which, rows] = found
+        return refined
 
 
 def _peak(values):

@@ -35,7 +35,7 @@ import time
 import numpy as np
 from scipy import optimize as sciopt
 
-from .constraints import PlanCancelled
+from .constraints import PlanCancelled, SEARCH_REFINE_ABOVE
 
 # How far above a local method's last iterate the feasible side is looked for [s].
 SQP_BOUNDARY_STEP = 1e-3
@@ -223,12 +223,14 @@ def minimum_time(checker, settings, rng=None, cancel=None):
     search = {Method.PSO: _pso, Method.SQP: _sqp, Method.EVOLUTIONARY: _evolutionary,
               Method.SCAN: _scan}[method]
     checker.cancel = cancel
+    checker.refine_above = SEARCH_REFINE_ABOVE
     try:
         T_best = search(checker, settings, rng, log)
     except PlanCancelled:
         return _cancelled(checker, method, started, start_evals)
     finally:
         checker.cancel = None
+        checker.refine_above = 0.0
     if not np.isfinite(T_best) and log.closest_T is None:
         log.closest_T = 0.5 * (settings.T_min + settings.T_max)
     return _finish(checker, method, T_best, log, started, start_evals)
