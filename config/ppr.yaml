@@ -26,7 +26,7 @@
       force: 60.0                  # |f1|, |f2| [N]
       rho_min: 0.001               # |rho| lower bound [m/s^2]
 
-planner:
+/**/planner:
   ros__parameters:
     task:
       start: [0.5, 1.0, 0.0]                  # x, y, theta (0 deg)
@@ -65,7 +65,7 @@ planner:
       rest_velocity_tol: 0.001    # |velocity| that counts as at rest
       diagnostics_period_s: 1.0
 
-controller:
+/**/controller:
   ros__parameters:
     controller:
       rate_hz: 200.0
@@ -83,7 +83,7 @@ controller:
       past_tolerance_s: 0.05
       diagnostics_period_s: 1.0
 
-plant:
+/**/plant:
   ros__parameters:
     plant:
       rate_hz: 200.0

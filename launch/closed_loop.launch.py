@@ -22,31 +22,51 @@ Planner, controller and simulated plant in one namespace.
 """
 
 import os
+import tempfile
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+import yaml
+
+NODES = ('plant', 'controller', 'planner')
+
+
+def lockstep_overrides(lockstep):
+    """
+    Write the per-node lockstep overrides as a parameter file and return its path.
+
+    The ``/**/<node>`` sections of ``ppr.yaml`` take precedence over plain
+    parameters, so the overrides use the same section names in a later file.
+    """
+    document = {}
+    for name in NODES:
+        values = {'use_sim_time': lockstep}
+        if name != 'planner':
+            values[f'{name}.lockstep'] = lockstep
+        document[f'/**/{name}'] = {'ros__parameters': values}
+    handle, path = tempfile.mkstemp(prefix='xr_planner_overrides_', suffix='.yaml')
+    with os.fdopen(handle, 'w') as stream:
+        yaml.safe_dump(document, stream)
+    return path
+
+
+def launch_nodes(context):
+    """Create the three nodes once the launch arguments are known."""
+    params_file = LaunchConfiguration('params_file').perform(context)
+    namespace = LaunchConfiguration('namespace').perform(context)
+    lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
+    overrides = lockstep_overrides(lockstep)
+    return [Node(package='xr_planner_ros', executable=name, name=name, namespace=namespace,
+                 parameters=[params_file, overrides], output='screen') for name in NODES]
 
 
 def generate_launch_description():
     """Describe the three nodes sharing one parameter file and namespace."""
     default_params = os.path.join(get_package_share_directory('xr_planner_ros'), 'config',
                                   'ppr.yaml')
-    params_file = LaunchConfiguration('params_file')
-    namespace = LaunchConfiguration('namespace')
-    lockstep = LaunchConfiguration('lockstep')
-    common = {'use_sim_time': lockstep}
-    nodes = [
-        Node(package='xr_planner_ros', executable='plant', name='plant', namespace=namespace,
-             parameters=[params_file, common, {'plant.lockstep': lockstep}], output='screen'),
-        Node(package='xr_planner_ros', executable='controller', name='controller',
-             namespace=namespace, output='screen',
-             parameters=[params_file, common, {'controller.lockstep': lockstep}]),
-        Node(package='xr_planner_ros', executable='planner', name='planner',
-             namespace=namespace, parameters=[params_file, common], output='screen'),
-    ]
     return LaunchDescription([
         SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'),
         DeclareLaunchArgument('params_file', default_value=default_params,
@@ -55,5 +75,5 @@ def generate_launch_description():
                               description='namespace of the three nodes'),
         DeclareLaunchArgument('lockstep', default_value='true',
                               description='deterministic lockstep on simulated time'),
-        *nodes,
+        OpaqueFunction(function=launch_nodes),
     ])

@@ -40,12 +40,12 @@ from xr_planner_ros.core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS,
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 PARAMETER_FILE = PACKAGE_ROOT / 'config' / 'ppr.yaml'
 WILDCARD = '/**'
-PLANNER_NODE = 'planner'
+PLANNER_NODE = '/**/planner'
 NODE_SECTIONS = {
     WILDCARD: SHARED_PARAMS,
     PLANNER_NODE: PLANNER_PARAMS + PLANNER_NODE_PARAMS,
-    'controller': CONTROLLER_PARAMS,
-    'plant': PLANT_PARAMS,
+    '/**/controller': CONTROLLER_PARAMS,
+    '/**/plant': PLANT_PARAMS,
 }
 EVERY_SPEC = SHARED_PARAMS + PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS \
     + PLANT_PARAMS

@@ -33,9 +33,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose2D
 import numpy as np
 import rclpy
+from rclpy.logging import LoggingSeverity
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+import yaml
 
 from .core.config import load_planner_config
 from .nodes.conversions import reference_from_message, state_from_joint_state
@@ -103,6 +105,7 @@ class DemoMonitor:
         self.node = rclpy.create_node(
             'xr_demo_monitor', namespace=namespace,
             parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
+        self.node.get_logger().set_level(LoggingSeverity.WARN)
         self.states = []
         self.reference = None
         self.reference_msg = None
@@ -148,30 +151,55 @@ class DemoMonitor:
         self.node.destroy_node()
 
 
-def node_command(name, options):
-    """Command line of one node process."""
-    command = [sys.executable, '-m', f'xr_planner_ros.nodes.{name}', '--ros-args',
-               '-r', f'__ns:={options.namespace}', '--params-file', options.config]
-    overrides = []
+def node_overrides(name, options):
+    """Parameters the demo sets on one node, over the configuration file."""
+    values = {}
     if options.lockstep:
-        overrides += ['use_sim_time:=true', f'{name}.lockstep:=true'] \
-            if name in ('plant', 'controller') else ['use_sim_time:=true']
+        values['use_sim_time'] = True
+        if name in ('plant', 'controller'):
+            values[f'{name}.lockstep'] = True
     if options.rate_hz and name in ('plant', 'controller'):
-        overrides.append(f'{name}.rate_hz:={float(options.rate_hz)}')
+        values[f'{name}.rate_hz'] = float(options.rate_hz)
     if name == 'plant':
-        overrides.append(f'plant.mass_scale:={float(options.mass_scale)}')
-    for item in overrides + [text.replace('=', ':=', 1) for text in options.overrides]:
-        command += ['-p', item]
-    return command
+        values['plant.mass_scale'] = float(options.mass_scale)
+    return values
+
+
+def write_override_file(options, folder):
+    """
+    Write the demo's per-node overrides as a ROS parameter file.
+
+    Node sections of the configuration file (``/**/<node>``) take precedence
+    over plain ``-p`` arguments, so overrides go in a second file, with the
+    same section names, passed after the configuration.
+    """
+    document = {f'/**/{name}': {'ros__parameters': node_overrides(name, options)}
+                for name in NODES}
+    for text in options.overrides:
+        key, _, value = text.partition('=')
+        for section in document.values():
+            section['ros__parameters'][key.strip()] = yaml.safe_load(value)
+    path = Path(folder) / 'demo_overrides.yaml'
+    path.write_text(yaml.safe_dump(document), encoding='utf-8')
+    return path
+
+
+def node_command(name, options, override_file):
+    """Command line of one node process."""
+    return [sys.executable, '-m', f'xr_planner_ros.nodes.{name}', '--ros-args',
+            '-r', f'__ns:={options.namespace}', '--params-file', options.config,
+            '--params-file', str(override_file)]
 
 
 def start_processes(options, log_dir):
     """Start the three node processes, logs in ``log_dir``."""
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    override_file = write_override_file(options, log_dir)
     processes = {}
     for name in NODES:
         log = open(Path(log_dir) / f'{name}.log', 'w', encoding='utf-8')
-        processes[name] = subprocess.Popen(node_command(name, options), stdout=log,
+        processes[name] = subprocess.Popen(node_command(name, options, override_file),
+                                           stdout=log,
                                            stderr=subprocess.STDOUT, env=env)
         log.close()
     return processes

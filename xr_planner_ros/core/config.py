@@ -16,7 +16,8 @@
 Load the ROS parameter file into typed, validated settings.
 
 ``config/ppr.yaml`` is a ROS 2 parameter file: a ``/**`` section shared by
-every node and one section per node. Nested keys are flattened to dotted
+every node and one ``/**/<node>`` section per node (so that it applies in
+any namespace). Nested keys are flattened to dotted
 names (``robot.m1``), exactly as ROS does.
 """
 
@@ -76,7 +77,8 @@ def read_parameter_file(path, node_name):
     if not isinstance(document, dict):
         raise ValueError(f'parameter file {path} must hold a mapping of node sections')
     merged = {}
-    for section in (WILDCARD_SECTION, node_name, '/' + node_name):
+    for section in (WILDCARD_SECTION, node_name, '/' + node_name,
+                    f'{WILDCARD_SECTION}/{node_name}'):
         body = document.get(section) or {}
         merged.update(flatten(body.get('ros__parameters') or {}))
     return merged

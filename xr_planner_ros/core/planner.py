@@ -186,7 +186,7 @@ class Planner:
         if method is not None:
             settings = replace(settings, method=Method(method))
         outside = self._outside_joint_range(start, goal)
-        if outside:
+        if outside is not None:
             result = _rejected(outside, settings, checker)
         elif T is not None:
             if not (math.isfinite(T) and T > 0.0):
@@ -198,16 +198,18 @@ class Planner:
         return Plan(result=result, task=task, robot=self.robot)
 
     def _outside_joint_range(self, start, goal):
-        """Describe an end pose outside the active joint ranges, or return ''."""
+        """Return the :class:`RangeViolation` of an end pose, or None."""
         lim = self.config.limits
         for label, pose in (('start', start), ('goal', goal)):
             active = self.robot.joint_trajectory(pose.as_array())
             for name, value, lo, hi in zip(self.robot.active_joint_names, active,
                                            lim.position_min, lim.position_max):
                 if not lo <= value <= hi:
-                    return (f'{label} {name}={float(value):g} m is outside the joint range '
-                            f'[{lo:g}, {hi:g}] m')
-        return ''
+                    return RangeViolation(
+                        constraint=f'position_{name}',
+                        message=f'{label} {name}={float(value):g} m is outside the joint '
+                        f'range [{lo:g}, {hi:g}] m')
+        return None
 
 
 def _same_pose(a, b):
@@ -217,10 +219,18 @@ def _same_pose(a, b):
             and abs(dtheta) <= SAME_POSE_TOL)
 
 
-def _rejected(reason, settings, checker):
+@dataclass(frozen=True)
+class RangeViolation:
+    """An end pose outside a joint range: the constraint and a sentence."""
+
+    constraint: str
+    message: str
+
+
+def _rejected(violation, settings, checker):
     """Return an infeasible result for a task rejected before any search."""
     return PlanResult(T=float('nan'), feasible=False, status=Status.INFEASIBLE,
                       method=Method(settings.method).value, winding=checker.winding.value,
                       iterations=0, evaluations=0, wall_time_s=0.0,
-                      binding_constraint='position', margins={}, turns=0,
-                      message=f'infeasible: {reason}')
+                      binding_constraint=violation.constraint, margins={}, turns=0,
+                      message=f'infeasible: {violation.message}')
