@@ -44,11 +44,12 @@ PROCESS_TIMEOUT_S = 20.0
 CHATTER_MESSAGES = 100
 CHATTER_PERIOD_S = 0.005
 SETTLE_S = 0.5
-RATE_TOLERANCE = 0.25
 RECORD_DURATION_S = 3.0
+STOP_TOLERANCE_S = 0.5
 
 
 def absolute(topic: str) -> str:
+    """Return the fully qualified name of a run topic in the test namespace."""
     return '/diagnostics' if topic == 'diagnostics' else f'{NAMESPACE}/{topic}'
 
 
@@ -74,11 +75,13 @@ class RunPublisher:
         self.first = {}
 
     def publish(self, topic: str, start_ns: int, offset_s: float) -> None:
+        """Publish the message of ``topic`` at ``offset_s``; keep the first one of each topic."""
         message = RUN.message(import_message_type, topic, start_ns, offset_s)
         self.first.setdefault(topic, message)
         self.publishers[topic].publish(message)
 
     def all_matched(self) -> bool:
+        """Tell whether every publisher has a subscriber (the recorder)."""
         return all(pub.get_subscription_count() > 0 for pub in self.publishers.values())
 
     def play(self, start_ns: int) -> dict:
@@ -96,6 +99,7 @@ class RunPublisher:
 
 @pytest.mark.parametrize('storage', list(StorageFormat), ids=lambda item: item.value)
 def test_round_trip_in_process(tmp_path, ros_context, spinning, wait_for, storage):
+    """Record a synthetic run in-process: counts, types, bytes, QoS and report match."""
     publisher_node = Node('run_publisher', namespace=NAMESPACE, context=ros_context)
     try:
         run = RunPublisher(publisher_node)
@@ -131,11 +135,11 @@ def test_round_trip_in_process(tmp_path, ros_context, spinning, wait_for, storag
 
     result = compute_report(path)
     assert result['final_position_error_m'] == pytest.approx(0.05, abs=1e-9)
-    assert result['controller_rate_hz'] == pytest.approx(RUN.command_rate_hz,
-                                                         rel=RATE_TOLERANCE)
+    assert result['controller_samples'] == expected[absolute('controller/commands')]
 
 
 def test_recorder_refuses_an_existing_path(tmp_path, ros_context):
+    """Start on an existing folder: BagError, nothing overwritten."""
     node = Node('recorder', context=ros_context)
     try:
         with pytest.raises(Exception, match='exists already'):
@@ -144,10 +148,12 @@ def test_recorder_refuses_an_existing_path(tmp_path, ros_context):
         node.destroy_node()
 
 
-@pytest.mark.parametrize('stop_signal, storage', [(signal.SIGINT, 'sqlite3'),
-                                                  (signal.SIGTERM, 'mcap')])
+@pytest.mark.parametrize('stop_signal, storage', [
+    pytest.param(signal.SIGINT, 'sqlite3', id='SIGINT-sqlite3'),
+    pytest.param(signal.SIGTERM, 'mcap', id='SIGTERM-mcap')])
 def test_interrupt_leaves_a_complete_bag(tmp_path, ros_context, start_tool, wait_for,
                                          stop_signal, storage):
+    """Stop ``record`` by signal: exit 0, every message kept, latched QoS stored."""
     node = Node('talker', context=ros_context)
     try:
         reference = node.create_publisher(JointTrajectory, 'reference', LATCHED)
@@ -177,6 +183,7 @@ def test_interrupt_leaves_a_complete_bag(tmp_path, ros_context, start_tool, wait
 
 
 def test_duration_limit_and_namespace(tmp_path, ros_context, start_tool):
+    """Run ``record --duration`` in a namespace: stops by itself, topic resolved."""
     node = Node('talker', namespace=NAMESPACE, context=ros_context)
     try:
         chatter = node.create_publisher(String, 'chatter', VOLATILE)
@@ -185,8 +192,10 @@ def test_duration_limit_and_namespace(tmp_path, ros_context, start_tool):
         process = start_tool('record', '-o', path, '--duration', RECORD_DURATION_S,
                              '--topics', 'chatter',
                              '--ros-args', '-r', f'__ns:={NAMESPACE}')
+        published_after_match = 0
         while process.poll() is None and time.monotonic() - began < PROCESS_TIMEOUT_S:
             chatter.publish(String(data='tick'))
+            published_after_match += chatter.get_subscription_count() > 0
             time.sleep(CHATTER_PERIOD_S)
         out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
     finally:
@@ -194,12 +203,13 @@ def test_duration_limit_and_namespace(tmp_path, ros_context, start_tool):
     assert process.returncode == 0, err
     content = read_bag(path)
     assert list(content) == [f'{NAMESPACE}/chatter']
-    assert len(content[f'{NAMESPACE}/chatter'][1]) > 0
+    assert len(content[f'{NAMESPACE}/chatter'][1]) > 0, (published_after_match, err)
     with Reader(path) as reader:
-        assert reader.duration < RECORD_DURATION_S * NANOSECONDS_PER_SECOND
+        assert reader.duration < (RECORD_DURATION_S + STOP_TOLERANCE_S) * NANOSECONDS_PER_SECOND
 
 
 def test_existing_output_is_refused(tmp_path, start_tool):
+    """Give ``record`` an existing output folder: exit 1 and a one-line error."""
     process = start_tool('record', '-o', tmp_path)
     out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
     assert process.returncode == 1

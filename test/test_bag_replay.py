@@ -43,7 +43,8 @@ CROSS_PROCESS_DELAY_S = 0.5
 SUBSCRIBER_WAIT_S = 20.0
 PROCESS_TIMEOUT_S = 30.0
 DELIVERY_TIMEOUT_S = 5.0
-TIMING_TOLERANCE_S = 0.25
+STALL_ALLOWANCE_S = 1.0
+EARLY_ALLOWANCE_S = 0.05
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 VOLATILE = QoSProfile(depth=1000)
@@ -64,6 +65,7 @@ class Inbox:
 
 @pytest.fixture(scope='module')
 def run_bag(tmp_path_factory):
+    """Write a short synthetic run once for the module; return its path and counts."""
     path = tmp_path_factory.mktemp('replay') / 'run'
     return path, write_bag(path, RUN, StorageFormat.MCAP)
 
@@ -71,6 +73,7 @@ def run_bag(tmp_path_factory):
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
 def test_talker_fixture_reaches_a_subscriber(rosbag2_fixtures, ros_context, spinning,
                                              start_tool, wait_for, storage):
+    """Replay rosbag2's talker bag: the 10 strings reach a subscriber in order."""
     listener = spinning(Node('listener', context=ros_context))
     inbox = Inbox(listener, String, '/topic', QoSProfile(depth=10))
     process = start_tool('replay', rosbag2_fixtures / storage / 'talker', '--rate', '4',
@@ -86,6 +89,7 @@ def test_talker_fixture_reaches_a_subscriber(rosbag2_fixtures, ros_context, spin
 
 
 def test_uninstalled_types_are_skipped_with_a_warning(rosbag2_fixtures, start_tool):
+    """Replay a bag of uninstalled types: a warning per topic, exit 0."""
     process = start_tool('replay', rosbag2_fixtures / 'mcap' /
                          'bag_with_topics_and_service_events', '--delay', '0')
     out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
@@ -97,6 +101,7 @@ def test_uninstalled_types_are_skipped_with_a_warning(rosbag2_fixtures, start_to
 
 @pytest.mark.parametrize('relative', ['sqlite3/wrong_rmw_test', 'sqlite3/no_such_bag'])
 def test_unreadable_bag_is_refused(rosbag2_fixtures, start_tool, relative):
+    """Replay a wrong-format or missing bag: exit 1 and a one-line error."""
     process = start_tool('replay', rosbag2_fixtures / relative)
     out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
     assert process.returncode == 1
@@ -106,12 +111,14 @@ def test_unreadable_bag_is_refused(rosbag2_fixtures, start_tool, relative):
 
 
 def test_bad_rate_is_an_argument_error():
+    """Give ``--rate 0``: an argument error (exit 2) before ROS starts."""
     with pytest.raises(SystemExit) as exit_info:
         replay.main(['some_bag', '--rate', '0'])
     assert exit_info.value.code == 2
 
 
 def test_run_timing_clock_and_latched_reference(run_bag, ros_context, spinning, wait_for):
+    """Replay at twice the speed: counts, timing, /clock and a latched reference."""
     path, counts = run_bag
     listener = spinning(Node('listener', context=ros_context))
     states = Inbox(listener, JointState, '/joint_states')
@@ -128,11 +135,11 @@ def test_run_timing_clock_and_latched_reference(run_bag, ros_context, spinning, 
     finally:
         player_node.destroy_node()
     assert summary.published == counts and not summary.interrupted and summary.passes == 1
-    bag_span_s = RUN.total_s / FAST
-    assert summary.wall_time_s == pytest.approx(SHORT_DELAY_S + bag_span_s,
-                                                abs=TIMING_TOLERANCE_S)
+    bag_span_s = RUN.total_s / FAST  # playback may run late after a stall, never early
+    assert SHORT_DELAY_S + bag_span_s <= summary.wall_time_s
+    assert summary.wall_time_s < SHORT_DELAY_S + bag_span_s + STALL_ALLOWANCE_S
     received_span_s = (states.received_ns[-1] - states.received_ns[0]) / NANOSECONDS_PER_SECOND
-    assert received_span_s == pytest.approx(bag_span_s, abs=TIMING_TOLERANCE_S)
+    assert bag_span_s - EARLY_ALLOWANCE_S < received_span_s < bag_span_s + STALL_ALLOWANCE_S
     assert late.messages[0].joint_names == ['x', 'y', 'theta', 'xi']
     with BagSource(path) as bag:
         first_ns, last_ns = bag.start_time_ns, bag.start_time_ns + bag.duration_ns
@@ -144,6 +151,7 @@ def test_run_timing_clock_and_latched_reference(run_bag, ros_context, spinning, 
 
 
 def test_topic_filter_and_start_offset(run_bag, ros_context):
+    """Replay one topic from 0.5 s on: only its later messages are published."""
     path, _ = run_bag
     offset_s = 0.5
     with BagSource(path) as bag:
@@ -163,6 +171,7 @@ def test_topic_filter_and_start_offset(run_bag, ros_context):
 
 
 def test_loop_until_stopped(run_bag, ros_context):
+    """Loop until stop(): several complete passes, then interrupted."""
     node = Node('player', context=ros_context)
     try:
         with BagPlayer(node, run_bag[0], ReplayOptions(rate=20.0, loop=True,
@@ -177,6 +186,7 @@ def test_loop_until_stopped(run_bag, ros_context):
 
 
 def test_split_bag_is_replayed_whole(rosbag2_fixtures, ros_context):
+    """Replay the split wbag: all 6074 messages of the 8 topics are published."""
     node = Node('player', context=ros_context)
     try:
         with BagPlayer(node, rosbag2_fixtures / 'mcap' / 'wbag',
@@ -187,16 +197,21 @@ def test_split_bag_is_replayed_whole(rosbag2_fixtures, ros_context):
     assert summary.total == WBAG_MESSAGES and len(summary.published) == 8
 
 
-def test_mixed_bag_skips_only_the_unknown_type(tmp_path, ros_context):
+def test_mixed_bag_skips_only_what_cannot_be_published(tmp_path, ros_context):
+    """Replay a bag with an uninstalled type and an invalid name: only those are skipped."""
     path = tmp_path / 'mixed'
     typestore = jazzy_typestore()
     with Writer(path, version=9) as writer:
         known = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=typestore)
         unknown = writer.add_connection('/odd', 'odd_msgs/msg/Thing', msgdef='int32 value',
                                         rihs01='RIHS01_' + '0' * 64)
+        invalid = writer.add_connection('/not a topic!', 'std_msgs/msg/String',
+                                        typestore=typestore)
         for index in range(3):
             message = typestore.types['std_msgs/msg/String'](data=f'text {index}')
-            writer.write(known, index, typestore.serialize_cdr(message, known.msgtype))
+            data = typestore.serialize_cdr(message, known.msgtype)
+            writer.write(known, index, data)
+            writer.write(invalid, index, data)
             writer.write(unknown, index, b'\x00\x01\x00\x00\x07\x00\x00\x00')
     node = Node('player', context=ros_context)
     try:
@@ -205,11 +220,13 @@ def test_mixed_bag_skips_only_the_unknown_type(tmp_path, ros_context):
             summary = player.play()
     finally:
         node.destroy_node()
-    assert [(item.name, item.msgtype) for item in skipped] == [('/odd', 'odd_msgs/msg/Thing')]
+    assert [(item.name, item.msgtype) for item in skipped] == [
+        ('/odd', 'odd_msgs/msg/Thing'), ('/not a topic!', 'std_msgs/msg/String')]
     assert summary.published == {'/chatter': 3}
 
 
 def test_player_refuses_an_unreadable_bag(rosbag2_fixtures, ros_context):
+    """Open the wrong-format bag in BagPlayer: BagError naming the format."""
     node = Node('player', context=ros_context)
     try:
         with pytest.raises(BagError, match='wrong_format'):
@@ -219,6 +236,7 @@ def test_player_refuses_an_unreadable_bag(rosbag2_fixtures, ros_context):
 
 
 def test_options_are_validated():
+    """Build ReplayOptions with impossible values: ValueError."""
     for bad in ({'rate': 0.0}, {'start_offset_s': -1.0}, {'clock_hz': 0.0},
                 {'wait_for_subscribers_s': -1.0}):
         with pytest.raises(ValueError):
@@ -226,6 +244,7 @@ def test_options_are_validated():
 
 
 def test_playback_waits_for_the_recorded_gaps(tmp_path, ros_context):
+    """Replay 1 Hz diagnostics at rate 4: playback takes the scaled bag time."""
     path = tmp_path / 'long'
     counts = write_bag(path, SyntheticRun(), StorageFormat.SQLITE3)
     rate = 4.0

@@ -38,6 +38,7 @@ PNG_MAGIC = b'\x89PNG'
 
 @pytest.fixture(scope='module')
 def run_bag(tmp_path_factory):
+    """Write the default synthetic run once for the module; return its path and counts."""
     path = tmp_path_factory.mktemp('report') / 'run'
     counts = write_bag(path, RUN, StorageFormat.MCAP)
     return path, counts
@@ -45,6 +46,7 @@ def run_bag(tmp_path_factory):
 
 @pytest.mark.parametrize('storage', list(StorageFormat), ids=lambda item: item.value)
 def test_known_errors_rate_and_forces(tmp_path, storage):
+    """Report a synthetic run: the known errors, rate, force peaks and counts."""
     path = tmp_path / 'run'
     counts = write_bag(path, RUN, storage)
     result = compute_report(path)
@@ -66,12 +68,14 @@ def test_known_errors_rate_and_forces(tmp_path, storage):
 
 
 def test_force_limit_option(run_bag):
+    """Raise the force limit above the peak: not exceeded."""
     result = compute_report(run_bag[0], force_limit_n=RUN.force_amplitude_n + 1)
     assert result['force_limit_exceeded'] is False
     assert result['force_samples_over_limit'] == 0
 
 
 def test_cli_json_and_plots(run_bag, tmp_path, capsys):
+    """Run ``report --json --plot``: valid JSON and the four PNG figures."""
     plots = tmp_path / 'plots'
     assert report.main([str(run_bag[0]), '--json', '--plot', str(plots)]) == 0
     document = json.loads(capsys.readouterr().out)
@@ -82,6 +86,7 @@ def test_cli_json_and_plots(run_bag, tmp_path, capsys):
 
 
 def test_cli_text_output(run_bag, capsys):
+    """Run ``report``: the text summary shows the final error and the rate."""
     assert report.main([str(run_bag[0])]) == 0
     text = capsys.readouterr().out
     assert 'final error: position 0.0500 m, angle 0.0100 rad' in text
@@ -89,6 +94,7 @@ def test_cli_text_output(run_bag, capsys):
 
 
 def test_bag_without_joint_states_is_an_error(rosbag2_fixtures, capsys):
+    """Report a bag without joint_states: exit 1 and a one-line error."""
     assert report.main([str(rosbag2_fixtures / 'mcap' / 'talker')]) == 1
     error = capsys.readouterr().err.strip()
     assert error.startswith('report: error:') and 'joint_states' in error
@@ -96,6 +102,7 @@ def test_bag_without_joint_states_is_an_error(rosbag2_fixtures, capsys):
 
 
 def test_bag_without_reference_is_an_error(tmp_path):
+    """Report a bag without reference: ReportError."""
     path = tmp_path / 'states_only'
     typestore = jazzy_typestore()
     with Writer(path, version=9) as writer:
@@ -108,11 +115,13 @@ def test_bag_without_reference_is_an_error(tmp_path):
 
 
 def test_unreadable_bag_is_an_error(rosbag2_fixtures, capsys):
+    """Report the wrong-format bag: exit 1 naming the format."""
     assert report.main([str(rosbag2_fixtures / 'sqlite3' / 'wrong_rmw_test')]) == 1
     assert 'wrong_format' in capsys.readouterr().err
 
 
 def test_namespaced_topics_are_found_and_ambiguity_reported(tmp_path):
+    """Report a namespaced run: found alone or by --namespace."""
     path = tmp_path / 'ns'
     write_bag(path, RUN, namespace='robot')
     assert compute_report(path)['final_angle_error_rad'] == pytest.approx(RUN.angle_offset)
@@ -121,7 +130,19 @@ def test_namespaced_topics_are_found_and_ambiguity_reported(tmp_path):
         compute_report(path, namespace='other')
 
 
+def test_hermite_is_exact_on_a_quintic_with_accelerations():
+    """Interpolate a quintic with rates and accelerations: exact."""
+    times = np.array([0.0, 0.3, 1.0])
+    quintic = np.array([[t**5 - 2 * t**3 + t] for t in times])
+    rate = np.array([[5 * t**4 - 6 * t**2 + 1] for t in times])
+    accel = np.array([[20 * t**3 - 12 * t] for t in times])
+    query = np.linspace(0.0, 1.0, 41)
+    expected = query**5 - 2 * query**3 + query
+    assert hermite(times, quintic, rate, query, accel)[:, 0] == pytest.approx(expected)
+
+
 def test_hermite_is_exact_on_a_cubic_and_linear_without_velocities():
+    """Interpolate a cubic with rates: exact; without rates: linear."""
     times = np.array([0.0, 0.4, 1.0])
     cubic = np.array([[t**3 - t] for t in times])
     slope = np.array([[3 * t**2 - 1] for t in times])
@@ -133,15 +154,17 @@ def test_hermite_is_exact_on_a_cubic_and_linear_without_velocities():
 
 
 def test_tracking_uses_the_reference_active_at_each_stamp():
+    """Pair states with references: the active one, none before the first."""
     first = ReferenceTrajectory(0, np.array([0.0, 1.0]), np.zeros((2, 3)), None)
     second = ReferenceTrajectory(2_000_000_000, np.array([0.0, 1.0]), np.ones((2, 3)), None)
     stamps = np.array([-1, 500_000_000, 2_500_000_000], dtype=np.int64)
-    series = track([first, second], StateSeries(stamps, np.full((3, 3), 0.5)))
+    series = track([first, second], StateSeries(stamps, np.full((3, 3), 0.5), stamps))
     assert list(series.stamps_ns) == [500_000_000, 2_500_000_000]  # before any plan: ignored
     assert series.reference[:, 0] == pytest.approx([0.0, 1.0])
 
 
 def test_report_module_does_not_import_rclpy():
+    """Import the report and synthetic modules: rclpy is not loaded."""
     code = ('import sys, xr_planner_ros.bag.report, xr_planner_ros.bag.synthetic; '
             'sys.exit("rclpy" in sys.modules)')
     assert subprocess.run([sys.executable, '-c', code], check=False).returncode == 0

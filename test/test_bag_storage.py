@@ -35,10 +35,12 @@ MCAP_RECORD_HEADER_SIZE = 16
 
 @pytest.fixture(params=[StorageFormat.SQLITE3, StorageFormat.MCAP], ids=lambda item: item.value)
 def storage(request):
+    """Run the test for each storage plugin."""
     return request.param
 
 
 def test_split_bag_yields_every_message(rosbag2_fixtures):
+    """Read the split wbag: 6074 messages, as announced per topic."""
     with BagSource(rosbag2_fixtures / 'mcap' / 'wbag') as bag:
         counts = bag.count_messages()
         announced = {name: topic.message_count for name, topic in bag.topics.items()}
@@ -47,6 +49,7 @@ def test_split_bag_yields_every_message(rosbag2_fixtures):
 
 
 def test_split_bag_messages_are_in_time_order(rosbag2_fixtures):
+    """Read the split wbag: timestamps never decrease."""
     with BagSource(rosbag2_fixtures / 'mcap' / 'wbag') as bag:
         stamps = [message.timestamp_ns for message in bag.messages()]
     assert stamps == sorted(stamps)
@@ -54,6 +57,7 @@ def test_split_bag_messages_are_in_time_order(rosbag2_fixtures):
 
 @pytest.mark.parametrize('storage_dir', ['sqlite3', 'mcap'])
 def test_talker_metadata_qos_mismatch_is_detected_and_not_empty(rosbag2_fixtures, storage_dir):
+    """Read talker, whose metadata QoS is stale: flagged, 10 strings."""
     path = rosbag2_fixtures / storage_dir / 'talker'
     with Reader(path) as plain:  # what rosbags alone gives on this folder
         plain_count = sum(1 for _ in plain.messages())
@@ -66,6 +70,7 @@ def test_talker_metadata_qos_mismatch_is_detected_and_not_empty(rosbag2_fixtures
 
 
 def test_bag_with_unknown_types_is_readable(rosbag2_fixtures):
+    """Read a bag of uninstalled types: its raw messages are there."""
     with BagSource(rosbag2_fixtures / 'mcap' / 'bag_with_topics_and_service_events') as bag:
         counts = bag.count_messages()
         assert bag.topics['/test_topic1'].msgtype == 'test_msgs/msg/Strings'
@@ -74,21 +79,25 @@ def test_bag_with_unknown_types_is_readable(rosbag2_fixtures):
 
 
 def test_wrong_serialization_format_is_refused(rosbag2_fixtures):
+    """Open wrong_rmw_test: BagError naming the format."""
     with pytest.raises(BagError, match='wrong_format'):
         BagSource(rosbag2_fixtures / 'sqlite3' / 'wrong_rmw_test').open()
 
 
 def test_missing_path_is_refused(tmp_path):
+    """Open a path that does not exist: BagError."""
     with pytest.raises(BagError, match='does not exist'):
         BagSource(tmp_path / 'nothing').open()
 
 
 def test_folder_without_metadata_is_refused(tmp_path):
+    """Open a folder without metadata.yaml: BagError."""
     with pytest.raises(BagError, match='not a rosbag2 bag'):
         BagSource(tmp_path).open()
 
 
 def test_missing_data_file_is_refused(tmp_path, rosbag2_fixtures):
+    """Open a bag whose data file is gone: BagError."""
     bag = shutil.copytree(rosbag2_fixtures / 'sqlite3' / 'talker', tmp_path / 'talker')
     (bag / 'talker.db3').unlink()
     with pytest.raises(BagError, match='missing'):
@@ -96,6 +105,7 @@ def test_missing_data_file_is_refused(tmp_path, rosbag2_fixtures):
 
 
 def test_garbage_data_file_is_refused(tmp_path, rosbag2_fixtures):
+    """Open a bag whose data file is garbage: BagError."""
     bag = shutil.copytree(rosbag2_fixtures / 'mcap' / 'talker', tmp_path / 'talker')
     (bag / 'talker.mcap').write_bytes(b'not an mcap file' * 64)
     with pytest.raises(BagError, match='cannot read bag'):
@@ -103,6 +113,7 @@ def test_garbage_data_file_is_refused(tmp_path, rosbag2_fixtures):
 
 
 def test_corrupt_chunk_is_a_bag_error(tmp_path):
+    """Read a bag with a damaged chunk: BagError instead of silently fewer messages."""
     path = tmp_path / 'run'
     write_bag(path, SHORT_RUN, StorageFormat.MCAP)
     data_file = path / 'run.mcap'
@@ -118,6 +129,7 @@ def test_corrupt_chunk_is_a_bag_error(tmp_path):
 
 
 def test_written_bag_has_version_9_and_recorded_qos(tmp_path, storage):
+    """Write a run: version 9, storage id and latched QoS in the metadata."""
     path = tmp_path / 'run'
     counts = write_bag(path, SHORT_RUN, storage)
     with BagSource(path) as bag:
@@ -130,10 +142,12 @@ def test_written_bag_has_version_9_and_recorded_qos(tmp_path, storage):
 
 
 def test_writer_refuses_existing_path(tmp_path):
+    """Create a writer on an existing path: BagError."""
     with pytest.raises(BagError, match='exists already'):
         open_writer(tmp_path, StorageFormat.MCAP)
 
 
 def test_unknown_storage_name_is_refused():
+    """Parse an unknown storage name: BagError."""
     with pytest.raises(BagError, match='unknown storage'):
         StorageFormat.parse('rosbag1')

@@ -136,6 +136,12 @@ class DemoMonitor:
             elif status.name.endswith(': controller'):
                 self.controller_status = values
 
+    def planner_listens(self):
+        """Whether the planner node (not just any node) subscribes to ``goal``."""
+        topic = self.node.resolve_topic_name('goal')
+        return any(info.node_name == 'planner'
+                   for info in self.node.get_subscriptions_info_by_topic(topic))
+
     def spin_until(self, condition, deadline, processes):
         """Spin until ``condition()`` holds; raise on timeout or a dead node."""
         while not condition():
@@ -253,6 +259,9 @@ def run_demo(options):
     finally:
         summary['bag'] = _close_recorder(recorder)
         monitor.destroy()
+    if summary['bag'] and summary.get('error') is None:
+        summary.update(_final_error(last_recorded_state(summary['bag'], options.namespace),
+                                    goal))
         summary['exit_codes'] = stop_processes(processes)
         rclpy.try_shutdown()
     if any(code != 0 for code in summary['exit_codes'].values()) and not summary.get('error'):
@@ -264,8 +273,8 @@ def _drive(monitor, processes, goal, options):
     """Send the goal, wait for the motion, and measure it."""
     deadline = time.monotonic() + options.timeout_s
     startup = min(deadline, time.monotonic() + STARTUP_TIMEOUT_S)
-    monitor.spin_until(lambda: monitor.states and monitor.goal_pub.get_subscription_count(),
-                       startup, processes)
+    monitor.spin_until(lambda: monitor.states and monitor.planner_listens(), startup,
+                       processes)
     monitor.goal_pub.publish(Pose2D(x=float(goal[0]), y=float(goal[1]), theta=float(goal[2])))
 
     def planned():
@@ -283,18 +292,38 @@ def _drive(monitor, processes, goal, options):
     return _measure(monitor, received, goal, T)
 
 
+def last_recorded_state(bag, namespace):
+    """Return the last ``joint_states`` message of the recorded bag as a MeasuredState."""
+    from rclpy.serialization import deserialize_message
+    from .bag.storage import BagSource
+    topic = f"{namespace.rstrip('/')}/joint_states"
+    last = None
+    with BagSource(bag) as source:
+        for message in source.messages([topic]):
+            last = message
+    if last is None:
+        raise ValueError(f'the bag has no {topic} message')
+    return state_from_joint_state(deserialize_message(last.data, JointState))
+
+
+def _final_error(final, goal):
+    """Final-state figures: signed angle error, actual minus goal."""
+    return {
+        'final_state': [float(v) for v in final.q],
+        'final_position_error_m': float(math.hypot(final.q[0] - goal[0], final.q[1] - goal[1])),
+        'final_angle_error_rad': float(final.q[2] - goal[2]),
+    }
+
+
 def _measure(monitor, received, goal, T):
     """Figures of a finished run."""
-    final = monitor.states[-1]
     errors = tracking_errors(monitor.states, received, T)
     planner = monitor.planner_status or {}
     controller = monitor.controller_status or {}
     return {
         'T': T, 'method': planner.get('method', ''),
         'goal': [float(g) for g in goal],
-        'final_state': [float(v) for v in final.q],
-        'final_position_error_m': float(math.hypot(final.q[0] - goal[0], final.q[1] - goal[1])),
-        'final_angle_error_rad': float(final.q[2] - goal[2]),
+        **_final_error(monitor.states[-1], goal),
         'max_tracking_error_m': float(errors.max()) if errors.size else float('nan'),
         'rms_tracking_error_m': float(np.sqrt(np.mean(errors ** 2))) if errors.size else
         float('nan'),

@@ -11,3 +11,5 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+
+"""Bag tools: ``record``, ``replay`` and ``report`` of runs, with rosbags (no rclpy here)."""

@@ -61,8 +61,8 @@ def plot_tracking(run: RunData, path: Path) -> Path:
     state_time = _seconds(run, run.states.stamps_ns)
     track_time = _seconds(run, run.tracking.stamps_ns)
     for axis, (index, joint) in zip(axes, enumerate(POSE_JOINTS)):
+        axis.plot(state_time, run.states.positions[:, index], linewidth=2.5, label='actual')
         axis.plot(track_time, run.tracking.reference[:, index], '--', label='reference')
-        axis.plot(state_time, run.states.positions[:, index], label='actual')
         axis.set_ylabel(f'{joint} [{AXIS_UNITS[index]}]')
         axis.grid(True)
     axes[0].legend(loc='best')
@@ -91,14 +91,14 @@ def plot_forces(run: RunData, path: Path, limit_n: float) -> Path:
     figure, axes = _figure(1, height_in=3.6)
     axis = axes[0]
     if run.commands is not None:
-        time_s = _seconds(run, run.commands.received_ns)
+        time_s = _seconds(run, run.commands.stamps_ns)
         for index, label in enumerate(('f1', 'f2')):
             axis.plot(time_s, run.commands.forces[:, index], label=label)
     for bound in (limit_n, -limit_n):
         axis.axhline(bound, color='red', linestyle=':', linewidth=1.0)
     axis.set_title('Commanded forces (dotted: limit)'
                    if run.commands is not None else 'No controller/commands in the bag')
-    axis.set_xlabel('time since reference start [s] (receive time)')
+    axis.set_xlabel('time since reference start [s]')
     axis.set_ylabel('force [N]')
     axis.grid(True)
     if run.commands is not None:
@@ -118,9 +118,9 @@ def plot_path(run: RunData, path: Path) -> Path:
     figure, axes = _figure(1, height_in=6.0)
     axis = axes[0]
     actual = run.states.positions
+    axis.plot(actual[:, 0], actual[:, 1], linewidth=2.5, label='actual carriage path')
     axis.plot(run.tracking.reference[:, 0], run.tracking.reference[:, 1], '--',
               label='reference carriage path')
-    axis.plot(actual[:, 0], actual[:, 1], label='actual carriage path')
     tips = actual[:, :2] + LINK_LENGTH_M * np.column_stack(
         (np.cos(actual[:, 2]), np.sin(actual[:, 2])))
     axis.plot(tips[:, 0], tips[:, 1], ':', label='bar tip')

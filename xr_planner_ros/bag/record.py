@@ -142,7 +142,7 @@ class Recorder:
 
     @property
     def path(self) -> Path:
-        """The bag folder."""
+        """Return the bag folder."""
         return self._path
 
     @property
@@ -152,7 +152,7 @@ class Recorder:
 
     @property
     def recording(self) -> bool:
-        """True between :meth:`start` and :meth:`close`."""
+        """Tell whether recording is on (between :meth:`start` and :meth:`close`)."""
         return self._writer is not None
 
     def __enter__(self) -> 'Recorder':

@@ -40,8 +40,9 @@ from typing import Callable, Dict, Optional, Sequence, Tuple
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.executors import ExternalShutdownException
-from rclpy.qos import QoSProfile
+from rclpy.qos import InvalidQoSProfileException, QoSProfile
 
 from .qos import publisher_qos
 from .ros_support import (command_line, EXIT_ERROR, EXIT_OK, import_message_type,
@@ -203,7 +204,11 @@ class BagPlayer:
         self._skipped = []
         self._clock_publisher = None
         self._next_clock_ns = 0
-        self._create_publishers()
+        try:
+            self._create_publishers()
+        except BaseException:
+            self.close()
+            raise
 
     def __enter__(self) -> 'BagPlayer':
         return self
@@ -301,8 +306,11 @@ class BagPlayer:
         if not adapted.consistent:
             self._warn(f'{topic.name}: recorded publishers had different QoS; '
                        'replaying with RELIABLE/VOLATILE')
-        self._publishers[topic.name] = self._node.create_publisher(
-            msg_class, topic.name, adapted.profile)
+        try:
+            self._publishers[topic.name] = self._node.create_publisher(
+                msg_class, topic.name, adapted.profile)
+        except (InvalidTopicNameException, InvalidQoSProfileException) as error:
+            self._skip(topic, f'cannot publish it here: {error}')
 
     def _warn(self, text: str) -> None:
         self._node.get_logger().warning(text)

@@ -18,11 +18,12 @@ Evaluate a recorded PPR run from its bag, without ROS (``rosbags`` and numpy onl
 Metrics
 -------
 * Tracking: at each ``joint_states`` stamp the active ``reference`` (the latest
-  one whose ``header.stamp`` is not later) is evaluated by cubic Hermite
-  interpolation of its points (positions and velocities; linear if a point has
-  no velocities), before its start no error is counted, after its end the goal
-  is held. Position error is the x-y distance [m], angle error the wrapped
-  theta difference [rad]; max and RMS.
+  one whose ``header.stamp`` is not later) is evaluated by Hermite
+  interpolation of its points: quintic with velocities and accelerations (as
+  the controller interpolates), cubic with velocities only, else linear.
+  Before its start no error is counted, after its end the goal is held.
+  Position error is the x-y distance [m], angle error the wrapped theta
+  difference [rad]; max and RMS.
 * Final error: last ``joint_states`` sample against the last point (the goal)
   of the last reference.
 * Forces: peaks of ``controller/commands`` ``[f1, f2]`` against a limit.
@@ -60,6 +61,8 @@ POSE_JOINTS = ('x', 'y', 'theta')
 POSITION_AXES = slice(0, 2)
 THETA_AXIS = 2
 FORCE_COUNT = 2
+FORCE_LIMIT_RTOL = 1e-9
+"""A force at the limit up to rounding (a saturated command) does not exceed it."""
 MS_PER_S = 1000.0
 MEDIAN_PERCENT, TAIL_PERCENT = 50.0, 99.0
 
@@ -78,16 +81,39 @@ def stamp_ns(stamp) -> int:
     return int(stamp.sec) * NANOSECONDS_PER_SECOND + int(stamp.nanosec)
 
 
-def hermite(times, positions, velocities, query):
+def _cubic(s, step, positions, velocities, k):
+    h00 = 2 * s**3 - 3 * s**2 + 1
+    h10 = s**3 - 2 * s**2 + s
+    h01 = -2 * s**3 + 3 * s**2
+    h11 = s**3 - s**2
+    return (h00 * positions[k] + h10 * step * velocities[k]
+            + h01 * positions[k + 1] + h11 * step * velocities[k + 1])
+
+
+def _quintic(s, step, positions, velocities, accelerations, k):
+    s3, s4, s5 = s**3, s**4, s**5
+    value = (1 - 10 * s3 + 15 * s4 - 6 * s5) * positions[k] \
+        + (10 * s3 - 15 * s4 + 6 * s5) * positions[k + 1]
+    rate = (s - 6 * s3 + 8 * s4 - 3 * s5) * velocities[k] \
+        + (-4 * s3 + 7 * s4 - 3 * s5) * velocities[k + 1]
+    accel = (0.5 * s**2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5) * accelerations[k] \
+        + (0.5 * s3 - s4 + 0.5 * s5) * accelerations[k + 1]
+    return value + step * rate + step**2 * accel
+
+
+def hermite(times, positions, velocities, query, accelerations=None):
     """
-    Interpolate a piecewise cubic Hermite curve (linear if ``velocities`` is None).
+    Interpolate a piecewise Hermite curve through knots.
+
+    Quintic with velocities and accelerations (as the controller does), cubic
+    with velocities only, linear without velocities.
 
     Parameters
     ----------
     times : ndarray, shape (K,)
         Strictly increasing knot times.
-    positions, velocities : ndarray, shape (K, D)
-        Values and derivatives at the knots.
+    positions, velocities, accelerations : ndarray, shape (K, D)
+        Values and derivatives at the knots (the derivatives may be None).
     query : ndarray, shape (N,)
         Times to evaluate; clamped to [times[0], times[-1]].
 
@@ -104,12 +130,9 @@ def hermite(times, positions, velocities, query):
     s = (query - times[k])[:, None] / step
     if velocities is None:
         return positions[k] + s * (positions[k + 1] - positions[k])
-    h00 = 2 * s**3 - 3 * s**2 + 1
-    h10 = s**3 - 2 * s**2 + s
-    h01 = -2 * s**3 + 3 * s**2
-    h11 = s**3 - s**2
-    return (h00 * positions[k] + h10 * step * velocities[k]
-            + h01 * positions[k + 1] + h11 * step * velocities[k + 1])
+    if accelerations is None:
+        return _cubic(s, step, positions, velocities, k)
+    return _quintic(s, step, positions, velocities, accelerations, k)
 
 
 @dataclass(frozen=True)
@@ -126,6 +149,8 @@ class ReferenceTrajectory:
     positions : ndarray, shape (K, 3)
     velocities : ndarray, shape (K, 3), or None
         None if some point lacks velocities (then interpolation is linear).
+    accelerations : ndarray, shape (K, 3), or None
+        None if some point lacks them (then interpolation is at most cubic).
 
     """
 
@@ -133,32 +158,74 @@ class ReferenceTrajectory:
     times_s: np.ndarray
     positions: np.ndarray
     velocities: Optional[np.ndarray]
+    accelerations: Optional[np.ndarray] = None
 
     @property
     def goal(self) -> np.ndarray:
-        """The last point: x, y, theta."""
+        """Return the last point (the goal): x, y, theta."""
         return self.positions[-1]
 
     def sample(self, stamps_ns) -> np.ndarray:
         """Evaluate x, y, theta at absolute times ``stamps_ns``; shape (N, 3)."""
         query = (np.asarray(stamps_ns, dtype=np.int64) - self.start_ns) / NANOSECONDS_PER_SECOND
-        return hermite(self.times_s, self.positions, self.velocities, query)
+        return hermite(self.times_s, self.positions, self.velocities, query,
+                       self.accelerations if self.velocities is not None else None)
 
 
 @dataclass(frozen=True)
 class StateSeries:
-    """``joint_states`` samples in stamp order: ``stamps_ns`` (N,), ``positions`` (N, 3)."""
+    """
+    ``joint_states`` samples in stamp order.
+
+    Attributes
+    ----------
+    stamps_ns : ndarray, shape (N,)
+        Header stamps (simulated time in a lockstep run).
+    positions : ndarray, shape (N, 3)
+        x, y, theta.
+    received_ns : ndarray, shape (N,)
+        Bag receive times (wall clock of the recorder).
+
+    """
 
     stamps_ns: np.ndarray
     positions: np.ndarray
+    received_ns: np.ndarray
+
+    def on_stamp_clock(self, received_ns) -> np.ndarray:
+        """
+        Map bag receive times onto the clock of the header stamps.
+
+        The offset between the two clocks is interpolated between joint_states
+        samples (and held beyond them), so that messages without a header, such as
+        the commands, can be drawn on the same time axis as the states, also when
+        the stamps are simulated time running at another pace.
+        """
+        order = np.argsort(self.received_ns, kind='stable')
+        offsets = (self.stamps_ns - self.received_ns)[order].astype(float)
+        received = np.asarray(received_ns, dtype=np.int64)
+        return received + np.interp(received, self.received_ns[order], offsets).astype(np.int64)
 
 
 @dataclass(frozen=True)
 class CommandSeries:
-    """``controller/commands``: receive times (M,) and forces ``[f1, f2]`` (M, 2)."""
+    """
+    ``controller/commands`` in receive order.
+
+    Attributes
+    ----------
+    received_ns : ndarray, shape (M,)
+        Bag receive times (the message has no header).
+    forces : ndarray, shape (M, 2)
+        f1, f2.
+    stamps_ns : ndarray, shape (M,)
+        Receive times mapped onto the clock of the joint_states stamps.
+
+    """
 
     received_ns: np.ndarray
     forces: np.ndarray
+    stamps_ns: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -302,13 +369,22 @@ def _reference_from(message, received_ns: int) -> Optional[ReferenceTrajectory]:
     times = np.array([stamp_ns(point.time_from_start) for point in message.points],
                      dtype=float) / NANOSECONDS_PER_SECOND
     keep = np.concatenate(([True], times[1:] > np.maximum.accumulate(times)[:-1]))
-    positions = np.array([np.asarray(point.positions)[index] for point in message.points])
-    has_velocities = all(len(point.velocities) > max(index) for point in message.points)
-    velocities = (np.array([np.asarray(point.velocities)[index] for point in message.points])
-                  if has_velocities else None)
+    positions, velocities, accelerations = (
+        _point_field(message.points, field, index)
+        for field in ('positions', 'velocities', 'accelerations'))
+    if positions is None:
+        raise ReportError('a reference point lacks x, y or theta positions')
     start = stamp_ns(message.header.stamp) or received_ns
     return ReferenceTrajectory(start, times[keep], positions[keep],
-                               velocities[keep] if velocities is not None else None)
+                               None if velocities is None else velocities[keep],
+                               None if accelerations is None else accelerations[keep])
+
+
+def _point_field(points, field: str, index: list) -> Optional[np.ndarray]:
+    """Stack ``field`` of every point at ``index``; None if some point lacks it."""
+    if not all(len(getattr(point, field)) > max(index) for point in points):
+        return None
+    return np.array([np.asarray(getattr(point, field))[index] for point in points])
 
 
 def _read_topic(bag: BagSource, topic: Optional[str], typestore):
@@ -325,26 +401,31 @@ def _read_topic(bag: BagSource, topic: Optional[str], typestore):
 
 
 def _read_states(bag, topic, typestore) -> StateSeries:
-    stamps, positions = [], []
+    stamps, positions, received = [], [], []
     for received_ns, message in _read_topic(bag, topic, typestore):
         index = _joint_indices(message.name, topic)
         stamps.append(stamp_ns(message.header.stamp) or received_ns)
         positions.append(np.asarray(message.position)[index])
+        received.append(received_ns)
     if not stamps:
         raise ReportError(f'bag {bag.path} has no {JOINT_STATES_TOPIC} messages')
     order = np.argsort(np.array(stamps, dtype=np.int64), kind='stable')
-    return StateSeries(np.array(stamps, dtype=np.int64)[order], np.array(positions)[order])
+    return StateSeries(np.array(stamps, dtype=np.int64)[order], np.array(positions)[order],
+                       np.array(received, dtype=np.int64)[order])
 
 
 def _read_references(bag, topic, typestore) -> tuple:
-    references = [reference for received_ns, message in _read_topic(bag, topic, typestore)
+    messages = list(_read_topic(bag, topic, typestore))
+    references = [reference for received_ns, message in messages
                   if (reference := _reference_from(message, received_ns)) is not None]
+    if not messages:
+        raise ReportError(f'bag {bag.path} has no {REFERENCE_TOPIC} messages')
     if not references:
         raise ReportError(f'bag {bag.path} has no {REFERENCE_TOPIC} message with points')
     return tuple(sorted(references, key=lambda item: item.start_ns))
 
 
-def _read_commands(bag, topic, typestore) -> Optional[CommandSeries]:
+def _read_commands(bag, topic, typestore, states: StateSeries) -> Optional[CommandSeries]:
     times, forces = [], []
     for received_ns, message in _read_topic(bag, topic, typestore):
         data = np.zeros(FORCE_COUNT)
@@ -354,7 +435,8 @@ def _read_commands(bag, topic, typestore) -> Optional[CommandSeries]:
         forces.append(data)
     if not times:
         return None
-    return CommandSeries(np.array(times, dtype=np.int64), np.array(forces))
+    received = np.array(times, dtype=np.int64)
+    return CommandSeries(received, np.array(forces), states.on_stamp_clock(received))
 
 
 def track(references: Sequence[ReferenceTrajectory], states: StateSeries) -> TrackingSeries:
@@ -393,7 +475,7 @@ def load_run(bag_path, namespace: Optional[str] = None) -> RunData:
         states = _read_states(bag, state_topic, typestore)
         references = _read_references(bag, reference_topic, typestore)
         commands = _read_commands(bag, find_topic(topics, COMMANDS_TOPIC, namespace),
-                                  typestore)
+                                  typestore, states)
         counts = bag.count_messages()
         duration_s = bag.duration_ns / NANOSECONDS_PER_SECOND
     return RunData(str(bag_path), duration_s, counts, references, states, commands,
@@ -421,7 +503,7 @@ def tracking_metrics(run: RunData) -> TrackingMetrics:
         rms_tracking_angle_error_rad=_rms(angle_error),
         final_position_error_m=float(np.linalg.norm(final[POSITION_AXES]
                                                     - goal[POSITION_AXES])),
-        final_angle_error_rad=float(abs(wrap_angle(final[THETA_AXIS] - goal[THETA_AXIS]))),
+        final_angle_error_rad=float(final[THETA_AXIS] - goal[THETA_AXIS]),
         goal=[float(value) for value in goal], final_state=[float(value) for value in final])
 
 
@@ -430,7 +512,7 @@ def force_metrics(commands: Optional[CommandSeries], limit_n: float) -> ForceMet
     if commands is None:
         return ForceMetrics(force_limit_n=limit_n)
     magnitude = np.abs(commands.forces)
-    over = int(np.count_nonzero(np.any(magnitude > limit_n, axis=1)))
+    over = int(np.count_nonzero(np.any(magnitude > limit_n * (1 + FORCE_LIMIT_RTOL), axis=1)))
     return ForceMetrics(force_limit_n=limit_n, force_peak_n=float(magnitude.max()),
                         force_peak_f1_n=float(magnitude[:, 0].max()),
                         force_peak_f2_n=float(magnitude[:, 1].max()),

@@ -74,7 +74,7 @@ class StorageFormat(Enum):
 
     @property
     def plugin(self) -> StoragePlugin:
-        """The matching ``rosbags`` storage plugin."""
+        """Return the matching ``rosbags`` storage plugin."""
         return StoragePlugin[self.name]
 
     @classmethod

@@ -15,7 +15,7 @@
 """
 A synthetic closed-loop-like PPR run with known errors, for tests and benchmarks.
 
-The reference is a smooth cubic rest-to-rest motion (so cubic Hermite
+The reference is a quintic rest-to-rest motion (so the quintic Hermite
 interpolation of its points is exact), the "measured" joint states follow it
 with a constant known offset, the commands run at an exact rate with known
 force peaks. Messages are built from a type resolver, so the same code makes
@@ -99,23 +99,22 @@ class SyntheticRun:
         return np.clip(np.asarray(t, dtype=float) / self.duration_s, 0.0, 1.0)
 
     def pose(self, t) -> np.ndarray:
-        """Return the reference x, y, theta at time ``t`` (cubic rest-to-rest), shape (..., 3)."""
+        """Return the reference x, y, theta at ``t`` (quintic rest-to-rest), shape (..., 3)."""
         s = self._phase(t)[..., None]
-        blend = 3 * s**2 - 2 * s**3
+        blend = 10 * s**3 - 15 * s**4 + 6 * s**5
         start, goal = np.asarray(self.start), np.asarray(self.goal)
         return start + (goal - start) * blend
 
     def velocity(self, t) -> np.ndarray:
         """Return the reference x', y', theta' at time ``t``."""
         s = self._phase(t)[..., None]
-        rate = (6 * s - 6 * s**2) / self.duration_s
+        rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / self.duration_s
         return (np.asarray(self.goal) - np.asarray(self.start)) * rate
 
     def acceleration(self, t) -> np.ndarray:
-        """Return the reference x'', y'', theta'' at time ``t`` (zero during the hold)."""
+        """Return the reference x'', y'', theta'' at time ``t`` (zero at both ends)."""
         s = self._phase(t)[..., None]
-        inside = (np.asarray(t, dtype=float)[..., None] < self.duration_s)
-        rate = (6 - 12 * s) / self.duration_s**2 * inside
+        rate = (60 * s - 180 * s**2 + 120 * s**3) / self.duration_s**2
         return (np.asarray(self.goal) - np.asarray(self.start)) * rate
 
     def forces(self, t) -> np.ndarray:
