@@ -36,8 +36,8 @@ from .flatness import FlatTrajectoryBatch
 SINGULAR_VALUE = 1e12
 # Peak refinement between samples: points per bracket and rounds (each round
 # shrinks the bracket around the best point by (points + 1) / 2).
-PEAK_REFINE_POINTS = 3
-PEAK_REFINE_ROUNDS = 5
+PEAK_REFINE_POINTS = 9
+PEAK_REFINE_ROUNDS = 3
 # During a search, peaks below this fraction of their limit are not refined:
 # they cannot decide feasibility (sampling is accurate to about 1.5 %). Final
 # results are checked with every peak refined, so their margins are exact.
@@ -292,7 +292,7 @@ class ConstraintChecker:
             values = np.abs(self._normalised_quantities(sub_batch.state(probe)))[which, index]
             pick = np.argmax(values, axis=1)
             centre = probe[index, pick]
-            found = np.maximum(found, values[index, pick])
+            found = np.maximum(found, _parabolic_peak(values, pick))
             span = (high - low) / (PEAK_REFINE_POINTS + 1)
             low, high = np.maximum(centre - span, 0.0), np.minimum(centre + span, 1.0)
         refined = peaks.copy()
@@ -300,6 +300,19 @@ class ConstraintChecker:
         return refined
 
 
-def _peak(values):
-    """Largest absolute value along the sample axis, ``(B,)``."""
-    return np.maximum(values.max(axis=1), -values.min(axis=1))
+def _parabolic_peak(values, pick):
+    """
+    Peak of the parabola through the best probe and its neighbours, row-wise.
+
+    Falls back to the best probe value at the ends of a row or where the
+    three values do not bend down.
+    """
+    rows = np.arange(values.shape[0])
+    inner = np.clip(pick, 1, values.shape[1] - 2)
+    left, mid, right = (values[rows, inner - 1], values[rows, inner], values[rows, inner + 1])
+    bend = 2.0 * mid - left - right
+    with np.errstate(divide='ignore', invalid='ignore'):
+        vertex = mid + (right - left) ** 2 / (8.0 * bend)
+    usable = (pick == inner) & (bend > 0.0) & np.isfinite(vertex)
+    best = values[rows, pick]
+    return np.where(usable, np.maximum(vertex, best), best)
