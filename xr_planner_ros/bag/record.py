@@ -38,6 +38,7 @@ be created, 2 bad arguments.
 """
 
 import argparse
+import sys
 import functools
 import threading
 import time
@@ -318,3 +319,7 @@ def main(args=None) -> int:
         rclpy.try_shutdown()
     print(f'Wrote {summary.total} messages to {summary.path}', flush=True)
     return EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())

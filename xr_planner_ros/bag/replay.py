@@ -32,6 +32,7 @@ stderr), 2 bad arguments.
 """
 
 import argparse
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -481,3 +482,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())

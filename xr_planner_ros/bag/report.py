@@ -624,3 +624,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         for path in write_plots(analysis.run, options.plot, options.force_limit):
             print(f'wrote {path}', file=sys.stderr if options.json else sys.stdout)
     return EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -56,6 +56,12 @@ def spin_node(label, factory, args=None, threads=1):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # Ctrl-C shuts the context down while the executor may be taking a
+        # message; rclpy then raises RuntimeError from take_message. That is
+        # a normal shutdown; any RuntimeError while the context is up is not.
+        if rclpy.ok():
+            raise
     except (ValueError, ParameterException) as exc:
         print(f'{label}: invalid parameters: {exc}', file=sys.stderr, flush=True)
         code = EXIT_BAD_CONFIGURATION
