@@ -39,11 +39,14 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 import yaml
 
-from .core.config import load_planner_config
+from .core.config import load_planner_config, parse_override
+from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, PLANNER_NODE_PARAMS,
+                          PLANT_PARAMS, spec_table)
 from .nodes.conversions import reference_from_message, state_from_joint_state
 from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 
 NODES = ('plant', 'controller', 'planner')
+EVERY_NODE_PARAM = ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS + PLANT_PARAMS
 NS_PER_S = 1_000_000_000
 SPIN_STEP_S = 0.02
 STARTUP_TIMEOUT_S = 60.0
@@ -181,10 +184,13 @@ def write_override_file(options, folder):
     """
     document = {f'/**/{name}': {'ros__parameters': node_overrides(name, options)}
                 for name in NODES}
+    table = spec_table(EVERY_NODE_PARAM)
     for text in options.overrides:
-        key, _, value = text.partition('=')
+        key, value = parse_override(text)
+        spec = table.get(key)
+        typed = spec.validate(value) if spec is not None else yaml.safe_load(value)
         for section in document.values():
-            section['ros__parameters'][key.strip()] = yaml.safe_load(value)
+            section['ros__parameters'][key] = typed
     path = Path(folder) / 'demo_overrides.yaml'
     path.write_text(yaml.safe_dump(document), encoding='utf-8')
     return path
@@ -259,11 +265,11 @@ def run_demo(options):
     finally:
         summary['bag'] = _close_recorder(recorder)
         monitor.destroy()
+        summary['exit_codes'] = stop_processes(processes)
+        rclpy.try_shutdown()
     if summary['bag'] and summary.get('error') is None:
         summary.update(_final_error(last_recorded_state(summary['bag'], options.namespace),
                                     goal))
-        summary['exit_codes'] = stop_processes(processes)
-        rclpy.try_shutdown()
     if any(code != 0 for code in summary['exit_codes'].values()) and not summary.get('error'):
         summary['error'] = f"a node exited with an error: {summary['exit_codes']}"
     return summary

@@ -281,8 +281,12 @@ class ConstraintChecker:
         which, rows = pairs[:, 0], pairs[:, 1]
         width = grid.shape[1]
         best = np.argmax(magnitudes[which, rows], axis=1)
-        low = grid[rows, np.maximum(best - 1, 0)]
-        high = grid[rows, np.minimum(best + 1, width - 1)]
+        centre = grid[rows, best]
+        # Neighbours strictly below and above the best sample (rows may repeat s = 0).
+        below = np.sum(grid[rows] < centre[:, None], axis=1) - 1
+        above = np.sum(grid[rows] <= centre[:, None], axis=1)
+        low = grid[rows, np.maximum(below, 0)]
+        high = grid[rows, np.minimum(above, width - 1)]
         found = peaks[which, rows]
         sub_batch = self.trajectory(batch.T[rows])
         fractions = np.linspace(0.0, 1.0, PEAK_REFINE_POINTS + 2)[1:-1]

@@ -57,6 +57,8 @@ from .reference import decoupling_terms, flat_from_compensated_state, flat_refer
 
 # The observer trusts measurement intervals up to this long [s].
 OBSERVER_MAX_INTERVAL_S = 0.05
+# Sent commands the latency estimator keeps before forgetting stale ones.
+MAX_PENDING_COMMANDS = 256
 
 
 class Mode(enum.Enum):
@@ -173,8 +175,10 @@ class LatencyEstimator:
         self._previous_stamp = None
 
     def sent(self, t, forces):
-        """Record a command sent at time ``t``."""
+        """Record a command sent at time ``t``; forget those too old to be echoed."""
         self._sent[tuple(float(f) for f in forces)] = t
+        if len(self._sent) > MAX_PENDING_COMMANDS:
+            self._sent = {k: v for k, v in self._sent.items() if t - v <= self.max_latency}
 
     def measured(self, stamp, applied):
         """Process a measurement taken at ``stamp`` reporting ``applied``."""
@@ -267,7 +271,8 @@ class DFLController:
         _, predicted_rate = self._predict(previous[1], previous[2], force, interval)
         shortfall = predicted_rate[:2] - qd[:2]
         estimate = self._reduced_inertia(q, qd) @ shortfall / interval
-        self.correction = (1.0 - gain) * self.correction + gain * estimate
+        if np.all(np.isfinite(estimate)):
+            self.correction = (1.0 - gain) * self.correction + gain * estimate
 
     def step(self, t, q, qd, dt, measured_t=None, latency=0.0):
         """

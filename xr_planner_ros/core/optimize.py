@@ -39,6 +39,10 @@ from .constraints import PlanCancelled, SEARCH_REFINE_ABOVE
 
 # How far above a local method's last iterate the feasible side is looked for [s].
 SQP_BOUNDARY_STEP = 1e-3
+# A bracket narrower than this many float spacings of T cannot shrink further.
+FLOAT_SPACINGS = 4.0
+# Largest dense-scan grid (memory: each point is a full trajectory check).
+MAX_SCAN_POINTS = 2e6
 
 
 class Method(enum.Enum):
@@ -118,6 +122,10 @@ class OptimizerSettings:
         if self.T_min <= 0.0 or self.T_min >= self.T_max:
             raise ValueError(f'need 0 < optimizer.T_min < optimizer.T_max, got '
                              f'T_min={self.T_min}, T_max={self.T_max}')
+        points = (self.T_max - self.T_min) / self.scan.step
+        if points > MAX_SCAN_POINTS:
+            raise ValueError(f'optimizer.scan.step {self.scan.step:g} s gives {points:.3g} grid '
+                             f'points over [T_min, T_max]; at most {MAX_SCAN_POINTS:.0e}')
 
 
 @dataclass(frozen=True)
@@ -322,7 +330,9 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=15, with
     if bad.size == 0:
         return good
     frac = np.linspace(0.0, 1.0, points + 2)[1:-1]
-    while np.max(np.abs(good - bad)) > resolution:
+    # Below a few float spacings of T no bracket can shrink further.
+    floor = FLOAT_SPACINGS * np.spacing(np.maximum(np.abs(good), np.abs(bad)))
+    while np.any(np.abs(good - bad) > np.maximum(resolution, floor)):
         probe = good[:, None] + (bad - good)[:, None] * frac
         report = checker.check(probe.ravel())
         ok = (report.peak <= 1.0) if within_limits else report.feasible

@@ -89,6 +89,9 @@ class ControllerNode(Node):
         self.core = DFLController(PPRRobot(robot_parameters(self.params.values)),
                                   controller_settings(self.params.values))
         self.add_post_set_parameters_callback(self._on_parameters_set)
+        if self.params['controller.lockstep'] and not self.get_parameter('use_sim_time').value:
+            raise ValueError('controller.lockstep needs use_sim_time: true (the lockstep plant '
+                             'publishes the simulated /clock)')
         self.period_s = 1.0 / self.params['controller.rate_hz']
         self.state = None
         self.state_received_ns = None
@@ -96,6 +99,7 @@ class ControllerNode(Node):
         self.active_start_ns = None
         self.last_stamp_ns = None
         self.last_output = None
+        self.last_command = None
         self.rejection = ''
         self.stats = TrackingStats()
         self.loop = LoopTimer()
@@ -138,6 +142,10 @@ class ControllerNode(Node):
         late_s = (self._now_ns() - received.start_ns) / NS_PER_S
         if late_s > self.params['controller.past_tolerance_s']:
             raise ValueError(f'it starts {late_s:.3f} s in the past')
+        self._check_start(received)
+
+    def _check_start(self, received):
+        """Reject a reference whose first point is away from the robot."""
         if self.state is None:
             return
         first = received.reference.at(0.0).value
@@ -172,9 +180,19 @@ class ControllerNode(Node):
         self._control(now_ns)
 
     def _control_lockstep(self):
-        """Answer one state exactly once (duplicates of a stamp are ignored)."""
+        """
+        Answer each state once; a repeated state gets the same command again.
+
+        The plant repeats its first state until a command arrives (the
+        handshake), so a repeated stamp means the answer was lost. A stamp
+        that goes back means the plant restarted: start counting again.
+        """
         stamp = self.state.stamp_ns
-        if self.last_stamp_ns is not None and stamp <= self.last_stamp_ns:
+        if self.last_stamp_ns is not None and stamp < self.last_stamp_ns:
+            self.last_stamp_ns = None
+        if self.last_stamp_ns is not None and stamp == self.last_stamp_ns:
+            if self.last_command is not None:
+                self.command_pub.publish(self.last_command)
             return
         self.last_stamp_ns = stamp
         self.loop.tick(self.steady.now().nanoseconds)
@@ -183,9 +201,7 @@ class ControllerNode(Node):
     def _control(self, now_ns):
         """One control step at time ``now_ns`` with the latest state."""
         if self.pending is not None and now_ns >= self.pending.start_ns:
-            self.core.start(self.pending.reference)
-            self.active_start_ns, self.pending = now_ns, None
-            self.stats = TrackingStats()
+            self._activate_pending(now_ns)
         if self.state is None:
             forces = np.zeros(2)
         else:
@@ -199,7 +215,24 @@ class ControllerNode(Node):
             self.last_output = output
             forces = output.forces
         self.latency.sent(self._seconds(now_ns), forces)
-        self.command_pub.publish(command_message(forces, ACTIVE_JOINTS))
+        self.last_command = command_message(forces, ACTIVE_JOINTS)
+        self.command_pub.publish(self.last_command)
+
+    def _activate_pending(self, now_ns):
+        """Start the pending reference, unless a motion is under way or the robot moved."""
+        pending, self.pending = self.pending, None
+        try:
+            if self.core.mode is Mode.TRACKING:
+                raise ValueError('a motion is in progress: a new reference would make the '
+                                 'robot jump')
+            self._check_start(pending)
+        except ValueError as exc:
+            self.rejection = str(exc)
+            self.get_logger().error(f'rejected reference at its start: {exc}')
+            return
+        self.core.start(pending.reference)
+        self.active_start_ns = now_ns
+        self.stats = TrackingStats()
 
     def _state_is_stale(self, now_ns):
         age_s = (now_ns - self.state_received_ns) / NS_PER_S

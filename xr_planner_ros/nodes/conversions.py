@@ -63,8 +63,9 @@ def pose_from_pose2d(msg):
 
 
 def yaw_from_quaternion(q):
-    """Yaw [rad] of a quaternion (rotation about z)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    """Yaw [rad] of a quaternion (rotation about z), of any non-zero norm."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y),
+                      q.w * q.w + q.x * q.x - q.y * q.y - q.z * q.z)
 
 
 def pose_from_pose_stamped(msg):
@@ -202,6 +203,8 @@ def state_from_joint_state(msg):
     effort = None
     if len(msg.effort) == len(names):
         effort = np.array([msg.effort[i] for i in index[:2]])
+        if not np.all(np.isfinite(effort)):
+            effort = None     # "not measured": the observer then uses the last command
     return MeasuredState(stamp_ns=to_ns(msg.header.stamp), q=q, qd=qd, effort=effort)
 
 

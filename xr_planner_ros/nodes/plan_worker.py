@@ -16,11 +16,15 @@
 A single background thread that runs one plan at a time, newest first.
 
 Submitting a request cancels the one in progress (preemption); ``cancel``
-stops it. Results are handed to the request's callback on the worker thread.
+stops it. Results are handed to the request's callback on the worker thread;
+a job cancelled while it ran (or after it finished, before delivery) is
+delivered as ``None``, so a preempted plan is never published. A job that
+raises is delivered as a failure and the worker keeps serving.
 """
 
 from dataclasses import dataclass, field
 import threading
+import traceback
 
 
 @dataclass
@@ -43,6 +47,12 @@ class PlanRequest:
     done: object
     label: str = ''
     cancel: threading.Event = field(default_factory=threading.Event)
+
+
+def job_failed(exc):
+    """Outcome of a job that raised: its ``run`` must return objects with ``error``."""
+    from .planner import Outcome
+    return Outcome(error=f'planning failed: {type(exc).__name__}: {exc}')
 
 
 class PlanWorker:
@@ -102,7 +112,13 @@ class PlanWorker:
                     return
                 self._current, self._pending = self._pending, None
             job = self._current
-            outcome = job.run(job.cancel)
+            try:
+                outcome = job.run(job.cancel)
+            except Exception as exc:  # noqa: B902 - a failed job must not end the worker
+                outcome = job_failed(exc)
             with self._lock:
                 self._current = None
-            job.done(outcome)
+            try:
+                job.done(None if job.cancel.is_set() else outcome)
+            except Exception:  # noqa: B902 - report and keep serving the next job
+                traceback.print_exc()

@@ -85,6 +85,7 @@ class PlannerNode(Node):
         self.latest_state_ns = None
         self.status = {'state': PlannerState.IDLE.value}
         self.worker = PlanWorker()
+        self.query_worker = PlanWorker()
         self.reference_pub = self.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
@@ -97,8 +98,9 @@ class PlannerNode(Node):
         self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status)
 
     def destroy_node(self):
-        """Stop the worker before the node goes."""
+        """Stop the workers before the node goes."""
         self.worker.stop()
+        self.query_worker.stop()
         return super().destroy_node()
 
     def _on_parameters_set(self, parameters):
@@ -120,8 +122,8 @@ class PlannerNode(Node):
         except ValueError as exc:
             self._report(PlannerState.REFUSED, reason=str(exc))
             return
-        self._submit(start, goal, f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})',
-                     self._publish_reference)
+        self._submit(self.worker, start, goal,
+                     f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', self._publish_reference)
 
     def _on_get_plan(self, request, response):
         try:
@@ -138,21 +140,22 @@ class PlannerNode(Node):
             box['outcome'] = outcome
             finished.set()
 
-        self._submit(start, goal, 'plan service', deliver)
+        self._submit(self.query_worker, start, goal, 'plan service', deliver)
         finished.wait(SERVICE_WAIT_S)
         outcome = box.get('outcome')
         response.plan = self._path_of(outcome) if outcome and outcome.plan else self._empty_path()
         return response
 
     def _on_cancel(self, request, response):
-        response.success = self.worker.cancel()
+        cancelled = [worker.cancel() for worker in (self.worker, self.query_worker)]
+        response.success = any(cancelled)
         response.message = 'cancelled the running plan' if response.success else \
             'no plan was running'
         self.get_logger().info(response.message)
         return response
 
-    def _submit(self, start, goal, label, done):
-        """Queue a planning job; a newer job preempts an older one."""
+    def _submit(self, worker, start, goal, label, done):
+        """Queue a planning job; a newer job on the same worker preempts an older one."""
         planner = self.planner
 
         def run(cancel):
@@ -162,11 +165,13 @@ class PlannerNode(Node):
                 return Outcome(error=str(exc))
 
         def finish(outcome):
+            if outcome is None and not worker.busy:
+                self._report(PlannerState.CANCELLED, reason=f'{label} cancelled')
             self._record_outcome(outcome)
             done(outcome)
 
         self._report(PlannerState.PLANNING, reason=label)
-        preempted = self.worker.submit(PlanRequest(run=run, done=finish, label=label))
+        preempted = worker.submit(PlanRequest(run=run, done=finish, label=label))
         for old in preempted:
             self.get_logger().info(f'{label} preempts {old}')
 

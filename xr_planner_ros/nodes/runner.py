@@ -47,9 +47,10 @@ def spin_node(label, factory, args=None, threads=1):
     """
     rclpy.init(args=args)
     node = None
-    code = 0
     try:
-        node = factory()
+        node = _create(label, factory)
+        if node is None:
+            return EXIT_BAD_CONFIGURATION
         executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 \
             else SingleThreadedExecutor()
         executor.add_node(node)
@@ -62,14 +63,20 @@ def spin_node(label, factory, args=None, threads=1):
         # a normal shutdown; any RuntimeError while the context is up is not.
         if rclpy.ok():
             raise
-    except (ValueError, ParameterException) as exc:
-        print(f'{label}: invalid parameters: {exc}', file=sys.stderr, flush=True)
-        code = EXIT_BAD_CONFIGURATION
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return code
+    return 0
+
+
+def _create(label, factory):
+    """Build the node; print why and return None if its parameters are invalid."""
+    try:
+        return factory()
+    except (ValueError, ParameterException) as exc:
+        print(f'{label}: invalid parameters: {exc}', file=sys.stderr, flush=True)
+        return None
 
 
 def exit_with(code):
