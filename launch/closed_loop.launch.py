@@ -32,6 +32,9 @@ from launch_ros.actions import Node
 import yaml
 
 NODES = ('plant', 'controller', 'planner')
+# Simulated time runs faster than real time in lockstep: give the reference
+# time to reach the controller before it starts.
+LOCKSTEP_START_DELAY_S = 3.0
 
 
 def lockstep_overrides(lockstep):
@@ -46,6 +49,8 @@ def lockstep_overrides(lockstep):
         values = {'use_sim_time': lockstep}
         if name != 'planner':
             values[f'{name}.lockstep'] = lockstep
+        elif lockstep:
+            values['planner.start_delay_s'] = LOCKSTEP_START_DELAY_S
         document[f'/**/{name}'] = {'ros__parameters': values}
     handle, path = tempfile.mkstemp(prefix='xr_planner_overrides_', suffix='.yaml')
     with os.fdopen(handle, 'w') as stream:

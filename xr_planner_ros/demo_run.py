@@ -51,6 +51,7 @@ NS_PER_S = 1_000_000_000
 SPIN_STEP_S = 0.02
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
+LOCKSTEP_START_DELAY_S = 3.0
 
 
 @dataclass(frozen=True)
@@ -167,6 +168,10 @@ def node_overrides(name, options):
         values['use_sim_time'] = True
         if name in ('plant', 'controller'):
             values[f'{name}.lockstep'] = True
+        if name == 'planner':
+            # Simulated time runs faster than real time: leave the reference
+            # message time to reach the controller before it starts.
+            values['planner.start_delay_s'] = LOCKSTEP_START_DELAY_S
     if options.rate_hz and name in ('plant', 'controller'):
         values[f'{name}.rate_hz'] = float(options.rate_hz)
     if name == 'plant':

@@ -43,6 +43,9 @@ SQP_BOUNDARY_STEP = 1e-3
 FLOAT_SPACINGS = 4.0
 # Largest dense-scan grid (memory: each point is a full trajectory check).
 MAX_SCAN_POINTS = 2e6
+# The scan checks its grid in batches of this many T values, so that a
+# cancel request (tested at every check) takes effect within one batch.
+SCAN_CHUNK = 1024
 
 
 class Method(enum.Enum):
@@ -465,7 +468,8 @@ def _scan(checker, settings, rng, log):
     cfg = settings.scan
     count = int(np.ceil((settings.T_max - settings.T_min) / cfg.step)) + 1
     grid = np.linspace(settings.T_min, settings.T_max, count)
-    ok = checker.check(grid).feasible
+    chunks = np.array_split(grid, max(1, int(np.ceil(count / SCAN_CHUNK))))
+    ok = np.concatenate([checker.check(chunk).feasible for chunk in chunks])
     log.iterations = 1
     change = np.flatnonzero(ok[1:] != ok[:-1])
     left, right = grid[change], grid[change + 1]

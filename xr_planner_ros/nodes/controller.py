@@ -139,7 +139,7 @@ class ControllerNode(Node):
 
     def _check_reference(self, received):
         """Reject a reference that starts in the past or away from the robot."""
-        late_s = (self._now_ns() - received.start_ns) / NS_PER_S
+        late_s = (self._loop_now_ns() - received.start_ns) / NS_PER_S
         if late_s > self.params['controller.past_tolerance_s']:
             raise ValueError(f'it starts {late_s:.3f} s in the past')
         self._check_start(received)
@@ -258,6 +258,18 @@ class ControllerNode(Node):
 
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
+
+    def _loop_now_ns(self):
+        """
+        Time the control loop runs on.
+
+        In lockstep the states' stamps drive the loop, and the node clock may
+        not have received ``/clock`` yet: the latest stamp is then the time.
+        """
+        now = self._now_ns()
+        if self.params['controller.lockstep'] and self.state is not None:
+            now = max(now, self.state.stamp_ns)
+        return now
 
     def _seconds(self, ns):
         """Seconds since the node started (keeps float precision)."""

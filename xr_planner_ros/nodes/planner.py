@@ -37,7 +37,8 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from .conversions import (diagnostic_array, path_message, pose_from_pose2d,
-                          pose_from_pose_stamped, reference_message, state_from_joint_state)
+                          pose_from_pose_stamped, reference_message, state_from_joint_state,
+                          time_msg)
 from .parameters import DeclaredParameters
 from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
@@ -118,6 +119,9 @@ class PlannerNode(Node):
     def _on_goal(self, msg):
         try:
             goal = pose_from_pose2d(msg)
+            if self._now_ns() == 0:
+                raise ValueError('the clock has not started (use_sim_time without /clock yet '
+                                 'and no joint_states): cannot stamp a reference')
             start = self._start_pose()
         except ValueError as exc:
             self._report(PlannerState.REFUSED, reason=str(exc))
@@ -193,8 +197,10 @@ class PlannerNode(Node):
     def _publish_reference(self, outcome):
         if outcome is None or outcome.plan is None or not outcome.plan.result.feasible:
             return
+        message = reference_message(outcome.plan.table(), 0, FRAME_ID)
         start_ns = self._now_ns() + int(self.params['planner.start_delay_s'] * NS_PER_S)
-        self.reference_pub.publish(reference_message(outcome.plan.table(), start_ns, FRAME_ID))
+        message.header.stamp = time_msg(start_ns)
+        self.reference_pub.publish(message)
 
     def _path_of(self, outcome):
         if not outcome.plan.result.feasible:
@@ -258,7 +264,16 @@ class PlannerNode(Node):
             message, self.status))
 
     def _now_ns(self):
-        return self.get_clock().now().nanoseconds
+        """
+        Node time; under sim time before ``/clock`` arrives, the latest state's stamp.
+
+        A reference stamped from a clock still at 0 would start before the
+        simulation does.
+        """
+        now = self.get_clock().now().nanoseconds
+        if now == 0 and self.latest_state is not None:
+            return self.latest_state.stamp_ns
+        return now
 
 
 def _check_config(values):
