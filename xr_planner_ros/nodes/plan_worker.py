@@ -69,11 +69,7 @@ class PlanWorker:
     def submit(self, request):
         """Queue a job, cancelling the running and any queued one; returns what it preempted."""
         with self._lock:
-            preempted = [job for job in (self._current, self._pending) if job is not None]
-            for job in preempted:
-                job.cancel.set()
-            if self._pending is not None:
-                self._pending.done(None)
+            preempted = self._cancel_jobs()
             self._pending = request
             self._lock.notify()
         return [job.label for job in preempted]
@@ -81,13 +77,17 @@ class PlanWorker:
     def cancel(self):
         """Cancel the running and queued jobs; returns whether anything was cancelled."""
         with self._lock:
-            jobs = [job for job in (self._current, self._pending) if job is not None]
-            for job in jobs:
-                job.cancel.set()
-            if self._pending is not None:
-                self._pending.done(None)
-                self._pending = None
-        return bool(jobs)
+            return bool(self._cancel_jobs())
+
+    def _cancel_jobs(self):
+        """Cancel the running job and drop the queued one (lock held); return them."""
+        jobs = [job for job in (self._current, self._pending) if job is not None]
+        for job in jobs:
+            job.cancel.set()
+        if self._pending is not None:
+            self._pending.done(None)
+            self._pending = None
+        return jobs
 
     @property
     def busy(self):
