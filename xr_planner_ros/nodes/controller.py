@@ -51,6 +51,9 @@ from ..core.stats import LoopTimer
 
 NS_PER_S = 1_000_000_000
 ACTIVE_JOINTS = ('x', 'y')
+# A repeated lockstep state this long after our answer means the answer was
+# lost (the plant repeats its first state every 0.2 s until answered).
+LOCKSTEP_ANSWER_LOST_S = 1.0
 
 
 @dataclass
@@ -100,6 +103,7 @@ class ControllerNode(Node):
         self.last_stamp_ns = None
         self.last_output = None
         self.last_command = None
+        self.last_answer_ns = 0
         self.rejection = ''
         self.stats = TrackingStats()
         self.loop = LoopTimer()
@@ -181,21 +185,27 @@ class ControllerNode(Node):
 
     def _control_lockstep(self):
         """
-        Answer each state once; a repeated state gets the same command again.
+        Answer each state once; re-send the answer only if it was lost.
 
         The plant repeats its first state until a command arrives (the
-        handshake), so a repeated stamp means the answer was lost. A stamp
-        that goes back means the plant restarted: start counting again.
+        handshake). A repeat soon after our answer crossed it on the way and
+        must be ignored (answering twice would make the plant step twice); a
+        repeat long after it means the answer was lost. A stamp that goes
+        back means the plant restarted: start counting again.
         """
         stamp = self.state.stamp_ns
+        now = self.steady.now().nanoseconds
         if self.last_stamp_ns is not None and stamp < self.last_stamp_ns:
             self.last_stamp_ns = None
         if self.last_stamp_ns is not None and stamp == self.last_stamp_ns:
-            if self.last_command is not None:
+            lost = (now - self.last_answer_ns) / NS_PER_S > LOCKSTEP_ANSWER_LOST_S
+            if lost and self.last_command is not None:
                 self.command_pub.publish(self.last_command)
+                self.last_answer_ns = now
             return
         self.last_stamp_ns = stamp
-        self.loop.tick(self.steady.now().nanoseconds)
+        self.last_answer_ns = now
+        self.loop.tick(now)
         self._control(stamp)
 
     def _control(self, now_ns):
@@ -214,6 +224,11 @@ class ControllerNode(Node):
             self.stats.update(output)
             self.last_output = output
             forces = output.forces
+            if not np.all(np.isfinite(forces)):
+                self.core.fault()
+                forces = np.zeros(2)
+                self.get_logger().error('fault: the control law diverged (non-finite force); '
+                                        'commanding zero force')
         self.latency.sent(self._seconds(now_ns), forces)
         self.last_command = command_message(forces, ACTIVE_JOINTS)
         self.command_pub.publish(self.last_command)
