@@ -160,3 +160,17 @@ def spinning(ros_context):
         thread.join(timeout=EXECUTOR_STOP_TIMEOUT_S)
     for node in nodes:
         node.destroy_node()
+
+
+@pytest.fixture(scope='module')
+def planner():
+    """Return the core planner with the configuration defaults (the paper's task)."""
+    from xr_planner_ros.core.config import load_planner_config
+    from xr_planner_ros.core.planner import Planner
+    return Planner(load_planner_config())
+
+
+@pytest.fixture(scope='module')
+def task(planner):
+    """Return the paper's rest-to-rest task."""
+    return planner.task(planner.config.start, planner.config.goal)

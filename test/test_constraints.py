@@ -29,11 +29,9 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.constraints import (ConstraintChecker, Limits, SamplingSettings,
                                              Winding)
 from xr_planner_ros.core.flatness import FlatTrajectoryBatch
-from xr_planner_ros.core.planner import Planner
 
 PAPER_T = 16.3846
 # T values near the paper's and at the optimum boundaries (from the scan), plus
@@ -50,18 +48,6 @@ REFINEMENT_HEADROOM = 0.02
 DEFINITION_RTOL = 1e-12
 TIGHT_VELOCITY = 0.5
 CONTINUOUS_PREFIXES = ('position', 'velocity', 'acceleration', 'force')
-
-
-@pytest.fixture(scope='module')
-def planner():
-    """Return the planner with the configuration defaults (the paper's task)."""
-    return Planner(load_planner_config())
-
-
-@pytest.fixture(scope='module')
-def task(planner):
-    """Return the paper's rest-to-rest task."""
-    return planner.task(planner.config.start, planner.config.goal)
 
 
 @pytest.fixture

@@ -62,18 +62,6 @@ RESULT_FIELDS = ('T', 'feasible', 'status', 'method', 'winding', 'iterations', '
 CONTINUOUS_PREFIXES = ('position', 'velocity', 'acceleration', 'force')
 
 
-@pytest.fixture(scope='module')
-def planner():
-    """Return the planner with the configuration defaults (the paper's task)."""
-    return Planner(load_planner_config())
-
-
-@pytest.fixture(scope='module')
-def task(planner):
-    """Return the paper's task."""
-    return planner.task(planner.config.start, planner.config.goal)
-
-
 def settings_for(planner, method, **changes):
     """Return the configured optimiser settings with another method."""
     return dataclasses.replace(planner.config.optimizer, method=method, **changes)

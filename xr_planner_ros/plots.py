@@ -76,10 +76,10 @@ def write_plan_figures(plan, planner, out_dir):
     limits = planner.config.limits
     drawers = (
         ('cp_outputs.png', lambda fig: _draw_cp_outputs(fig, table)),
-        ('positions.png', lambda fig: _draw_positions(fig, table)),
+        ('positions.png', lambda fig: _draw_joint_series(fig, table, 'positions')),
         ('passive_link_path.png', lambda fig: _draw_link_path(fig, plan, table)),
-        ('velocities.png', lambda fig: _draw_velocities(fig, table)),
-        ('accelerations.png', lambda fig: _draw_accelerations(fig, table)),
+        ('velocities.png', lambda fig: _draw_joint_series(fig, table, 'velocities')),
+        ('accelerations.png', lambda fig: _draw_joint_series(fig, table, 'accelerations')),
         ('forces.png', lambda fig: _draw_forces(fig, table, limits.force)),
         ('rho.png', lambda fig: _draw_rho(fig, table, limits.rho_min)),
         ('peak_vs_T.png', lambda fig: _draw_peak_vs_T(fig, plan, planner)),
@@ -133,37 +133,21 @@ def _draw_cp_outputs(fig, table):
     ax.legend()
 
 
-def _draw_positions(fig, table):
-    """Draw the joint positions x, y and the passive angle theta against time."""
-    axes = _stacked(fig, 3, 'Joint positions')
-    axes[0].plot(table.t, table.q[:, 0])
-    axes[0].set_ylabel('x [m]')
-    axes[1].plot(table.t, table.q[:, 1])
-    axes[1].set_ylabel('y [m]')
-    axes[2].plot(table.t, table.q[:, 2])
-    axes[2].set_ylabel('theta [rad]')
+JOINT_SERIES = {
+    'positions': ('Joint positions', 'q', ('x [m]', 'y [m]', 'theta [rad]')),
+    'velocities': ('Joint velocities', 'qd', ("x' [m/s]", "y' [m/s]", "theta' [rad/s]")),
+    'accelerations': ('Joint accelerations', 'qdd',
+                      ("x'' [m/s^2]", "y'' [m/s^2]", "theta'' [rad/s^2]")),
+}
 
 
-def _draw_velocities(fig, table):
-    """Draw the joint velocities against time."""
-    axes = _stacked(fig, 3, 'Joint velocities')
-    axes[0].plot(table.t, table.qd[:, 0])
-    axes[0].set_ylabel("x' [m/s]")
-    axes[1].plot(table.t, table.qd[:, 1])
-    axes[1].set_ylabel("y' [m/s]")
-    axes[2].plot(table.t, table.qd[:, 2])
-    axes[2].set_ylabel("theta' [rad/s]")
-
-
-def _draw_accelerations(fig, table):
-    """Draw the joint accelerations against time."""
-    axes = _stacked(fig, 3, 'Joint accelerations')
-    axes[0].plot(table.t, table.qdd[:, 0])
-    axes[0].set_ylabel("x'' [m/s^2]")
-    axes[1].plot(table.t, table.qdd[:, 1])
-    axes[1].set_ylabel("y'' [m/s^2]")
-    axes[2].plot(table.t, table.qdd[:, 2])
-    axes[2].set_ylabel("theta'' [rad/s^2]")
+def _draw_joint_series(fig, table, kind):
+    """Draw x, y and theta (or their rates) against time, one axis each."""
+    title, field, labels = JOINT_SERIES[kind]
+    values = getattr(table, field)
+    for column, (ax, label) in enumerate(zip(_stacked(fig, len(labels), title), labels)):
+        ax.plot(table.t, values[:, column])
+        ax.set_ylabel(label)
 
 
 def _draw_link_path(fig, plan, table):
