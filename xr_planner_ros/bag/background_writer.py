@@ -91,11 +91,6 @@ class BackgroundWriter:
         """Queue one serialized message of a declared topic."""
         self._queue.put(_Write(topic, timestamp_ns, data))
 
-    @property
-    def backlog(self) -> int:
-        """Approximate number of requests not yet performed."""
-        return self._queue.qsize()
-
     def close(self) -> None:
         """
         Write what is queued, close the bag (metadata.yaml) and stop the thread.

@@ -379,9 +379,3 @@ class BagSource:
                                             conn.ext.offered_qos_profiles) for item in stored):
                 mismatched.append(conn.topic)
         return tuple(dict.fromkeys(mismatched))
-
-
-def summarize_qos(profile: Qos) -> str:
-    """Short human-readable form of one recorded QoS profile."""
-    return (f'{profile.reliability.name.lower()}/{profile.durability.name.lower()}'
-            f'/{profile.history.name.lower()}:{profile.depth}')

@@ -31,7 +31,6 @@ import math
 
 import numpy as np
 
-from .model import PassiveLink
 from .polynomials import derivative_powers, hermite_inverse
 
 DEGREE = 7
@@ -449,10 +448,3 @@ def _batched_real_roots(coeffs):
         step = np.where(np.abs(slope) > 0.0, value / np.where(slope == 0.0, 1.0, slope), 0.0)
         roots = roots - np.clip(step, -1e-3, 1e-3)
     return roots
-
-
-def link_for(robot_or_link):
-    """Return the :class:`PassiveLink` of a robot or a link."""
-    if isinstance(robot_or_link, PassiveLink):
-        return robot_or_link
-    return robot_or_link.link
