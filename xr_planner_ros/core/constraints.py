@@ -34,14 +34,39 @@ from .flatness import FlatTrajectoryBatch
 
 # Normalised value given to NaN or infinite samples (a singular trajectory).
 SINGULAR_VALUE = 1e12
-# Peak refinement between samples: points per bracket and rounds (each round
-# shrinks the bracket around the best point by (points + 1) / 2).
+# Peak refinement between samples: points per bracket (each round shrinks the
+# bracket around the best point by (points + 1) / 2).
 PEAK_REFINE_POINTS = 9
-PEAK_REFINE_ROUNDS = 3
-# During a search, peaks below this fraction of their limit are not refined:
-# they cannot decide feasibility (sampling is accurate to about 1.5 %). Final
-# results are checked with every peak refined, so their margins are exact.
-SEARCH_REFINE_ABOVE = 0.9
+
+
+@dataclass(frozen=True)
+class Precision:
+    """
+    How thoroughly :meth:`ConstraintChecker.check` refines peaks.
+
+    Attributes
+    ----------
+    refine_above : float
+        Peaks below this fraction of their limit are not refined (sampling
+        alone is accurate to about 1.5 %, so they cannot decide feasibility).
+    skip_decided : bool
+        Skip rows that the samples already show infeasible (refinement only
+        raises peaks). Global searches may; local (gradient) methods need
+        every near-limit value refined, to stay smooth.
+    rounds : int
+        Refinement rounds.
+
+    """
+
+    refine_above: float
+    skip_decided: bool
+    rounds: int
+
+
+# Final results: every peak refined, so reported margins are exact.
+FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3)
+GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=2)
+LOCAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=False, rounds=3)
 
 
 class PlanCancelled(Exception):
@@ -126,6 +151,9 @@ class ConstraintReport:
         Net turns of the passive link beyond the goal angle, ``(B,)``.
     winding_ok : numpy.ndarray
         Whether the turns are allowed by the winding mode, ``(B,)``.
+    safety_margin : float
+        Fraction of every limit kept free: a row is feasible when every
+        value is at most ``1 - safety_margin``.
 
     """
 
@@ -134,6 +162,7 @@ class ConstraintReport:
     values: np.ndarray
     turns: np.ndarray
     winding_ok: np.ndarray
+    safety_margin: float = 0.0
 
     @property
     def peak(self):
@@ -141,19 +170,24 @@ class ConstraintReport:
         return self.values.max(axis=1)
 
     @property
+    def within_limits(self):
+        """Whether each row keeps every limit with its safety margin, ``(B,)``."""
+        return self.peak <= 1.0 - self.safety_margin
+
+    @property
     def feasible(self):
         """Whether each row satisfies every constraint, ``(B,)``."""
-        return (self.peak <= 1.0) & self.winding_ok
+        return self.within_limits & self.winding_ok
 
     @property
     def violation(self):
         """How far each row is from feasibility (0 when feasible), ``(B,)``."""
-        excess = np.maximum(self.peak - 1.0, 0.0)
+        excess = np.maximum(self.peak - (1.0 - self.safety_margin), 0.0)
         return np.where(self.winding_ok, excess, excess + 1.0 + np.abs(self.turns))
 
     def binding(self, row=0):
         """Name of the constraint closest to (or furthest past) its limit."""
-        if not self.winding_ok[row] and self.values[row].max() <= 1.0:
+        if not self.winding_ok[row] and self.within_limits[row]:
             return 'winding'
         return self.names[int(np.argmax(self.values[row]))]
 
@@ -178,11 +212,16 @@ class ConstraintChecker:
         Allowed winding of the passive joint.
     sampling : SamplingSettings
         Sample density.
+    safety_margin : float
+        Fraction of every limit a feasible plan keeps free (0 <= m < 1).
 
     """
 
     def __init__(self, robot, task, limits, winding=Winding.EXACT,
-                 sampling=SamplingSettings()):
+                 sampling=SamplingSettings(), safety_margin=0.0):
+        if not 0.0 <= safety_margin < 1.0:
+            raise ValueError(f'safety margin must be in [0, 1), got {safety_margin}')
+        self.safety_margin = float(safety_margin)
         self.robot = robot
         self.task = task
         self.limits = limits
@@ -195,11 +234,11 @@ class ConstraintChecker:
             + ['rho'])
         self.evaluations = 0
         self.cancel = None
-        self.refine_above = 0.0
+        self.precision = FINAL_PRECISION
 
-    def trajectory(self, T):
-        """Return the flat trajectory batch for motion times ``T``."""
-        return FlatTrajectoryBatch(self.robot.link, self.task, T)
+    def trajectory(self, T, xi_s=None, xi_g=None, shape=None):
+        """Return the flat trajectory batch of motion times and, optionally, shapes."""
+        return FlatTrajectoryBatch(self.robot.link, self.task, T, xi_s, xi_g, shape)
 
     def samples(self, T):
         """Evaluate trajectories at the dense check grid; returns ``(batch, samples)``."""
@@ -207,7 +246,7 @@ class ConstraintChecker:
         grid = batch.sample_grid(self.sampling.n_uniform, self.sampling.n_local)
         return batch, batch.state(grid)
 
-    def check(self, T):
+    def check(self, T, xi_s=None, xi_g=None, shape=None):
         """
         Check every constraint for a batch of motion times.
 
@@ -215,6 +254,9 @@ class ConstraintChecker:
         ----------
         T : array_like
             Motion times [s].
+        xi_s, xi_g, shape : array_like, optional
+            Per-row boundary accelerations and shape coefficients (fast mode;
+            see :class:`FlatTrajectoryBatch`).
 
         Returns
         -------
@@ -224,32 +266,44 @@ class ConstraintChecker:
         """
         if self.cancel is not None and self.cancel.is_set():
             raise PlanCancelled()
-        T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
-        self.evaluations += T.size
-        batch = self.trajectory(T)
+        batch = self.trajectory(T, xi_s, xi_g, shape)
+        self.evaluations += batch.T.size
         grid = batch.sample_grid(self.sampling.n_uniform, self.sampling.n_local)
         samples = batch.state(grid)
-        values = self.normalised_values(samples, batch, grid)
         turns = samples.turns
-        winding_ok = (turns == 0) if self.winding is Winding.EXACT else np.ones(T.size, bool)
-        return ConstraintReport(T=T, names=self.names, values=values, turns=turns,
-                                winding_ok=winding_ok)
+        if self.winding is Winding.EXACT:
+            winding_ok = turns == 0
+        else:
+            winding_ok = np.ones(batch.T.size, bool)
+        values = self.normalised_values(samples, batch, grid, winding_ok & batch.valid)
+        values[~batch.valid] = SINGULAR_VALUE
+        return ConstraintReport(T=batch.T, names=self.names, values=values, turns=turns,
+                                winding_ok=winding_ok, safety_margin=self.safety_margin)
 
-    def normalised_values(self, samples, batch=None, grid=None):
+    def normalised_values(self, samples, batch=None, grid=None, candidates=None):
         """
         Normalised peak value of every constraint, ``(B, C)``.
 
         With ``batch`` and ``grid`` (the trajectories and the normalised
-        times of ``samples``), every peak is refined between the samples
-        around it, so peaks that fall between samples are not missed.
+        times of ``samples``), peaks are refined between the samples around
+        them, so peaks that fall between samples are not missed. Only rows
+        in ``candidates`` (default all) that the samples do not already show
+        infeasible are refined while a search runs.
         """
         magnitudes = np.abs(self._normalised_quantities(samples))
         peaks = magnitudes.max(axis=2)
-        if batch is not None:
-            peaks = self._refine_peaks(batch, grid, magnitudes, peaks)
         min_rho = np.abs(samples.rho).min(axis=1)
         with np.errstate(divide='ignore', invalid='ignore'):
             rho_value = np.where(min_rho > 0.0, self.limits.rho_min / min_rho, SINGULAR_VALUE)
+        if batch is not None:
+            limit = 1.0 - self.safety_margin
+            refine = peaks > self.precision.refine_above * limit
+            if self.precision.skip_decided:
+                undecided = np.maximum(peaks.max(axis=0), rho_value) <= limit
+                if candidates is not None:
+                    undecided &= candidates
+                refine &= undecided[None, :]
+            peaks = self._refine_peaks(batch, grid, magnitudes, peaks, refine)
         values = np.concatenate([peaks.T, rho_value[:, None]], axis=1)
         return np.where(np.isfinite(values), np.minimum(values, SINGULAR_VALUE), SINGULAR_VALUE)
 
@@ -267,15 +321,14 @@ class ConstraintChecker:
                         + [samples.qdd[j] / lim.acceleration for j in joints]
                         + [forces[j] / lim.force for j in joints])
 
-    def _refine_peaks(self, batch, grid, magnitudes, peaks):
+    def _refine_peaks(self, batch, grid, magnitudes, peaks, refine):
         """
-        Search between the samples around every peak close to its limit.
+        Search between the samples around the selected peaks.
 
-        Pairs (constraint, T) whose sampled peak exceeds ``refine_above``
-        times the limit are gathered into one sub-batch and refined together
-        (every pair by default; searches refine only those near the limit).
+        The (constraint, row) pairs marked in ``refine`` are gathered into
+        one sub-batch and refined together.
         """
-        pairs = np.argwhere(peaks > self.refine_above)
+        pairs = np.argwhere(refine)
         if pairs.size == 0:
             return peaks
         which, rows = pairs[:, 0], pairs[:, 1]
@@ -288,10 +341,10 @@ class ConstraintChecker:
         low = grid[rows, np.maximum(below, 0)]
         high = grid[rows, np.minimum(above, width - 1)]
         found = peaks[which, rows]
-        sub_batch = self.trajectory(batch.T[rows])
+        sub_batch = batch.take(rows)
         fractions = np.linspace(0.0, 1.0, PEAK_REFINE_POINTS + 2)[1:-1]
         index = np.arange(rows.size)
-        for _ in range(PEAK_REFINE_ROUNDS):
+        for _ in range(self.precision.rounds):
             probe = low[:, None] + (high - low)[:, None] * fractions
             values = np.abs(self._normalised_quantities(sub_batch.state(probe)))[which, index]
             pick = np.argmax(values, axis=1)

@@ -22,14 +22,23 @@ acceleration and jerk conditions at both ends (method.md, section 3). The
 coefficients are one fixed 8x8 inverse times a boundary vector, so a whole
 batch of candidate ``T`` values is evaluated as one array operation.
 
+Fast mode adds, per row, its own boundary accelerations ``xi_s, xi_g`` and
+free shape coefficients: each output gains ``b(s) sum_k c_k B_k(s)`` with
+the bump ``b(s) = 256 s^4 (1 - s)^4`` (zero with its first three derivatives
+at both ends, 1 at mid-motion) and the Bernstein basis ``B_k`` of degree
+``n - 1``. The boundary conditions, and with them the flatness guarantee,
+are untouched; ``c_k`` is roughly the CP's detour [m] near ``s = k / (n - 1)``.
+
 Every array below has a leading batch axis ``B`` (one row per ``T``) and a
 sample axis ``N``.
 """
 
 from dataclasses import dataclass
+import functools
 import math
 
 import numpy as np
+from numpy.polynomial import polynomial as P
 
 from .polynomials import derivative_powers, hermite_inverse
 
@@ -98,6 +107,45 @@ class RestToRestTask:
 
 BOUNDARY_INVERSE = hermite_inverse(4)
 DERIVATIVE_POWERS = derivative_powers(N_COEFFS, MAX_ORDER)
+# The shape bump s^4 (1 - s)^4, scaled to 1 at s = 1/2.
+BUMP_ORDER = 4
+BUMP_PEAK = 0.5 ** (-2 * BUMP_ORDER)
+
+
+@functools.lru_cache(maxsize=None)
+def _derivative_powers(n_coeffs):
+    """Return ``D**k`` for ``k = 0..MAX_ORDER`` for polynomials of ``n_coeffs`` terms."""
+    return derivative_powers(n_coeffs, MAX_ORDER)
+
+
+@functools.lru_cache(maxsize=None)
+def shape_basis(n_shape):
+    """
+    Monomial coefficients of the free shape functions.
+
+    Parameters
+    ----------
+    n_shape : int
+        Number of free coefficients per output.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_shape, N_COEFFS + n_shape)``: row ``k`` holds the coefficients
+        (low to high in ``s``) of ``b(s) B_k(s)``.
+
+    """
+    bump = BUMP_PEAK * P.polymul(P.polypow([0.0, 1.0], BUMP_ORDER),
+                                 P.polypow([1.0, -1.0], BUMP_ORDER))
+    degree = n_shape - 1
+    basis = np.zeros((n_shape, N_COEFFS + n_shape))
+    for k in range(n_shape):
+        bernstein = math.comb(degree, k) * P.polymul(P.polypow([0.0, 1.0], k),
+                                                     P.polypow([1.0, -1.0], degree - k))
+        row = P.polymul(bump, bernstein)
+        basis[k, :row.size] = row
+    basis.setflags(write=False)
+    return basis
 
 
 def boundary_values(link, pose, xi, eta):
@@ -125,6 +173,54 @@ def boundary_values(link, pose, xi, eta):
                      [0.0, 0.0],
                      [rho * c, rho * s - link.g0],
                      [eta * c, eta * s]])
+
+
+def boundary_rows(link, pose, xi, eta):
+    """
+    Flat-output boundary values for a batch of compensator values.
+
+    Parameters
+    ----------
+    link : PassiveLink
+        The passive link.
+    pose : Pose2D
+        Rest pose.
+    xi : numpy.ndarray
+        CP acceleration along the link, ``(B,)``.
+    eta : float
+        Its rate.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(B, 4, 2)``: the flat output and its derivatives 1..3 per row.
+
+    """
+    rows = np.broadcast_to(boundary_values(link, pose, 0.0, eta), (xi.size, 4, 2)).copy()
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    rho = xi + link.g0 * s
+    rows[:, 2, 0] = rho * c
+    rows[:, 2, 1] = rho * s - link.g0
+    return rows
+
+
+def regularity_signs(link, task, xi_s, xi_g):
+    """
+    Sign of ``rho`` of every row, and whether both ends agree on it.
+
+    Returns
+    -------
+    sign : numpy.ndarray
+        ``(B,)`` of +-1 (+1 where the row is not valid).
+    valid : numpy.ndarray
+        ``(B,)``: ``rho`` non-zero at both ends with one sign.
+
+    """
+    rho_s = xi_s + link.g0 * math.sin(task.start.theta)
+    rho_g = xi_g + link.g0 * math.sin(task.goal.theta)
+    product = rho_s * rho_g
+    valid = (product > 0.0) & np.isfinite(product)
+    return np.where(valid & (rho_s < 0.0), -1.0, 1.0), valid
 
 
 def regularity_sign(link, task):
@@ -198,7 +294,7 @@ class CompensatorSamples:
 
 class FlatTrajectoryBatch:
     """
-    Degree-7 rest-to-rest CP trajectories for a batch of motion times.
+    Rest-to-rest CP trajectories for a batch of motion times.
 
     Parameters
     ----------
@@ -208,34 +304,66 @@ class FlatTrajectoryBatch:
         Start, goal and compensator boundary values.
     T : array_like
         Motion times [s], any shape; flattened to ``(B,)``.
+    xi_s, xi_g : array_like, optional
+        Per-row boundary accelerations ``(B,)`` replacing the task's (fast
+        mode). Rows where ``rho`` is zero or changes sign between the ends
+        are marked not :attr:`valid` instead of raising.
+    shape : array_like, optional
+        Free shape coefficients ``(B, n, 2)`` [m]; the degree becomes ``7 + n``.
 
     """
 
-    def __init__(self, link, task, T):
+    def __init__(self, link, task, T, xi_s=None, xi_g=None, shape=None):
         self.link = link
         self.task = task
         self.T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
         if not np.all(np.isfinite(self.T)) or np.any(self.T <= 0.0):
             raise ValueError('motion times T must be finite and positive')
-        self.sign = regularity_sign(link, task)
+        if xi_s is None and xi_g is None:
+            self.sign = np.full(self.T.size, regularity_sign(link, task))
+            self.valid = np.ones(self.T.size, bool)
+        self.xi_s = _per_row(task.xi_s if xi_s is None else xi_s, self.T.size)
+        self.xi_g = _per_row(task.xi_g if xi_g is None else xi_g, self.T.size)
+        if not hasattr(self, 'sign'):
+            self.sign, self.valid = regularity_signs(link, task, self.xi_s, self.xi_g)
+        self.shape = None if shape is None else np.asarray(shape, dtype=float)
         self.coeffs = self._coefficients()
+        self.degree = self.coeffs.shape[1] - 1
         self.derivative_coefficients = self._derivative_coefficients()
 
+    def take(self, rows):
+        """Return the sub-batch of the given rows, without recomputing anything."""
+        sub = object.__new__(FlatTrajectoryBatch)
+        sub.link, sub.task, sub.degree = self.link, self.task, self.degree
+        for name in ('T', 'sign', 'valid', 'xi_s', 'xi_g', 'coeffs',
+                     'derivative_coefficients'):
+            setattr(sub, name, getattr(self, name)[rows])
+        sub.shape = None if self.shape is None else self.shape[rows]
+        return sub
+
     def _derivative_coefficients(self):
-        """Coefficients of the time derivatives 0..4, ``(B, 2 * 5, 8)``, order-major."""
+        """Coefficients of the time derivatives 0..4, ``(B, 2 * 5, n)``, order-major."""
         orders = MAX_ORDER + 1
-        per_order = np.matmul(DERIVATIVE_POWERS[None], self.coeffs[:, None])
+        n_coeffs = self.coeffs.shape[1]
+        per_order = np.matmul(_derivative_powers(n_coeffs)[None], self.coeffs[:, None])
         per_order = per_order * (self.T[:, None] ** -np.arange(orders))[:, :, None, None]
-        return per_order.transpose(0, 1, 3, 2).reshape(self.T.size, 2 * orders, N_COEFFS)
+        return per_order.transpose(0, 1, 3, 2).reshape(self.T.size, 2 * orders, n_coeffs)
 
     def _coefficients(self):
-        """Coefficients in ``s`` for every T, shape ``(B, 8, 2)``."""
-        start = boundary_values(self.link, self.task.start, self.task.xi_s, self.task.eta_s)
-        goal = boundary_values(self.link, self.task.goal, self.task.xi_g, self.task.eta_g)
-        scale = self.T[:, None] ** np.arange(4)[None, :]
-        rhs = np.concatenate([start[None] * scale[..., None], goal[None] * scale[..., None]],
-                             axis=1)
-        return np.einsum('ij,bja->bia', BOUNDARY_INVERSE, rhs)
+        """Coefficients in ``s`` for every row, shape ``(B, n, 2)``."""
+        task = self.task
+        start = boundary_rows(self.link, task.start, self.xi_s, task.eta_s)
+        goal = boundary_rows(self.link, task.goal, self.xi_g, task.eta_g)
+        scale = (self.T[:, None] ** np.arange(4)[None, :])[..., None]
+        base = np.einsum('ij,bja->bia', BOUNDARY_INVERSE,
+                         np.concatenate([start * scale, goal * scale], axis=1))
+        if self.shape is None or self.shape.shape[1] == 0:
+            return base
+        if self.shape.shape != (self.T.size, self.shape.shape[1], 2):
+            raise ValueError(f'shape coefficients must be (B, n, 2), got {self.shape.shape}')
+        coeffs = np.einsum('kn,bka->bna', shape_basis(self.shape.shape[1]), self.shape)
+        coeffs[:, :N_COEFFS] += base
+        return coeffs
 
     def flat_outputs(self, s, max_order=MAX_ORDER):
         """
@@ -255,9 +383,10 @@ class FlatTrajectoryBatch:
 
         """
         s = np.broadcast_to(np.asarray(s, dtype=float), (self.T.size, np.shape(s)[-1]))
-        powers = np.empty((self.T.size, N_COEFFS) + s.shape[1:])
+        n_coeffs = self.degree + 1
+        powers = np.empty((self.T.size, n_coeffs) + s.shape[1:])
         powers[:, 0] = 1.0
-        for i in range(1, N_COEFFS):
+        for i in range(1, n_coeffs):
             np.multiply(powers[:, i - 1], s, out=powers[:, i])
         orders = max_order + 1
         stacked = self.derivative_coefficients[:, :2 * orders]
@@ -265,12 +394,13 @@ class FlatTrajectoryBatch:
         return out.transpose(1, 0, 2).reshape((orders, 2) + s.shape)
 
     def regularity_polynomial(self):
-        """Coefficients (low to high) in ``s`` of ``|u|^2 = rho^2``, shape ``(B, 11)``."""
-        second = np.einsum('ij,bja->bia', DERIVATIVE_POWERS[2], self.coeffs)[:, :DEGREE - 1]
+        """Coefficients (low to high) in ``s`` of ``|u|^2 = rho^2``, ``(B, 2 degree - 3)``."""
+        powers = _derivative_powers(self.degree + 1)[2]
+        second = np.einsum('ij,bja->bia', powers, self.coeffs)[:, :self.degree - 1]
         second = second / self.T[:, None, None] ** 2
         second[:, 0, 1] += self.link.g0
         outer = np.einsum('bia,bja->bij', second, second)
-        n = DEGREE - 1
+        n = self.degree - 1
         poly = np.zeros((self.T.size, 2 * n - 1))
         for i in range(n):
             poly[:, i:i + n] += outer[:, i, :]
@@ -355,7 +485,8 @@ class FlatTrajectoryBatch:
         theta_d = cross / uu
         theta_dd = (u1 * z2 - u2 * z1 - 2.0 * theta_d * (u1 * w1 + u2 * w2)) / uu
         norm = np.sqrt(uu)
-        c, sn = self.sign * u1 / norm, self.sign * u2 / norm
+        sign = self.sign[:, None]
+        c, sn = sign * u1 / norm, sign * u2 / norm
         theta = self._continuous_angle(c, sn)
         centripetal = c * theta_d ** 2 + sn * theta_dd
         normal = sn * theta_d ** 2 - c * theta_dd
@@ -365,7 +496,7 @@ class FlatTrajectoryBatch:
         turns = np.round((theta[:, -1] - self.task.goal.theta) / (2.0 * math.pi)).astype(int)
         t = np.broadcast_to(np.asarray(s, dtype=float), theta.shape) * self.T[:, None]
         return StateSamples(T=self.T, t=t, flat=flat, q=q, qd=qd, qdd=qdd,
-                            rho=self.sign * norm, turns=turns)
+                            rho=sign * norm, turns=turns)
 
     def compensator(self, state):
         """
@@ -412,6 +543,11 @@ class FlatTrajectoryBatch:
         np.cumsum(step, axis=1, out=theta[:, 1:])
         theta[:, 1:] += first
         return theta
+
+
+def _per_row(value, rows):
+    """Broadcast a scalar or ``(B,)`` value to a float array of ``rows``."""
+    return np.broadcast_to(np.asarray(value, dtype=float), (rows,))
 
 
 def _polyval(coeffs, x):

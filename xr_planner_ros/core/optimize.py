@@ -35,7 +35,8 @@ import time
 import numpy as np
 from scipy import optimize as sciopt
 
-from .constraints import PlanCancelled, SEARCH_REFINE_ABOVE
+from .constraints import (FINAL_PRECISION, GLOBAL_SEARCH_PRECISION, LOCAL_SEARCH_PRECISION,
+                          PlanCancelled)
 
 # How far above a local method's last iterate the feasible side is looked for [s].
 SQP_BOUNDARY_STEP = 1e-3
@@ -234,14 +235,15 @@ def minimum_time(checker, settings, rng=None, cancel=None):
     search = {Method.PSO: _pso, Method.SQP: _sqp, Method.EVOLUTIONARY: _evolutionary,
               Method.SCAN: _scan}[method]
     checker.cancel = cancel
-    checker.refine_above = SEARCH_REFINE_ABOVE
+    checker.precision = (LOCAL_SEARCH_PRECISION if method is Method.SQP
+                         else GLOBAL_SEARCH_PRECISION)
     try:
         T_best = search(checker, settings, rng, log)
     except PlanCancelled:
         return _cancelled(checker, method, started, start_evals)
     finally:
         checker.cancel = None
-        checker.refine_above = 0.0
+        checker.precision = FINAL_PRECISION
     if not np.isfinite(T_best) and log.closest_T is None:
         log.closest_T = 0.5 * (settings.T_min + settings.T_max)
     return _finish(checker, method, T_best, log, started, start_evals)
@@ -332,13 +334,24 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=15, with
     good = np.array(feasible, dtype=float)
     if bad.size == 0:
         return good
+    # The boundary is located at the precision of the final check, so the
+    # T returned is feasible there too.
+    search_precision, checker.precision = checker.precision, FINAL_PRECISION
+    try:
+        return _multisection(checker, bad, good, resolution, points, within_limits)
+    finally:
+        checker.precision = search_precision
+
+
+def _multisection(checker, bad, good, resolution, points, within_limits):
+    """Shrink every bracket ``[good, bad]`` below the resolution (see refine_boundaries)."""
     frac = np.linspace(0.0, 1.0, points + 2)[1:-1]
     # Below a few float spacings of T no bracket can shrink further.
     floor = FLOAT_SPACINGS * np.spacing(np.maximum(np.abs(good), np.abs(bad)))
     while np.any(np.abs(good - bad) > np.maximum(resolution, floor)):
         probe = good[:, None] + (bad - good)[:, None] * frac
         report = checker.check(probe.ravel())
-        ok = (report.peak <= 1.0) if within_limits else report.feasible
+        ok = report.within_limits if within_limits else report.feasible
         ok = ok.reshape(probe.shape)
         # Move the feasible end as far as the feasible run from it reaches.
         run = np.cumprod(ok, axis=1)
@@ -454,10 +467,10 @@ def _sqp(checker, settings, rng, log):
 
 def _onto_feasible_side(checker, settings, T):
     """Move a T that a local method left within its tolerance of a boundary onto it."""
-    if checker.check([T]).peak[0] <= 1.0:
+    if checker.check([T]).within_limits[0]:
         return T
     upper = min(T + SQP_BOUNDARY_STEP, settings.T_max)
-    if checker.check([upper]).peak[0] > 1.0:
+    if not checker.check([upper]).within_limits[0]:
         return T
     return float(refine_boundaries(checker, [T], [upper], settings.boundary_resolution,
                                    within_limits=True)[0])
