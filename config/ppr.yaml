@@ -32,8 +32,10 @@
       start: [0.5, 1.0, 0.0]                  # x, y, theta (0 deg)
       goal: [1.5, 2.0, 0.7853981633974483]    # x, y, theta (45 deg)
     optimizer:
-      method: pso
+      mode: paper                 # paper: T only (the paper's method); fast: see below
+      method: pso                 # paper mode: pso | scan | sqp | evolutionary
       passive_winding: exact
+      safety_margin: 0.0          # paper mode: fraction of every limit kept free
       T_min: 1.0
       T_max: 60.0
       boundary_resolution: 1.0e-6
@@ -56,6 +58,18 @@
         popsize: 15
         max_iterations: 60
         tolerance: 1.0e-6
+      fast:                       # T, xi_s, xi_g and the path shape (swarm + polish)
+        shape_coefficients: 4     # free coefficients per flat output (degree 7 + n)
+        shape_bound: 1.0          # |c_k| [m]: CP detour near s = k / (n - 1)
+        xi_min: 0.02              # |xi_s|, |xi_g| range [m/s^2]
+        xi_max: 10.0
+        xi_sign: either           # common sign of xi_s, xi_g: negative | positive | either
+        safety_margin: 0.03       # fraction of every limit kept free
+        particles: 32
+        iterations: 100
+        stall_iterations: 20
+        tolerance: 1.0e-4         # [s]
+        polish_rounds: 200        # compass-search rounds cap
     sampling:
       n_uniform: 200
       n_local: 21

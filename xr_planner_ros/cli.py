@@ -27,7 +27,7 @@ import sys
 import numpy as np
 
 from .core.config import degrees_pose, load_planner_config
-from .core.optimize import Method
+from .core.optimize import Method, PlannerMode
 
 CSV_COLUMNS = ('t', 'x', 'y', 'theta', 'x_dot', 'y_dot', 'theta_dot', 'x_ddot', 'y_ddot',
                'theta_ddot', 'f1', 'f2', 'rho', 'cp_x', 'cp_y', 'cp_x_dot', 'cp_y_dot',
@@ -53,7 +53,10 @@ def build_parser():
                         'identical to config/ppr.yaml)')
     parser.add_argument('--start', nargs=3, type=float, metavar=('X', 'Y', 'THETA_DEG'))
     parser.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'THETA_DEG'))
-    parser.add_argument('--method', choices=[m.value for m in Method])
+    parser.add_argument('--mode', choices=[m.value for m in PlannerMode],
+                        help='paper: T only (default); fast: T, xi and the path shape')
+    parser.add_argument('--method', choices=[m.value for m in Method],
+                        help='paper-mode search method')
     parser.add_argument('--winding', choices=('exact', 'any'))
     parser.add_argument('--T', type=float, dest='T', help='evaluate this T [s], no search')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
@@ -72,11 +75,13 @@ def run(args):
         overrides.append(f'optimizer.method={args.method}')
     if args.winding:
         overrides.append(f'optimizer.passive_winding={args.winding}')
+    if args.mode:
+        overrides.append(f'optimizer.mode={args.mode}')
     config = load_planner_config(args.config, overrides)
     start = degrees_pose(args.start) if args.start else config.start
     goal = degrees_pose(args.goal) if args.goal else config.goal
     planner = Planner(config)
-    return planner.plan(start, goal, T=args.T), planner
+    return planner.plan(start, goal, method=args.method, T=args.T), planner
 
 
 def result_json(plan):
@@ -87,7 +92,6 @@ def result_json(plan):
         'units': {'T': 's', 'angles': 'rad', 'positions': 'm', 'forces': 'N'},
         'start': [task.start.x, task.start.y, task.start.theta],
         'goal': [task.goal.x, task.goal.y, task.goal.theta],
-        'mode': 'paper',
     })
     return doc
 
@@ -107,7 +111,8 @@ def write_csv(path, table):
 def summary_text(plan):
     """Human-readable lines."""
     r = plan.result
-    lines = [f'status: {r.status.value}   method: {r.method}   winding: {r.winding}',
+    lines = [f'status: {r.status.value}   mode: {r.mode}   method: {r.method}   '
+             f'winding: {r.winding}',
              f'T: {r.T:.6f} s   net turns: {r.turns:+d}   binding: {r.binding_constraint}',
              f'evaluations: {r.evaluations}   iterations: {r.iterations}   '
              f'wall time: {1e3 * r.wall_time_s:.1f} ms']

@@ -21,17 +21,18 @@ any namespace). Nested keys are flattened to dotted
 names (``robot.m1``), exactly as ROS does.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import yaml
 
 from .constraints import Limits, SamplingSettings, Winding
 from .controller import ControllerSettings
+from .fast import FastSettings, XiSign
 from .flatness import Pose2D
 from .model import PPRParameters
-from .optimize import (EvolutionarySettings, Method, OptimizerSettings, PSOSettings,
-                       ScanSettings, SQPSettings)
+from .optimize import (EvolutionarySettings, Method, OptimizerSettings, PlannerMode,
+                       PSOSettings, ScanSettings, SQPSettings)
 from .params import ALL_PLANNER_PARAMS, spec_table
 
 WILDCARD_SECTION = '/**'
@@ -143,6 +144,10 @@ class PlannerConfig:
         Default task.
     seed : int
         Seed of the stochastic methods.
+    mode : PlannerMode
+        ``paper`` or ``fast``.
+    fast : FastSettings
+        Fast-mode search space, margin and effort.
 
     """
 
@@ -155,6 +160,8 @@ class PlannerConfig:
     start: Pose2D
     goal: Pose2D
     seed: int
+    mode: PlannerMode = PlannerMode.PAPER
+    fast: FastSettings = FastSettings()
 
 
 def planner_config(values):
@@ -168,6 +175,7 @@ def planner_config(values):
     optimizer = OptimizerSettings(
         method=Method(v['optimizer.method']), T_min=v['optimizer.T_min'],
         T_max=v['optimizer.T_max'], boundary_resolution=v['optimizer.boundary_resolution'],
+        safety_margin=v['optimizer.safety_margin'],
         pso=PSOSettings(**_section(v, 'optimizer.pso.')),
         scan=ScanSettings(**_section(v, 'optimizer.scan.')),
         sqp=SQPSettings(**_section(v, 'optimizer.sqp.')),
@@ -177,7 +185,19 @@ def planner_config(values):
         winding=Winding(v['optimizer.passive_winding']), optimizer=optimizer,
         sampling=SamplingSettings(**_section(v, 'sampling.')),
         start=Pose2D(*v['task.start']), goal=Pose2D(*v['task.goal']),
-        seed=v['optimizer.seed'])
+        seed=v['optimizer.seed'], mode=PlannerMode(v['optimizer.mode']),
+        fast=fast_settings(v, optimizer.pso))
+
+
+def fast_settings(values, pso):
+    """:class:`FastSettings` from validated flat values (swarm weights from ``pso``)."""
+    v = _section(values, 'optimizer.fast.')
+    swarm = replace(pso, particles=v['particles'], iterations=v['iterations'],
+                    stall_iterations=v['stall_iterations'], tolerance=v['tolerance'])
+    return FastSettings(
+        shape_coefficients=v['shape_coefficients'], shape_bound=v['shape_bound'],
+        xi_min=v['xi_min'], xi_max=v['xi_max'], xi_sign=XiSign(v['xi_sign']),
+        safety_margin=v['safety_margin'], swarm=swarm, polish_rounds=v['polish_rounds'])
 
 
 def _section(values, prefix):

@@ -37,6 +37,7 @@ from scipy import optimize as sciopt
 
 from .constraints import (FINAL_PRECISION, GLOBAL_SEARCH_PRECISION, LOCAL_SEARCH_PRECISION,
                           PlanCancelled)
+from .swarm import particle_swarm
 
 # How far above a local method's last iterate the feasible side is looked for [s].
 SQP_BOUNDARY_STEP = 1e-3
@@ -56,6 +57,13 @@ class Method(enum.Enum):
     SQP = 'sqp'
     EVOLUTIONARY = 'evolutionary'
     SCAN = 'scan'
+
+
+class PlannerMode(enum.Enum):
+    """What the planner optimises."""
+
+    PAPER = 'paper'    # T only; the paper's xi and degree-7 outputs
+    FAST = 'fast'      # T, xi_s, xi_g and free shape coefficients
 
 
 class Status(enum.Enum):
@@ -108,12 +116,13 @@ class EvolutionarySettings:
 
 @dataclass(frozen=True)
 class OptimizerSettings:
-    """Which method, the T range, and each method's settings."""
+    """Which method, the T range, the paper-mode safety margin, and each method's settings."""
 
     method: Method = Method.PSO
     T_min: float = 1.0
     T_max: float = 60.0
     boundary_resolution: float = 1e-6
+    safety_margin: float = 0.0
     pso: PSOSettings = PSOSettings()
     scan: ScanSettings = ScanSettings()
     sqp: SQPSettings = SQPSettings()
@@ -163,6 +172,14 @@ class PlanResult:
         Net whole turns of the passive link beyond the goal angle.
     message : str
         Human-readable summary.
+    mode : str
+        Planner mode: ``paper`` (T only) or ``fast``.
+    safety_margin : float
+        Fraction of every limit the plan was required to keep free.
+    xi_s, xi_g : float
+        Boundary accelerations of the plan (None: the task's).
+    shape : list
+        Free shape coefficients ``[[c_x, c_y], ...]`` [m] (empty in paper mode).
 
     """
 
@@ -179,6 +196,11 @@ class PlanResult:
     turns: int
     message: str
     intervals: list = field(default_factory=list)
+    mode: str = 'paper'
+    safety_margin: float = 0.0
+    xi_s: float = None
+    xi_g: float = None
+    shape: list = field(default_factory=list)
 
     def as_dict(self):
         """JSON-ready dict (angles in radians, times in seconds)."""
@@ -191,7 +213,11 @@ class PlanResult:
             'binding_constraint': self.binding_constraint,
             'margins': {k: float(v) for k, v in self.margins.items()},
             'intervals': [[float(a), float(b)] for a, b in self.intervals],
-            'message': self.message,
+            'message': self.message, 'mode': self.mode,
+            'safety_margin': float(self.safety_margin),
+            'xi_s': None if self.xi_s is None else float(self.xi_s),
+            'xi_g': None if self.xi_g is None else float(self.xi_g),
+            'shape_coefficients': [[float(v) for v in row] for row in self.shape],
         }
 
 
@@ -240,7 +266,7 @@ def minimum_time(checker, settings, rng=None, cancel=None):
     try:
         T_best = search(checker, settings, rng, log)
     except PlanCancelled:
-        return _cancelled(checker, method, started, start_evals)
+        return cancelled_result('paper', method.value, checker, started, start_evals)
     finally:
         checker.cancel = None
         checker.precision = FINAL_PRECISION
@@ -249,14 +275,15 @@ def minimum_time(checker, settings, rng=None, cancel=None):
     return _finish(checker, method, T_best, log, started, start_evals)
 
 
-def _cancelled(checker, method, started, start_evals):
+def cancelled_result(mode, method, checker, started, start_evals):
     """Build the result of a search stopped by its caller."""
     return PlanResult(
-        T=float('nan'), feasible=False, status=Status.CANCELLED, method=method.value,
+        T=float('nan'), feasible=False, status=Status.CANCELLED, method=method,
         winding=checker.winding.value, iterations=0,
         evaluations=checker.evaluations - start_evals,
         wall_time_s=time.perf_counter() - started, binding_constraint='', margins={},
-        turns=0, message=f'{method.value}: cancelled')
+        turns=0, message=f'{method}: cancelled', mode=mode,
+        safety_margin=checker.safety_margin)
 
 
 def evaluate_fixed(checker, T):
@@ -289,7 +316,8 @@ def _finish(checker, method, T_best, log, started, start_evals):
         winding=checker.winding.value, iterations=log.iterations,
         evaluations=checker.evaluations - start_evals,
         wall_time_s=time.perf_counter() - started, binding_constraint=binding,
-        margins=report.margins(0), turns=turns, message=message, intervals=log.intervals)
+        margins=report.margins(0), turns=turns, message=message, intervals=log.intervals,
+        safety_margin=checker.safety_margin, xi_s=checker.task.xi_s, xi_g=checker.task.xi_g)
 
 
 def _message(status, method, T, binding, turns, checker, log):
@@ -382,35 +410,19 @@ def _polish_down(checker, settings, T_best, infeasible_below):
 
 
 def _pso(checker, settings, rng, log):
-    """Vectorised global-best particle swarm over T."""
-    cfg = settings.pso
-    lo, hi = settings.T_min, settings.T_max
-    x = rng.uniform(lo, hi, cfg.particles)
-    v = rng.uniform(-(hi - lo), hi - lo, cfg.particles) * 0.1
-    report = checker.check(x)
-    f = _penalised(report, hi)
-    best_x, best_f = x.copy(), f.copy()
-    seen_T, seen_ok = [x], [report.feasible]
-    g = int(np.argmin(best_f))
-    stall = 0
-    for _ in range(cfg.iterations):
-        log.iterations += 1
-        r1, r2 = rng.random(cfg.particles), rng.random(cfg.particles)
-        v = cfg.inertia * v + cfg.cognitive * r1 * (best_x - x) + cfg.social * r2 * (best_x[g] - x)
-        x = np.clip(x + v, lo, hi)
-        report = checker.check(x)
-        f = _penalised(report, hi)
-        seen_T.append(x)
+    """Vectorised global-best particle swarm over T, then polish onto the boundary."""
+    seen_T, seen_ok = [], []
+
+    def objective(x):
+        report = checker.check(x[:, 0])
+        seen_T.append(report.T)
         seen_ok.append(report.feasible)
-        improved = f < best_f
-        best_x[improved], best_f[improved] = x[improved], f[improved]
-        previous = best_f[g]
-        g = int(np.argmin(best_f))
-        stall = stall + 1 if previous - best_f[g] < cfg.tolerance else 0
-        if stall >= cfg.stall_iterations:
-            break
-    return _best_after_polish(checker, settings, best_x[g], best_f[g] <= hi, seen_T, seen_ok,
-                              log)
+        return _penalised(report, settings.T_max)
+
+    swarm = particle_swarm(objective, [settings.T_min], [settings.T_max], settings.pso, rng)
+    log.iterations = swarm.iterations
+    return _best_after_polish(checker, settings, float(swarm.x[0]),
+                              swarm.value <= settings.T_max, seen_T, seen_ok, log)
 
 
 def _best_after_polish(checker, settings, T_best, found, seen_T, seen_ok, log):

@@ -22,7 +22,9 @@ import numpy as np
 from .constraints import ConstraintChecker
 from .flatness import FlatTrajectoryBatch, RestToRestTask
 from .model import PPRRobot
-from .optimize import evaluate_fixed, Method, minimum_time, PlanResult, Status
+from .fast import fast_minimum_time
+from .optimize import (evaluate_fixed, Method, minimum_time, PlannerMode, PlanResult,
+                       Status)
 
 # Samples of a published or exported trajectory: evenly spaced, plus dense
 # samples around each near-singular instant.
@@ -77,7 +79,8 @@ class Plan:
     result : PlanResult
         The named search result.
     task : RestToRestTask
-        The task that was planned.
+        The task that was planned, with the boundary accelerations of the
+        plan (in fast mode, those the search chose).
     robot : PPRRobot
         The robot model used.
 
@@ -89,8 +92,9 @@ class Plan:
 
     @property
     def trajectory(self):
-        """Return the flat trajectory at the plan's T (one-row batch)."""
-        return FlatTrajectoryBatch(self.robot.link, self.task, [self.result.T])
+        """Return the flat trajectory at the plan's T (one-row batch), with its shape."""
+        shape = np.asarray(self.result.shape, dtype=float)[None] if self.result.shape else None
+        return FlatTrajectoryBatch(self.robot.link, self.task, [self.result.T], shape=shape)
 
     def table(self, n_uniform=EXPORT_UNIFORM, n_local=EXPORT_LOCAL):
         """Sample the plan, dense near near-singular instants."""
@@ -142,12 +146,17 @@ class Planner:
         return RestToRestTask(start=start, goal=goal, xi_s=b['xi_s'], xi_g=b['xi_g'],
                               eta_s=b['eta_s'], eta_g=b['eta_g'])
 
-    def checker(self, task, winding=None):
-        """Constraint checker of a task."""
+    def checker(self, task, winding=None, mode=None):
+        """Constraint checker of a task, with the safety margin of the mode."""
+        mode = PlannerMode(mode or self.config.mode)
+        margin = (self.config.fast.safety_margin if mode is PlannerMode.FAST
+                  else self.config.optimizer.safety_margin)
         return ConstraintChecker(self.robot, task, self.config.limits,
-                                 winding or self.config.winding, self.config.sampling)
+                                 winding or self.config.winding, self.config.sampling,
+                                 safety_margin=margin)
 
-    def plan(self, start, goal, method=None, winding=None, T=None, rng=None, cancel=None):
+    def plan(self, start, goal, method=None, winding=None, T=None, rng=None, cancel=None,
+             mode=None):
         """
         Plan a minimum-time motion, or check a given T.
 
@@ -165,6 +174,9 @@ class Planner:
             Randomness; defaults to one seeded with ``optimizer.seed``.
         cancel : threading.Event, optional
             Stops the search when set (status ``cancelled``).
+        mode : PlannerMode or str, optional
+            Overrides the configured mode. Fast mode has one method (its
+            swarm and polish) and cannot evaluate a given T.
 
         Returns
         -------
@@ -180,21 +192,25 @@ class Planner:
         """
         if _same_pose(start, goal):
             raise ValueError('start equals goal: there is no motion to plan')
+        mode = PlannerMode(mode or self.config.mode)
         task = self.task(start, goal)
-        checker = self.checker(task, winding)
+        checker = self.checker(task, winding, mode)
         settings = self.config.optimizer
         if method is not None:
             settings = replace(settings, method=Method(method))
+        _check_mode_arguments(mode, method, T)
         outside = self._outside_joint_range(start, goal)
+        rng = np.random.default_rng(self.config.seed) if rng is None else rng
         if outside is not None:
-            result = _rejected(outside, settings, checker)
+            result = _rejected(outside, settings, checker, mode)
         elif T is not None:
-            if not (math.isfinite(T) and T > 0.0):
-                raise ValueError(f'T must be positive and finite, got {T}')
             result = evaluate_fixed(checker, T)
+        elif mode is PlannerMode.FAST:
+            result = fast_minimum_time(checker, settings, self.config.fast, rng, cancel)
         else:
-            rng = np.random.default_rng(self.config.seed) if rng is None else rng
             result = minimum_time(checker, settings, rng=rng, cancel=cancel)
+        if result.xi_s is not None:
+            task = replace(task, xi_s=result.xi_s, xi_g=result.xi_g)
         return Plan(result=result, task=task, robot=self.robot)
 
     def _outside_joint_range(self, start, goal):
@@ -212,6 +228,20 @@ class Planner:
         return None
 
 
+def _check_mode_arguments(mode, method, T):
+    """Reject argument combinations the mode cannot honour."""
+    if T is not None and not (math.isfinite(T) and T > 0.0):
+        raise ValueError(f'T must be positive and finite, got {T}')
+    if mode is not PlannerMode.FAST:
+        return
+    if T is not None:
+        raise ValueError('fast mode chooses T with the path shape; a given T can only be '
+                         'checked in paper mode')
+    if method is not None and Method(method) is not Method.PSO:
+        raise ValueError(f'fast mode searches with its own swarm and polish; method '
+                         f'{Method(method).value!r} is for paper mode')
+
+
 def _same_pose(a, b):
     """Whether two poses coincide (angles modulo a turn)."""
     dtheta = math.remainder(a.theta - b.theta, 2.0 * math.pi)
@@ -227,10 +257,11 @@ class RangeViolation:
     message: str
 
 
-def _rejected(violation, settings, checker):
+def _rejected(violation, settings, checker, mode):
     """Return an infeasible result for a task rejected before any search."""
     return PlanResult(T=float('nan'), feasible=False, status=Status.INFEASIBLE,
                       method=Method(settings.method).value, winding=checker.winding.value,
                       iterations=0, evaluations=0, wall_time_s=0.0,
                       binding_constraint=violation.constraint, margins={}, turns=0,
-                      message=f'infeasible: {violation.message}')
+                      message=f'infeasible: {violation.message}', mode=mode.value,
+                      safety_margin=checker.safety_margin)

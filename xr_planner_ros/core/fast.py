@@ -1,0 +1,425 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Fast mode: minimum time over T, the boundary accelerations and the path shape.
+
+The paper fixes ``xi_s = xi_g`` and the degree-7 outputs, so only ``T`` is
+free. Here the decision vector is ``(T, xi_s, xi_g, c)``: a common sign of
+``xi_s`` and ``xi_g`` (opposite signs end the link off by pi), either fixed
+in config or a coordinate of its own, magnitudes on a log scale, and ``n``
+free shape coefficients ``c`` per flat output (see :mod:`.flatness`). Every
+candidate meets the rest-to-rest boundary conditions exactly, so the passive
+joint's constraint holds by construction.
+
+Without in-plane gravity (``g0 = 0``) a trajectory with normalised boundary
+accelerations ``xi T^2`` and fixed ``c`` is a pure time-scaling of one shape:
+velocities scale as ``1/T``, accelerations, forces and ``rho`` as ``1/T^2``,
+and positions and winding not at all. The swarm then searches
+``(xi_s T^2, xi_g T^2, c)`` and each particle's smallest feasible ``T``
+follows in closed form from one check, so there is no penalty and no sliver
+of feasible T to hit. With gravity, ``T`` stays a swarm coordinate and
+infeasible particles are penalised.
+
+The vectorised swarm of :mod:`.swarm` searches the box (the whole swarm is
+one constraint check), then a compass search polishes the best particle
+(each round one batch of all coordinate steps). Every limit keeps a safety
+margin, and the result is checked once more at full precision.
+"""
+
+from dataclasses import dataclass
+import enum
+import time
+
+import numpy as np
+
+from .constraints import FINAL_PRECISION, GLOBAL_SEARCH_PRECISION, PlanCancelled, Precision
+from .optimize import cancelled_result, PlanResult, PSOSettings, Status
+from .swarm import particle_swarm
+
+# Reference motion time of the time-scaled search [s].
+T_REFERENCE = 1.0
+# How each normalised value scales with 1/T (positions do not scale; rho is
+# normalised as rho_min / min|rho|, which grows with T^2).
+SCALING_POWERS = {'position': 0.0, 'velocity': 1.0, 'acceleration': 2.0, 'force': 2.0,
+                  'rho': -2.0}
+# The closed-form T is raised by this relative amount, so that round-off
+# cannot put its binding value a hair above the limit.
+T_ROUNDING_GUARD = 1e-9
+# Compass-search polish: first step (fraction of the box width), the step
+# below which it stops, and the factor a step shrinks by after a failed round.
+POLISH_FIRST_STEP = 0.05
+POLISH_LAST_STEP = 1e-4
+POLISH_SHRINK = 0.5
+# Random particles are replaced by these seeds: the paper's boundary values
+# and the straight path at a few fractions of the T range.
+SEED_T_FRACTIONS = (1.0, 0.5, 0.25)
+
+
+class XiSign(enum.Enum):
+    """Allowed common sign of ``xi_s`` and ``xi_g``."""
+
+    NEGATIVE = 'negative'
+    POSITIVE = 'positive'
+    EITHER = 'either'
+
+
+@dataclass(frozen=True)
+class FastSettings:
+    """
+    Fast-mode search space and effort (see ``config/ppr.yaml``).
+
+    Attributes
+    ----------
+    shape_coefficients : int
+        Free shape coefficients per flat output (0: T and xi only).
+    shape_bound : float
+        Bound on every shape coefficient [m].
+    xi_min, xi_max : float
+        Bounds on ``|xi_s|`` and ``|xi_g|`` [m/s^2].
+    xi_sign : XiSign
+        Their common sign.
+    safety_margin : float
+        Fraction of every limit a plan keeps free.
+    swarm : PSOSettings
+        Particle-swarm parameters of the search.
+    polish_rounds : int
+        Compass-search rounds cap (0: no polish).
+
+    """
+
+    shape_coefficients: int = 4
+    shape_bound: float = 1.0
+    xi_min: float = 0.02
+    xi_max: float = 10.0
+    xi_sign: XiSign = XiSign.EITHER
+    safety_margin: float = 0.03
+    swarm: PSOSettings = PSOSettings(particles=32, iterations=100, stall_iterations=20,
+                                     tolerance=1e-4)
+    polish_rounds: int = 200
+
+    def __post_init__(self):
+        """Reject an empty xi range or a margin outside [0, 1)."""
+        if not 0.0 < self.xi_min < self.xi_max:
+            raise ValueError(f'need 0 < fast.xi_min < fast.xi_max, got {self.xi_min}, '
+                             f'{self.xi_max}')
+        if not 0.0 <= self.safety_margin < 1.0:
+            raise ValueError(f'fast.safety_margin must be in [0, 1), got {self.safety_margin}')
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """
+    Decoded decision vectors, one row each.
+
+    Attributes
+    ----------
+    T, xi_s, xi_g : numpy.ndarray
+        ``(B,)``.
+    shape : numpy.ndarray
+        ``(B, n, 2)`` shape coefficients [m].
+
+    """
+
+    T: np.ndarray
+    xi_s: np.ndarray
+    xi_g: np.ndarray
+    shape: np.ndarray
+
+
+class DecisionSpace:
+    """
+    The box the swarm searches and its map to trajectory parameters.
+
+    Parameters
+    ----------
+    settings : FastSettings
+        Search space.
+    T_min, T_max : float
+        Motion-time range [s].
+    time_scaled : bool
+        Search ``log10 |xi T^2|`` with ``T`` in closed form (``g0 = 0``)
+        instead of ``T`` and ``log10 |xi|``.
+
+    """
+
+    def __init__(self, settings, T_min, T_max, time_scaled):
+        self.settings = settings
+        self.time_scaled = time_scaled
+        self.n_shape = settings.shape_coefficients
+        sign = XiSign(settings.xi_sign)
+        self.has_sign = sign is XiSign.EITHER
+        self.fixed_sign = -1.0 if sign is XiSign.NEGATIVE else 1.0
+        log_lo, log_hi = np.log10(settings.xi_min), np.log10(settings.xi_max)
+        if time_scaled:
+            lower = [log_lo + 2.0 * np.log10(T_min)] * 2
+            upper = [log_hi + 2.0 * np.log10(T_max)] * 2
+        else:
+            lower, upper = [T_min, log_lo, log_lo], [T_max, log_hi, log_hi]
+        self.xi_start = len(lower) - 2
+        lower += [-1.0] if self.has_sign else []
+        upper += [1.0] if self.has_sign else []
+        self.sign_index = len(lower) - 1 if self.has_sign else None
+        self.shape_start = len(lower)
+        bound = settings.shape_bound
+        self.lower = np.array(lower + [-bound] * 2 * self.n_shape)
+        self.upper = np.array(upper + [bound] * 2 * self.n_shape)
+
+    def decode(self, x):
+        """
+        Map decision vectors ``(B, D)`` to :class:`Candidates`.
+
+        Time-scaled vectors are decoded at ``T_REFERENCE``.
+        """
+        x = np.atleast_2d(x)
+        if self.has_sign:
+            sign = np.where(x[:, self.sign_index] < 0.0, -1.0, 1.0)
+        else:
+            sign = self.fixed_sign
+        T = np.full(len(x), T_REFERENCE) if self.time_scaled else x[:, 0]
+        xi = sign * 10.0 ** x[:, self.xi_start:self.xi_start + 2].T
+        if self.time_scaled:
+            xi = xi / T_REFERENCE ** 2
+        shape = x[:, self.shape_start:].reshape(len(x), 2, self.n_shape).transpose(0, 2, 1)
+        return Candidates(T=T, xi_s=xi[0], xi_g=xi[1], shape=shape)
+
+    def encode(self, T, xi_s, xi_g, shape=None):
+        """Decision vector of one candidate (the inverse of :meth:`decode`)."""
+        scale = T ** 2 if self.time_scaled else 1.0
+        head = [] if self.time_scaled else [T]
+        head += [np.log10(abs(xi_s) * scale), np.log10(abs(xi_g) * scale)]
+        head += [np.sign(xi_s)] if self.has_sign else []
+        shape = np.zeros((self.n_shape, 2)) if shape is None else np.asarray(shape)
+        return np.concatenate([head, shape.T.ravel()])
+
+    def seeds(self, xi_s, xi_g, T_min, T_max):
+        """Straight-path seeds at the paper's boundary values, where they fit the box."""
+        if not (self.has_sign or np.sign(xi_s) == self.fixed_sign):
+            return None
+        T = T_min + (T_max - T_min) * np.array(SEED_T_FRACTIONS)
+        return np.clip([self.encode(t, xi_s, xi_g) for t in T], self.lower, self.upper)
+
+
+def check_candidates(checker, candidates):
+    """Check decoded candidates; returns the :class:`ConstraintReport`."""
+    return checker.check(candidates.T, candidates.xi_s, candidates.xi_g, candidates.shape)
+
+
+@dataclass(frozen=True)
+class ScaledTimes:
+    """
+    Smallest feasible motion time of time-scaled candidates.
+
+    Attributes
+    ----------
+    T : numpy.ndarray
+        Smallest T meeting every limit, ``(B,)`` [s].
+    feasible : numpy.ndarray
+        Whether that T is also within every upper bound on T and the
+        T-independent constraints (positions, winding) hold, ``(B,)``.
+    shortfall : numpy.ndarray
+        How far an infeasible row is from feasibility (0 when feasible).
+
+    """
+
+    T: np.ndarray
+    feasible: np.ndarray
+    shortfall: np.ndarray
+
+
+def scaled_times(report, candidates, settings, fast):
+    """
+    Closed-form smallest T of every time-scaled candidate.
+
+    A value ``v`` at ``T_REFERENCE`` that scales as ``T^-p`` is within its
+    limit ``L`` for ``T >= T_REFERENCE (v / L)^(1/p)`` (``p > 0``) or
+    ``T <= T_REFERENCE (L / v)^(1/-p)`` (``p < 0``, the rho bound). The xi
+    bounds add ``|xi T^2| / xi_max <= T^2 <= |xi T^2| / xi_min``.
+    """
+    limit = 1.0 - report.safety_margin
+    powers = np.array([SCALING_POWERS[name.split('_')[0]] for name in report.names])
+    values = np.maximum(report.values, 0.0)
+    with np.errstate(divide='ignore', over='ignore'):
+        ratio = values / limit
+        grows = powers > 0.0
+        low = T_REFERENCE * ratio[:, grows] ** (1.0 / powers[grows])
+        shrinks = powers < 0.0
+        high = T_REFERENCE * ratio[:, shrinks] ** (1.0 / powers[shrinks])
+    xi_hat = np.abs(np.stack([candidates.xi_s, candidates.xi_g])) * T_REFERENCE ** 2
+    T_low = np.maximum.reduce([low.max(axis=1), np.sqrt(xi_hat / fast.xi_max).max(axis=0),
+                               np.full(len(values), settings.T_min)])
+    T_high = np.minimum.reduce([high.min(axis=1), np.sqrt(xi_hat / fast.xi_min).min(axis=0),
+                                np.full(len(values), settings.T_max)])
+    fixed_excess = np.maximum(ratio[:, powers == 0.0].max(axis=1) - 1.0, 0.0)
+    gap = np.maximum(T_low - T_high, 0.0)
+    winding = np.where(report.winding_ok, 0.0, 1.0 + np.abs(report.turns))
+    shortfall = np.where(np.isfinite(gap), gap, settings.T_max) + fixed_excess + winding
+    feasible = (shortfall == 0.0) & np.isfinite(T_low)
+    return ScaledTimes(T=T_low * (1.0 + T_ROUNDING_GUARD), feasible=feasible,
+                       shortfall=shortfall)
+
+
+def fast_minimum_time(checker, settings, fast, rng, cancel=None):
+    """
+    Minimum time over the fast-mode decision vector.
+
+    Parameters
+    ----------
+    checker : ConstraintChecker
+        Constraint check of the task, built with ``fast.safety_margin``.
+    settings : OptimizerSettings
+        The T range.
+    fast : FastSettings
+        Search space, margin and effort.
+    rng : numpy.random.Generator
+        Randomness of the swarm.
+    cancel : threading.Event, optional
+        Stops the search when set.
+
+    Returns
+    -------
+    PlanResult
+        The named result (``mode='fast'``) with the chosen ``xi_s``,
+        ``xi_g`` and shape coefficients.
+
+    """
+    started = time.perf_counter()
+    start_evals = checker.evaluations
+    checker.cancel = cancel
+    space = DecisionSpace(fast, settings.T_min, settings.T_max,
+                          time_scaled=checker.robot.link.g0 == 0.0)
+    try:
+        found = _search(checker, space, settings, fast, rng)
+    except PlanCancelled:
+        return cancelled_result('fast', METHOD_NAME, checker, started, start_evals)
+    finally:
+        checker.cancel = None
+        checker.precision = FINAL_PRECISION
+    return _fast_result(checker, found, started, start_evals)
+
+
+METHOD_NAME = 'pso+compass'
+# The time-scaled search refines every peak (values at T_REFERENCE say
+# nothing about feasibility at the T that follows from them).
+SCALED_SEARCH_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=2)
+
+
+@dataclass(frozen=True)
+class _Found:
+    """Chosen candidate of the search."""
+
+    candidate: Candidates
+    iterations: int
+    polish_rounds: int
+    improved_by_polish: float
+
+
+def _objective(checker, space, settings, fast):
+    """Batched swarm objective: T where feasible, above ``T_max`` elsewhere."""
+    infeasible = settings.T_max + 1.0
+
+    def scaled(x):
+        candidates = space.decode(x)
+        times = scaled_times(check_candidates(checker, candidates), candidates, settings, fast)
+        return np.where(times.feasible, times.T, infeasible + times.shortfall)
+
+    def penalised(x):
+        report = check_candidates(checker, space.decode(x))
+        return np.where(report.feasible, report.T, infeasible + report.violation)
+
+    return scaled if space.time_scaled else penalised
+
+
+def _search(checker, space, settings, fast, rng):
+    """Swarm over the box, then polish the best particle by compass search."""
+    checker.precision = (SCALED_SEARCH_PRECISION if space.time_scaled
+                         else GLOBAL_SEARCH_PRECISION)
+    objective = _objective(checker, space, settings, fast)
+    seeds = space.seeds(checker.task.xi_s, checker.task.xi_g, settings.T_min, settings.T_max)
+    swarm = particle_swarm(objective, space.lower, space.upper, fast.swarm, rng, seeds)
+    x, value, rounds = _compass(objective, swarm.x, swarm.value, space, fast.polish_rounds)
+    checker.precision = FINAL_PRECISION
+    return _Found(candidate=_realise(checker, space, x, settings, fast),
+                  iterations=swarm.iterations, polish_rounds=rounds,
+                  improved_by_polish=swarm.value - value)
+
+
+def _compass(objective, x, value, space, max_rounds):
+    """
+    Batched compass search from ``x``.
+
+    Each round evaluates one step up and down every free coordinate as one
+    batch and moves to the best probe if it improves; otherwise the step
+    shrinks. The sign coordinate stays fixed.
+    """
+    free = np.ones(space.lower.size, bool)
+    if space.sign_index is not None:
+        free[space.sign_index] = False
+    directions = np.eye(space.lower.size)[free] * (space.upper - space.lower)
+    step, rounds = POLISH_FIRST_STEP, 0
+    while step >= POLISH_LAST_STEP and rounds < max_rounds:
+        rounds += 1
+        probes = np.clip(np.vstack([x + step * directions, x - step * directions]),
+                         space.lower, space.upper)
+        values = objective(probes)
+        best = int(np.argmin(values))
+        if values[best] < value:
+            x, value = probes[best], float(values[best])
+        else:
+            step *= POLISH_SHRINK
+    return x, value, rounds
+
+
+def _realise(checker, space, x, settings, fast):
+    """The chosen candidate at its own T (time-scaled: T from a full-precision check)."""
+    candidate = space.decode(x)
+    if not space.time_scaled:
+        return candidate
+    times = scaled_times(check_candidates(checker, candidate), candidate, settings, fast)
+    T = times.T if times.feasible[0] else np.array([settings.T_max])
+    scale = (T_REFERENCE / T) ** 2
+    return Candidates(T=T, xi_s=candidate.xi_s * scale, xi_g=candidate.xi_g * scale,
+                      shape=candidate.shape)
+
+
+def _fast_result(checker, found, started, start_evals):
+    """Check the chosen candidate at full precision and name the outcome."""
+    candidate = found.candidate
+    report = check_candidates(checker, candidate)
+    feasible = bool(report.feasible[0])
+    T = float(candidate.T[0])
+    status = Status.CONVERGED if feasible else Status.INFEASIBLE
+    binding = report.binding(0)
+    turns = int(report.turns[0])
+    return PlanResult(
+        T=T if feasible else float('nan'), feasible=feasible, status=status,
+        method=METHOD_NAME, winding=checker.winding.value, iterations=found.iterations,
+        evaluations=checker.evaluations - start_evals,
+        wall_time_s=time.perf_counter() - started, binding_constraint=binding,
+        margins=report.margins(0), turns=turns,
+        message=_message(status, T, binding, turns, checker, found), mode='fast',
+        safety_margin=checker.safety_margin,
+        xi_s=float(candidate.xi_s[0]), xi_g=float(candidate.xi_g[0]),
+        shape=candidate.shape[0].tolist())
+
+
+def _message(status, T, binding, turns, checker, found):
+    """One-line summary of a fast-mode result."""
+    margin = f'{100.0 * checker.safety_margin:g} % safety margin'
+    if status is Status.INFEASIBLE:
+        return (f'fast: infeasible (no candidate met every limit with the {margin}; '
+                f'closest binding constraint {binding})')
+    return (f'fast: T={T:.6f} s, binding constraint {binding}, {turns:+d} net turn(s), '
+            f'{margin}; {found.iterations} swarm iterations, {found.polish_rounds} polish '
+            f'rounds gained {found.improved_by_polish:.3g} s')
