@@ -85,6 +85,7 @@
       rate_hz: 200.0
       lockstep: false
       poles: [-1.0, -1.0, -1.0, -1.0]   # CP error dynamics [1/s]
+      pole_time_product: 10.0           # short motions: poles sped up to |p| T >= 10
       hold_kp: 25.0
       hold_kd: 10.0
       rho_floor: 0.0001                 # smallest |rho| divided by [m/s^2]

@@ -20,8 +20,10 @@ Once ``/clock`` reaches the planner, the probe publishes the paper's goal on
 ``goal``; the controller starts after the plan and takes the latched
 reference. The loop must end within 1 mm and 0.1 deg of the goal after
 T + 2 s of simulated time, with the plant's masses nominal or 1 % heavier
-than the controller's model. The controller must be holding the goal and
-report the smallest |rho| it met (that of the plan, about 6e-3 m/s^2).
+than the controller's model, for a paper-mode plan and for the fastest
+(fast-mode, exact winding) plan. The controller must be holding the goal
+and report the smallest |rho| it met (that of the plan: about 6e-3 m/s^2
+in paper mode).
 """
 
 import math
@@ -56,18 +58,20 @@ RHO_MIN_EXPECTED_BELOW = 1e-2
 RHO_RELATIVE_TOL = 0.1
 
 
-def lockstep_overrides(name, mass_scale):
+def lockstep_overrides(name, mass_scale, mode):
     """Parameter overrides of one node of the lockstep loop."""
     overrides = dict(LOCKSTEP_PARAMETERS[name])
     if name == 'plant':
         overrides['plant.mass_scale'] = mass_scale
+    if name == 'planner':
+        overrides['optimizer.mode'] = mode
     return overrides
 
 
-def start_node(ros_context, spinning, factory, namespace, name, mass_scale):
+def start_node(ros_context, spinning, factory, namespace, name, mass_scale, mode):
     """Start one node of the lockstep loop on the shared executor."""
     return spinning(make_node(ros_context, factory, namespace,
-                              lockstep_overrides(name, mass_scale)))
+                              lockstep_overrides(name, mass_scale, mode)))
 
 
 def first_state_at_or_after(states, stamp):
@@ -75,17 +79,21 @@ def first_state_at_or_after(states, stamp):
     return next(msg for msg in states.messages if stamp_ns(msg) >= stamp)
 
 
+@pytest.mark.parametrize('mode', ['paper', 'fast'])
 @pytest.mark.parametrize('mass_scale', [1.0, MASS_MISMATCH], ids=['nominal', 'mass+1%'])
-def test_lockstep_loop_reaches_the_paper_goal(ros_isolation, ros_context, spinning, mass_scale):
-    """Track the paper's plan in lockstep: 1 mm and 0.1 deg after T + 2 s, then holding."""
+def test_lockstep_loop_reaches_the_paper_goal(ros_isolation, ros_context, spinning, mass_scale,
+                                              mode):
+    """Track the paper task's plan in lockstep: 1 mm and 0.1 deg after T + 2 s, then holding."""
     assert_ros_isolated(ros_isolation)
-    namespace = unique_namespace('loop_nominal' if mass_scale == 1.0 else 'loop_mismatch')
+    kind = 'nominal' if mass_scale == 1.0 else 'mismatch'
+    namespace = unique_namespace(f'loop_{mode}_{kind}')
     probe = spinning(make_probe(ros_context, namespace))
     states = TopicLog(probe, JointState, 'joint_states', STATE_QOS)
     references = TopicLog(probe, JointTrajectory, 'reference', REFERENCE_QOS)
     controller_status = StatusLog(probe, 'controller', 'controller')
-    start_node(ros_context, spinning, PlantNode, namespace, 'plant', mass_scale)
-    planner = start_node(ros_context, spinning, PlannerNode, namespace, 'planner', mass_scale)
+    start_node(ros_context, spinning, PlantNode, namespace, 'plant', mass_scale, mode)
+    planner = start_node(ros_context, spinning, PlannerNode, namespace, 'planner', mass_scale,
+                         mode)
 
     wait_until(lambda: states.messages and probe.goal_pub.get_subscription_count(),
                STARTUP_TIMEOUT_S, 'joint_states and a planner on goal')
@@ -96,7 +104,8 @@ def test_lockstep_loop_reaches_the_paper_goal(ros_isolation, ros_context, spinni
     received = reference_from_message(references.wait_for_count(1, PLAN_TIMEOUT_S))
     # The controller joins late and takes the latched reference. (Started before the plan,
     # its lockstep ping-pong with the plant starves the planning thread of the GIL here.)
-    start_node(ros_context, spinning, ControllerNode, namespace, 'controller', mass_scale)
+    start_node(ros_context, spinning, ControllerNode, namespace, 'controller', mass_scale,
+               mode)
     T = received.reference.duration
     end_ns = received.start_ns + int(round((T + HOLD_TIME_S) * NS_PER_S))
     wait_until(lambda: stamp_ns(states.last) >= end_ns, RUN_TIMEOUT_S,
@@ -107,7 +116,8 @@ def test_lockstep_loop_reaches_the_paper_goal(ros_isolation, ros_context, spinni
     position_error, angle_error = pose_error(final, PAPER_GOAL)
     measured = [state_from_joint_state(msg) for msg in states.messages]
     max_tracking = float(np.max(tracking_errors(measured, received, T)))
-    print(f'mass_scale={mass_scale}: T={T:.6f} s, final error {position_error:.3e} m, '
+    print(f'{mode} mode, mass_scale={mass_scale}: T={T:.6f} s, '
+          f'final error {position_error:.3e} m, '
           f'{math.degrees(angle_error):.3e} deg, max tracking error {max_tracking:.3e} m')
     assert position_error <= GOAL_POSITION_TOL_M
     assert angle_error <= GOAL_ANGLE_TOL_RAD
@@ -118,5 +128,7 @@ def test_lockstep_loop_reaches_the_paper_goal(ros_isolation, ros_context, spinni
     # With robot.g0 = 0, rho is the compensator state xi, the reference's fourth joint.
     planned_min_rho = float(np.min(np.abs(received.reference.value[:, 3])))
     print(f'controller min |rho| = {min_abs_rho:.4e} m/s^2 (plan {planned_min_rho:.4e})')
-    assert RHO_MIN_LIMIT <= min_abs_rho <= RHO_MIN_EXPECTED_BELOW
+    assert RHO_MIN_LIMIT <= min_abs_rho
+    if mode == 'paper':
+        assert min_abs_rho <= RHO_MIN_EXPECTED_BELOW
     assert min_abs_rho == pytest.approx(planned_min_rho, rel=RHO_RELATIVE_TOL)

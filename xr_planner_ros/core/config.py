@@ -247,7 +247,8 @@ def controller_settings(values):
         hold_kd=v['controller.hold_kd'], rho_floor=v['controller.rho_floor'],
         force_limit=v['controller.force_limit'],
         zoh_compensation=v['controller.zoh_compensation'],
-        disturbance_gain=v['controller.disturbance_gain'])
+        disturbance_gain=v['controller.disturbance_gain'],
+        pole_time_product=v['controller.pole_time_product'])
 
 
 def load_values(path, specs, node_name, overrides=()):

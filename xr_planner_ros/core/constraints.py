@@ -55,16 +55,19 @@ class Precision:
         every near-limit value refined, to stay smooth.
     rounds : int
         Refinement rounds.
+    humps : int
+        Local maxima refined per constraint and trajectory.
 
     """
 
     refine_above: float
     skip_decided: bool
     rounds: int
+    humps: int = 1
 
 
 # Final results: every peak refined, so reported margins are exact.
-FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3)
+FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3, humps=3)
 GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=2)
 LOCAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=False, rounds=3)
 
@@ -332,8 +335,13 @@ class ConstraintChecker:
         if pairs.size == 0:
             return peaks
         which, rows = pairs[:, 0], pairs[:, 1]
+        # Refine around the highest few local maxima of each pair: two humps
+        # of nearly equal height may swap order between the samples.
+        humps = _highest_local_maxima(magnitudes[which, rows], self.precision.humps)
+        count = humps.shape[1]
+        which, rows = np.repeat(which, count), np.repeat(rows, count)
+        best = humps.ravel()
         width = grid.shape[1]
-        best = np.argmax(magnitudes[which, rows], axis=1)
         centre = grid[rows, best]
         # Neighbours strictly below and above the best sample (rows may repeat s = 0).
         below = np.sum(grid[rows] < centre[:, None], axis=1) - 1
@@ -353,8 +361,22 @@ class ConstraintChecker:
             span = (high - low) / (PEAK_REFINE_POINTS + 1)
             low, high = np.maximum(centre - span, 0.0), np.minimum(centre + span, 1.0)
         refined = peaks.copy()
-        refined[which, rows] = found
+        np.maximum.at(refined, (which, rows), found)
         return refined
+
+
+def _highest_local_maxima(values, count):
+    """
+    Find the ``count`` highest local maxima of every row; indices ``(R, count)``.
+
+    Rows with fewer maxima repeat their highest one.
+    """
+    padded = np.pad(values, ((0, 0), (1, 1)), constant_values=-np.inf)
+    is_max = (values >= padded[:, :-2]) & (values >= padded[:, 2:])
+    ranked = np.argsort(np.where(is_max, -values, np.inf), axis=1, kind='stable')[:, :count]
+    first = ranked[:, :1]
+    taken = np.take_along_axis(is_max, ranked, axis=1)
+    return np.where(taken, ranked, first)
 
 
 def _parabolic_peak(values, pick):

@@ -89,6 +89,11 @@ class ControllerSettings:
         Hold the interval-average force of the predicted closed loop.
     disturbance_gain : float
         Gain of the disturbance observer in [0, 1]; 0 disables it.
+    pole_time_product : float
+        Short motions get faster poles: all poles are scaled so that the
+        slowest times the motion time ``T`` is at least this (0: never).
+        The tracking error then decays within the motion, so the link
+        reaches the hold at rest.
 
     """
 
@@ -99,6 +104,7 @@ class ControllerSettings:
     force_limit: float = 0.0
     zoh_compensation: bool = True
     disturbance_gain: float = 1.0
+    pole_time_product: float = 10.0
 
     def __post_init__(self):
         """Reject poles that are not stable or not four, and bad guards."""
@@ -110,12 +116,29 @@ class ControllerSettings:
             raise ValueError('controller hold gains must be positive')
         if not 0.0 <= self.disturbance_gain <= 1.0:
             raise ValueError('controller disturbance_gain must be in [0, 1]')
+        if not (np.isfinite(self.pole_time_product) and self.pole_time_product >= 0.0):
+            raise ValueError('controller pole_time_product must be >= 0')
 
     @property
     def gains(self):
         """``(k0, k1, k2, k3)`` of ``s^4 + k3 s^3 + k2 s^2 + k1 s + k0``."""
-        coeffs = np.real(np.poly(self.poles))
-        return coeffs[:0:-1]
+        return _characteristic_gains(self.poles)
+
+    def poles_for(self, duration):
+        """Return the poles used for a motion of ``duration`` seconds."""
+        slowest = min(abs(p) for p in self.poles)
+        scale = max(1.0, self.pole_time_product / (slowest * duration)) if duration > 0 else 1.0
+        return tuple(scale * p for p in self.poles)
+
+    def gains_for(self, duration):
+        """Return the gains of :meth:`poles_for`."""
+        return _characteristic_gains(self.poles_for(duration))
+
+
+def _characteristic_gains(poles):
+    """``(k0, k1, k2, k3)`` of the monic polynomial with the given roots."""
+    coeffs = np.real(np.poly(poles))
+    return coeffs[:0:-1]
 
 
 @dataclass(frozen=True)
@@ -233,6 +256,7 @@ class DFLController:
         """Begin tracking a :class:`SampledReference` (time 0 is its start)."""
         first = reference.at(0.0)
         self.reference = reference
+        self.gains = self.settings.gains_for(reference.duration)
         self.xi, self.eta = float(first.value[3]), float(first.rate[3])
         self.correction = np.zeros(2)
         self._previous = None

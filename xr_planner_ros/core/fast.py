@@ -382,7 +382,7 @@ def _compass(objective, x, value, space, max_rounds):
 
 
 def _realise(checker, space, x, settings, fast):
-    """The chosen candidate at its own T (time-scaled: T from a full-precision check)."""
+    """Return the chosen candidate at its own T (time-scaled: T from a full check)."""
     candidate = space.decode(x)
     if not space.time_scaled:
         return candidate

@@ -221,6 +221,8 @@ CONTROLLER_PARAMS = (
               read_only=True),
     ParamSpec('controller.poles', [-1.0, -1.0, -1.0, -1.0],
               'closed-loop poles of the CP error dynamics [1/s]', -1000.0, -1e-6, length=4),
+    ParamSpec('controller.pole_time_product', 10.0,
+              'poles are sped up so that |slowest pole| x T >= this (0: never)', 0.0, 1e6),
     ParamSpec('controller.hold_kp', 25.0, 'hold stiffness after the motion [1/s^2]',
               1e-6, 1e6),
     ParamSpec('controller.hold_kd', 10.0, 'hold damping after the motion [1/s]', 1e-6, 1e6),

@@ -106,6 +106,7 @@ def simulate_closed_loop(plan, plant_robot, settings, rate_hz=200.0, hold_s=2.0,
         nan = float('nan')
         return ClosedLoopResult(nan, nan, nan, nan, nan, diverged=True)
     goal = plan.task.goal.as_array()
+    goal[2] += 2.0 * math.pi * plan.result.turns
     errors = np.array(errors)
     return ClosedLoopResult(
         final_position_error_m=float(np.hypot(*(plant.q[:2] - goal[:2]))),
