@@ -57,6 +57,9 @@ class Precision:
         Refinement rounds.
     humps : int
         Local maxima refined per constraint and trajectory.
+    uniform_fraction : float
+        Fraction of the configured evenly spaced samples to use (the
+        samples around near-singular instants are always all used).
 
     """
 
@@ -64,11 +67,20 @@ class Precision:
     skip_decided: bool
     rounds: int
     humps: int = 1
+    uniform_fraction: float = 1.0
 
 
 # Final results: every peak refined, so reported margins are exact.
 FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3, humps=3)
-GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=2)
+# Feasibility boundaries: the same verdict as FINAL_PRECISION (peaks below
+# 0.9 of the limit cannot exceed it, and a sampled violation is a violation),
+# at a fraction of the cost.
+BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, humps=3)
+# Global searches rank candidates on a third of the even samples; what they
+# return is confirmed at BOUNDARY_PRECISION before it is used.
+GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=2,
+                                    uniform_fraction=1.0 / 3.0)
+MIN_UNIFORM_SAMPLES = 16
 LOCAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=False, rounds=3)
 
 
@@ -271,7 +283,9 @@ class ConstraintChecker:
             raise PlanCancelled()
         batch = self.trajectory(T, xi_s, xi_g, shape)
         self.evaluations += batch.T.size
-        grid = batch.sample_grid(self.sampling.n_uniform, self.sampling.n_local)
+        n_uniform = max(MIN_UNIFORM_SAMPLES,
+                        int(round(self.precision.uniform_fraction * self.sampling.n_uniform)))
+        grid = batch.sample_grid(min(n_uniform, self.sampling.n_uniform), self.sampling.n_local)
         samples = batch.state(grid)
         turns = samples.turns
         if self.winding is Winding.EXACT:
@@ -293,7 +307,7 @@ class ConstraintChecker:
         in ``candidates`` (default all) that the samples do not already show
         infeasible are refined while a search runs.
         """
-        magnitudes = np.abs(self._normalised_quantities(samples))
+        magnitudes = self._normalised_magnitudes(samples)
         peaks = magnitudes.max(axis=2)
         min_rho = np.abs(samples.rho).min(axis=1)
         with np.errstate(divide='ignore', invalid='ignore'):
@@ -310,19 +324,23 @@ class ConstraintChecker:
         values = np.concatenate([peaks.T, rho_value[:, None]], axis=1)
         return np.where(np.isfinite(values), np.minimum(values, SINGULAR_VALUE), SINGULAR_VALUE)
 
-    def _normalised_quantities(self, samples):
-        """Signed quantities over their limits, ``(J, B, N)``: positions, rates, forces."""
+    def _normalised_magnitudes(self, samples):
+        """|Quantity| / limit, ``(J, B, N)``: positions (from the range centre), rates, forces."""
         lim = self.limits
         active = self.robot.joint_trajectory(samples.q)
+        joints = active.shape[0]
         lo = np.asarray(lim.position_min, dtype=float)
         hi = np.asarray(lim.position_max, dtype=float)
-        centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
         forces = self.robot.inverse_dynamics(samples.q, samples.qd, samples.qdd).forces
-        joints = range(len(lo))
-        return np.stack([(active[j] - centre[j]) / half[j] for j in joints]
-                        + [samples.qd[j] / lim.velocity for j in joints]
-                        + [samples.qdd[j] / lim.acceleration for j in joints]
-                        + [forces[j] / lim.force for j in joints])
+        out = np.empty((4 * joints,) + active.shape[1:])
+        expand = (slice(None),) + (None,) * (active.ndim - 1)
+        np.subtract(active, ((lo + hi) / 2.0)[expand], out=out[:joints])
+        out[:joints] /= ((hi - lo) / 2.0)[expand]
+        np.multiply(samples.qd[:joints], 1.0 / lim.velocity, out=out[joints:2 * joints])
+        np.multiply(samples.qdd[:joints], 1.0 / lim.acceleration,
+                    out=out[2 * joints:3 * joints])
+        np.multiply(forces, 1.0 / lim.force, out=out[3 * joints:])
+        return np.abs(out, out=out)
 
     def _refine_peaks(self, batch, grid, magnitudes, peaks, refine):
         """
@@ -354,7 +372,7 @@ class ConstraintChecker:
         index = np.arange(rows.size)
         for _ in range(self.precision.rounds):
             probe = low[:, None] + (high - low)[:, None] * fractions
-            values = np.abs(self._normalised_quantities(sub_batch.state(probe)))[which, index]
+            values = self._normalised_magnitudes(sub_batch.state(probe))[which, index]
             pick = np.argmax(values, axis=1)
             centre = probe[index, pick]
             found = np.maximum(found, _parabolic_peak(values, pick))

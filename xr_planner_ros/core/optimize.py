@@ -35,12 +35,22 @@ import time
 import numpy as np
 from scipy import optimize as sciopt
 
-from .constraints import (FINAL_PRECISION, GLOBAL_SEARCH_PRECISION, LOCAL_SEARCH_PRECISION,
-                          PlanCancelled)
+from .constraints import (BOUNDARY_PRECISION, FINAL_PRECISION, GLOBAL_SEARCH_PRECISION,
+                          LOCAL_SEARCH_PRECISION, PlanCancelled)
 from .swarm import particle_swarm
 
 # How far above a local method's last iterate the feasible side is looked for [s].
 SQP_BOUNDARY_STEP = 1e-3
+# Secant-guided bracket probes: offsets from the estimate between these
+# fractions of the bracket, used while the excess over the limit at the
+# infeasible end stays below SMOOTH_EXCESS; probes keep SECANT_EDGE from
+# the ends.
+SECANT_NEAREST = 1e-5
+SECANT_FARTHEST = 0.2
+SMOOTH_EXCESS = 0.5
+SECANT_EDGE = 1e-9
+# Candidates confirmed per check when a search's best T is confirmed.
+CONFIRM_BATCH = 4
 # A bracket narrower than this many float spacings of T cannot shrink further.
 FLOAT_SPACINGS = 4.0
 # Largest dense-scan grid (memory: each point is a full trajectory check).
@@ -86,7 +96,7 @@ class PSOSettings:
     cognitive: float = 1.5
     social: float = 1.5
     tolerance: float = 1e-4
-    stall_iterations: int = 6
+    stall_iterations: int = 8
 
 
 @dataclass(frozen=True)
@@ -362,9 +372,9 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=15, with
     good = np.array(feasible, dtype=float)
     if bad.size == 0:
         return good
-    # The boundary is located at the precision of the final check, so the
+    # The boundary is located with the verdict of the final check, so the
     # T returned is feasible there too.
-    search_precision, checker.precision = checker.precision, FINAL_PRECISION
+    search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
     try:
         return _multisection(checker, bad, good, resolution, points, within_limits)
     finally:
@@ -372,24 +382,53 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=15, with
 
 
 def _multisection(checker, bad, good, resolution, points, within_limits):
-    """Shrink every bracket ``[good, bad]`` below the resolution (see refine_boundaries)."""
-    frac = np.linspace(0.0, 1.0, points + 2)[1:-1]
+    """
+    Shrink every bracket ``[good, bad]`` below the resolution (see refine_boundaries).
+
+    Where the peak constraint value is known and smooth at both ends (no
+    winding change, a modest excess at the infeasible end), the probes
+    cluster around the secant estimate of the crossing, so a round shrinks
+    the bracket by orders of magnitude; elsewhere they are evenly spaced.
+    """
+    uniform = np.linspace(0.0, 1.0, points + 2)[1:-1]
+    offsets = _secant_offsets(points)
     # Below a few float spacings of T no bracket can shrink further.
     floor = FLOAT_SPACINGS * np.spacing(np.maximum(np.abs(good), np.abs(bad)))
+    excess_good = np.full(good.size, np.nan)
+    excess_bad = np.full(good.size, np.nan)
+    idx = np.arange(good.size)
     while np.any(np.abs(good - bad) > np.maximum(resolution, floor)):
+        smooth = np.isfinite(excess_good) & np.isfinite(excess_bad) & \
+            (excess_bad < SMOOTH_EXCESS) & (excess_bad > excess_good)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            crossing = excess_good / (excess_good - excess_bad)
+        frac = np.where(smooth[:, None], np.sort(np.clip(crossing[:, None] + offsets,
+                                                         SECANT_EDGE, 1.0 - SECANT_EDGE)),
+                        uniform)
         probe = good[:, None] + (bad - good)[:, None] * frac
         report = checker.check(probe.ravel())
         ok = report.within_limits if within_limits else report.feasible
         ok = ok.reshape(probe.shape)
+        excess = report.peak - (1.0 - report.safety_margin)
+        if not within_limits:
+            excess = np.where(report.winding_ok, excess, np.nan)
+        excess = excess.reshape(probe.shape)
         # Move the feasible end as far as the feasible run from it reaches.
-        run = np.cumprod(ok, axis=1)
-        last_good = run.sum(axis=1)
-        idx = np.arange(good.size)
-        new_good = np.where(last_good > 0, probe[idx, np.maximum(last_good - 1, 0)], good)
-        new_bad = np.where(last_good < points, probe[idx, np.minimum(last_good, points - 1)],
-                           bad)
-        good, bad = new_good, new_bad
+        last_good = np.cumprod(ok, axis=1).sum(axis=1)
+        moved_good, moved_bad = last_good > 0, last_good < points
+        at_good, at_bad = np.maximum(last_good - 1, 0), np.minimum(last_good, points - 1)
+        good = np.where(moved_good, probe[idx, at_good], good)
+        excess_good = np.where(moved_good, excess[idx, at_good], excess_good)
+        bad = np.where(moved_bad, probe[idx, at_bad], bad)
+        excess_bad = np.where(moved_bad, excess[idx, at_bad], excess_bad)
     return good
+
+
+def _secant_offsets(points):
+    """Fractions of a bracket around a secant estimate: 0 and +- a geometric ladder."""
+    ladder = np.geomspace(SECANT_NEAREST, SECANT_FARTHEST, (points - 1) // 2)
+    offsets = np.concatenate([-ladder[::-1], [0.0], ladder])
+    return np.pad(offsets, (0, points - offsets.size), mode='edge')
 
 
 def _penalised(report, T_max):
@@ -419,22 +458,62 @@ def _pso(checker, settings, rng, log):
         seen_ok.append(report.feasible)
         return _penalised(report, settings.T_max)
 
-    swarm = particle_swarm(objective, [settings.T_min], [settings.T_max], settings.pso, rng)
+    def same_interval(old, new):
+        """Whether no infeasible T was seen between two feasible bests."""
+        T_all, ok_all = np.concatenate(seen_T), np.concatenate(seen_ok)
+        between = (T_all > new[0]) & (T_all < old[0])
+        return bool(old[0] <= settings.T_max and np.all(ok_all[between]))
+
+    swarm = particle_swarm(objective, [settings.T_min], [settings.T_max], settings.pso, rng,
+                           same_basin=same_interval)
     log.iterations = swarm.iterations
     return _best_after_polish(checker, settings, float(swarm.x[0]),
                               swarm.value <= settings.T_max, seen_T, seen_ok, log)
 
 
 def _best_after_polish(checker, settings, T_best, found, seen_T, seen_ok, log):
-    """Polish a global method's best T onto the boundary below it."""
+    """Confirm a global method's best T, then polish it onto the boundary below it."""
     T_all, ok_all = np.concatenate(seen_T), np.concatenate(seen_ok)
-    if not found:
-        log.closest_T = float(T_best)
+    if found:
+        T_best, confirmed_bad = _confirmed_best(checker, T_all[ok_all])
+        T_all = np.concatenate([T_all, confirmed_bad])
+        ok_all = np.concatenate([ok_all, np.zeros(confirmed_bad.size, bool)])
+    if not found or not np.isfinite(T_best):
+        log.closest_T = float(T_best) if np.isfinite(T_best) else None
         log.note = 'no sampled T satisfied every constraint'
         return float('nan')
     below = T_all[(~ok_all) & (T_all < T_best)]
     infeasible_below = below.max() if below.size else float('nan')
     return _polish_down(checker, settings, float(T_best), infeasible_below)
+
+
+def _confirmed_best(checker, candidates):
+    """
+    Lowest candidate T that is feasible at the verdict of the final check.
+
+    The searches rank on fewer samples than the final check; a candidate
+    they found feasible is confirmed here, lowest first, in small batches.
+
+    Returns
+    -------
+    T : float
+        The lowest confirmed T (NaN if none).
+    rejected : numpy.ndarray
+        Candidates below it that the confirmation found infeasible.
+
+    """
+    ordered = np.unique(candidates)
+    search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
+    try:
+        for first in range(0, ordered.size, CONFIRM_BATCH):
+            chunk = ordered[first:first + CONFIRM_BATCH]
+            ok = checker.check(chunk).feasible
+            if ok.any():
+                hit = int(np.argmax(ok))
+                return float(chunk[hit]), ordered[:first + hit]
+    finally:
+        checker.precision = search_precision
+    return float('nan'), ordered
 
 
 def _evolutionary(checker, settings, rng, log):

@@ -48,7 +48,7 @@ class SwarmResult:
     iterations: int
 
 
-def particle_swarm(objective, lower, upper, settings, rng, seeds=None):
+def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basin=None):
     """
     Minimise ``objective`` over the box ``[lower, upper]``.
 
@@ -66,6 +66,9 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None):
         Randomness.
     seeds : array_like, optional
         ``(S, D)`` positions that replace the first ``S`` random particles.
+    same_basin : callable, optional
+        ``(old_best, new_best) -> bool``: an improvement within the same
+        basin counts as stalled (a later polish reaches its bottom anyway).
 
     Returns
     -------
@@ -94,7 +97,10 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None):
         f = objective(x)
         improved = f < best_f
         best_x[improved], best_f[improved] = x[improved], f[improved]
-        previous = best_f[g]
+        previous, previous_x = best_f[g], best_x[g].copy()
         g = int(np.argmin(best_f))
-        stall = stall + 1 if previous - best_f[g] < settings.tolerance else 0
+        stalled = previous - best_f[g] < settings.tolerance
+        if not stalled and same_basin is not None:
+            stalled = same_basin(previous_x, best_x[g])
+        stall = stall + 1 if stalled else 0
     return SwarmResult(x=best_x[g].copy(), value=float(best_f[g]), iterations=iterations)
