@@ -17,6 +17,12 @@
 
 Exit codes: 0 feasible plan, 1 infeasible (a valid answer, with the reason),
 2 bad input (a one-line error on stderr).
+
+``--plot DIR`` writes the plan's figures and the comparison figures
+(``compare_*.png``): the plan beside the plan of the other mode (same task,
+winding and seed; not with ``--T``, which checks a given T instead of
+searching) and beside the collocation optimum of ``--optimum FILE`` (a
+``bench/collocation.py --save`` file) when given.
 """
 
 import argparse
@@ -64,6 +70,9 @@ def build_parser():
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
     parser.add_argument('--csv', metavar='FILE', help='write the sampled trajectory')
     parser.add_argument('--plot', metavar='DIR', help='write PNG figures (needs matplotlib)')
+    parser.add_argument('--optimum', metavar='FILE',
+                        help='collocation optimum (JSON of bench/collocation.py --save) to '
+                        'add to the comparison figures of --plot')
     return parser
 
 
@@ -82,6 +91,32 @@ def run(args):
     goal = degrees_pose(args.goal) if args.goal else config.goal
     planner = Planner(config)
     return planner.plan(start, goal, method=args.method, T=args.T), planner
+
+
+def other_mode_plan(plan, planner):
+    """Plan the same task, winding and seed in the other mode (paper <-> fast)."""
+    other = (PlannerMode.PAPER if plan.result.mode == PlannerMode.FAST.value
+             else PlannerMode.FAST)
+    return planner.plan(plan.task.start, plan.task.goal, winding=plan.result.winding,
+                        mode=other)
+
+
+def write_figures(args, plan, planner, optima):
+    """
+    Write the plan's figures, then the comparison figures when there is a reference.
+
+    The references are the other mode's plan (unless ``--T`` fixed the
+    time; dropped when infeasible) and the optimum of the plan's winding.
+    """
+    from . import plots
+    optimum = plots.pick_optimum(optima, plan.result.winding) if optima else None
+    plots.write_plan_figures(plan, planner, args.plot)
+    plans = [plan]
+    if args.T is None:
+        plans.append(other_mode_plan(plan, planner))
+    plans = [p for p in plans if np.isfinite(p.result.T)]
+    if len(plans) > 1 or optimum is not None:
+        plots.write_comparison_figures(plans, args.plot, planner.config.limits.force, optimum)
 
 
 def result_json(plan):
@@ -127,14 +162,19 @@ def main(argv=None):
     """Entry point of ``xr-plan``."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.optimum and not args.plot:
+        parser.error('--optimum needs --plot DIR')
     try:
+        optima = None
+        if args.optimum:
+            from . import plots
+            optima = plots.load_optima(args.optimum)
         plan, planner = run(args)
         has_trajectory = np.isfinite(plan.result.T)
         if args.csv and has_trajectory:
             write_csv(args.csv, plan.table())
         if args.plot and has_trajectory:
-            from . import plots
-            plots.write_plan_figures(plan, planner, args.plot)
+            write_figures(args, plan, planner, optima)
     except (ValueError, OSError, ImportError) as exc:
         print(f'xr-plan: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT

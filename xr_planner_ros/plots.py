@@ -15,12 +15,17 @@
 """
 PNG figures of a plan, in the spirit of the paper's Fig. 5-10.
 
-:func:`write_plan_figures` is what ``xr-plan --plot DIR`` calls. Matplotlib
-is imported lazily, inside the functions that draw, and only its
-object-oriented API with the Agg canvas is used: importing this module
-needs no matplotlib, and no global backend is switched.
+:func:`write_plan_figures` is what ``xr-plan --plot DIR`` calls;
+:func:`write_comparison_figures` draws the plan beside others (the plan of
+the other mode, the collocation optimum read by :func:`load_optima` from a
+``bench/collocation.py --save`` file). Matplotlib is imported lazily, inside
+the functions that draw, and only its object-oriented API with the Agg
+canvas is used: importing this module needs no matplotlib, and no global
+backend is switched.
 """
 
+from dataclasses import dataclass
+import json
 import math
 from pathlib import Path
 
@@ -42,6 +47,22 @@ LOG_FLOOR = 1e-12
 # Vertical range of the peak-vs-T plot: decades shown below and above the limit.
 PEAK_DECADES_BELOW = 2
 PEAK_DECADES_ABOVE = 6
+COMPARISON_FIGURES = ('compare_forces.png', 'compare_theta.png', 'compare_link_path.png')
+COMPARE_FIGURE_SIZE = (7.0, 6.0)
+LINK_PANEL_SIZE = (4.2, 4.6)
+COMPARE_SNAPSHOTS = 9
+SERIES_COLORS = {'paper': 'tab:blue', 'fast': 'tab:orange', 'optimum': 'tab:green'}
+SERIES_NAMES = {'paper': 'paper mode', 'fast': 'fast mode', 'optimum': 'optimum (collocation)'}
+MARGIN_STYLE = {'linestyle': ':', 'linewidth': 1.0}
+SNAPSHOT_STYLE = {'linewidth': 1.2}
+# Grey levels of the first and last link snapshot (1 is white): later is darker.
+SNAPSHOT_SHADES = (0.75, 0.15)
+LEGEND_COLUMNS = 2
+PATH_PADDING = 0.1                  # [m] around the drawn link positions
+WINDINGS = ('exact', 'any')
+OPTIMUM_KEYS = ('winding', 'T', 'turns', 't', 'q', 'f')
+# Tolerance of t[0] = 0 and t[-1] = T in an optimum file, relative to T.
+OPTIMUM_TIME_RTOL = 1e-6
 
 
 def write_plan_figures(plan, planner, out_dir):
@@ -101,14 +122,14 @@ def _figure_size(name):
     return FIGURE_SIZE
 
 
-def _save(draw, path, size):
+def _save(draw, path, size, metadata=None):
     """Create an Agg figure, let ``draw`` fill it, and write it to ``path``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     fig = Figure(figsize=size, dpi=DPI, layout='constrained')
     FigureCanvasAgg(fig)
     draw(fig)
-    fig.savefig(path, format='png')
+    fig.savefig(path, format='png', metadata=metadata)
 
 
 def _stacked(fig, rows, title):
@@ -237,3 +258,313 @@ def _feasible_spans(plan, T_grid, feasible):
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
     return [(max(T_grid[a] - half_step, T_grid[0]), min(T_grid[b] + half_step, T_grid[-1]))
             for a, b in zip(starts, ends)]
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """
+    A collocation optimum read from a ``bench/collocation.py --save`` file.
+
+    Attributes
+    ----------
+    winding : str
+        ``'exact'`` or ``'any'``.
+    T : float
+        Motion time [s].
+    turns : int
+        Net whole turns of the passive link beyond the goal angle.
+    t : numpy.ndarray
+        Node times [s], ``(N,)``, from 0 to ``T``.
+    q : numpy.ndarray
+        Positions ``x, y, theta`` at the nodes, ``(N, 3)``.
+    f : numpy.ndarray
+        Forces at the nodes (linear in between) [N], ``(N, 2)``.
+
+    """
+
+    winding: str
+    T: float
+    turns: int
+    t: np.ndarray
+    q: np.ndarray
+    f: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Series:
+    """One motion of a comparison: kind (colour), label and samples."""
+
+    kind: str
+    label: str
+    T: float
+    t: np.ndarray
+    q: np.ndarray
+    f: np.ndarray
+
+
+def load_optima(path):
+    """
+    Read the optimum file written by ``bench/collocation.py --save``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A single solution object, or an object keyed by winding.
+
+    Returns
+    -------
+    dict
+        :class:`Optimum` by winding.
+
+    Raises
+    ------
+    ValueError
+        With a one-line reason when the file is missing, not JSON or not a
+        valid solution.
+
+    """
+    try:
+        doc = json.loads(Path(path).read_text(encoding='utf-8'))
+    except OSError as exc:
+        raise ValueError(f'cannot read optimum file {path}: {exc.strerror or exc}') from exc
+    except ValueError as exc:
+        raise ValueError(f'optimum file {path} is not JSON: {exc}') from exc
+    try:
+        return _parse_optima(doc)
+    except ValueError as exc:
+        raise ValueError(f'optimum file {path}: {exc}') from exc
+
+
+def pick_optimum(optima, winding):
+    """Return the optimum of a winding, or raise ``ValueError`` when the file has none."""
+    if winding not in optima:
+        raise ValueError(f'the optimum file has no {winding!r}-winding solution (it has '
+                         f'{", ".join(sorted(optima))}), but the plan is for {winding!r}')
+    return optima[winding]
+
+
+def _parse_optima(doc):
+    """Return the optima of a parsed document by winding."""
+    if not isinstance(doc, dict):
+        raise ValueError('expected a JSON object')
+    if 'winding' in doc:
+        optimum = _parse_optimum(doc)
+        return {optimum.winding: optimum}
+    if not doc or not set(doc) <= set(WINDINGS):
+        raise ValueError("expected a solution or an object keyed by 'exact'/'any'")
+    optima = {key: _parse_optimum(value) for key, value in doc.items()}
+    for key, optimum in optima.items():
+        if optimum.winding != key:
+            raise ValueError(f'the solution under {key!r} is for winding {optimum.winding!r}')
+    return optima
+
+
+def _parse_optimum(doc):
+    """Check one solution object and return it as an :class:`Optimum`."""
+    if not isinstance(doc, dict):
+        raise ValueError('a solution must be a JSON object')
+    missing = [key for key in OPTIMUM_KEYS if key not in doc]
+    if missing:
+        raise ValueError(f'missing {", ".join(missing)}')
+    if doc['winding'] not in WINDINGS:
+        raise ValueError(f"winding must be 'exact' or 'any', got {doc['winding']!r}")
+    T = _number(doc['T'], 'T')
+    if not T > 0.0:
+        raise ValueError(f'T must be positive, got {T}')
+    if isinstance(doc['turns'], bool) or not isinstance(doc['turns'], int):
+        raise ValueError(f"turns must be an integer, got {doc['turns']!r}")
+    t = _samples(doc['t'], 't', None)
+    q, f = _samples(doc['q'], 'q', 3), _samples(doc['f'], 'f', 2)
+    _check_times(t, T)
+    if not q.shape[0] == f.shape[0] == t.size:
+        raise ValueError(f't, q and f must have as many rows, got {t.size}, {q.shape[0]}, '
+                         f'{f.shape[0]}')
+    return Optimum(winding=doc['winding'], T=T, turns=doc['turns'], t=t, q=q, f=f)
+
+
+def _number(value, name):
+    """Return a finite float, or raise ``ValueError`` naming the field."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value):
+        raise ValueError(f'{name} must be a finite number, got {value!r}')
+    return float(value)
+
+
+def _samples(value, name, columns):
+    """Return finite samples as an array: 1-D, or with ``columns`` columns."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'{name} must be a list of numbers or of equal-length rows') from exc
+    shape = '(N,)' if columns is None else f'(N, {columns})'
+    wanted_ndim = 1 if columns is None else 2
+    if array.ndim != wanted_ndim or (columns is not None and array.shape[1] != columns):
+        raise ValueError(f'{name} must have shape {shape}, got {array.shape}')
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f'{name} must be finite')
+    return array
+
+
+def _check_times(t, T):
+    """Require at least two increasing node times from 0 to ``T``."""
+    tol = OPTIMUM_TIME_RTOL * T
+    if t.size < 2 or np.any(np.diff(t) <= 0.0):
+        raise ValueError('t must hold at least two increasing times')
+    if abs(t[0]) > tol or abs(t[-1] - T) > tol:
+        raise ValueError(f't must run from 0 to T = {T:g} s, got {t[0]:g} to {t[-1]:g} s')
+
+
+def write_comparison_figures(plans, out_dir, force_limit, optimum=None):
+    """
+    Write the comparison figures of plans and, optionally, the optimum.
+
+    Every figure carries its legend labels (with each T) in the PNG
+    ``Description`` text, so that a reader can tell what was drawn.
+
+    Parameters
+    ----------
+    plans : sequence of Plan
+        At least one plan, each with a finite T (the plan, then the plan of
+        the other mode); the first gives the winding and the link length.
+    out_dir : str or pathlib.Path
+        Folder for the figures; created when missing.
+    force_limit : float
+        Bound on ``|f1|``, ``|f2|`` [N].
+    optimum : Optimum, optional
+        Collocation optimum of the same task and winding.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The written files, in the order of ``COMPARISON_FIGURES``.
+
+    Raises
+    ------
+    ValueError
+        If there is no plan, or a plan has no trajectory.
+
+    """
+    if not plans:
+        raise ValueError('a comparison needs at least one plan')
+    if any(not math.isfinite(plan.result.T) for plan in plans):
+        raise ValueError('cannot compare a plan without a trajectory (T is not finite)')
+    series = [_plan_series(plan) for plan in plans]
+    if optimum is not None:
+        series.append(_optimum_series(optimum))
+    winding = plans[0].result.winding
+    margins = {plan.result.mode: plan.result.safety_margin for plan in plans}
+    length = plans[0].robot.params.l3
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    metadata = {'Description': '; '.join(s.label for s in series)}
+    drawers = (
+        (lambda fig: _draw_compare_forces(fig, series, force_limit, margins, winding),
+         COMPARE_FIGURE_SIZE),
+        (lambda fig: _draw_compare_theta(fig, series, winding), COMPARE_FIGURE_SIZE),
+        (lambda fig: _draw_compare_link_path(fig, series, length, winding),
+         (LINK_PANEL_SIZE[0] * len(series), LINK_PANEL_SIZE[1])),
+    )
+    written = []
+    for name, (draw, size) in zip(COMPARISON_FIGURES, drawers):
+        path = out / name
+        _save(draw, path, size, metadata)
+        written.append(path)
+    return written
+
+
+def _plan_series(plan):
+    """Return the densely sampled plan as a comparison series."""
+    table = plan.table()
+    kind = plan.result.mode
+    label = f'{SERIES_NAMES[kind]}, T = {plan.result.T:.3f} s'
+    return _Series(kind=kind, label=label, T=plan.result.T, t=table.t, q=table.q,
+                   f=table.forces)
+
+
+def _optimum_series(optimum):
+    """Return the collocation optimum as a comparison series."""
+    label = f"{SERIES_NAMES['optimum']}, T = {optimum.T:.3f} s"
+    return _Series(kind='optimum', label=label, T=optimum.T, t=optimum.t, q=optimum.q,
+                   f=optimum.f)
+
+
+def _draw_compare_forces(fig, series, force_limit, margins, winding):
+    """Draw f1 and f2 of every series over normalised time, with the force limits."""
+    axes = fig.subplots(2, 1, sharex=True)
+    fig.suptitle(f'Forces over normalised time ({winding} winding)')
+    for column, ax in enumerate(axes):
+        for s in series:
+            ax.plot(s.t / s.T, s.f[:, column], color=SERIES_COLORS[s.kind], label=s.label)
+        ax.axhline(force_limit, label=f'+/- limit ({force_limit:g} N)', **LIMIT_STYLE)
+        ax.axhline(-force_limit, **LIMIT_STYLE)
+        _draw_margin_lines(ax, force_limit, margins)
+        ax.set_ylabel(f'f{column + 1} [N]')
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel('t / T [-]')
+    fig.legend(*axes[0].get_legend_handles_labels(), loc='outside lower center',
+               ncols=LEGEND_COLUMNS, fontsize='small')
+
+
+def _draw_margin_lines(ax, force_limit, margins):
+    """Draw the reduced force bound of every mode that keeps a safety margin."""
+    for kind, margin in margins.items():
+        if margin > 0.0:
+            bound = (1.0 - margin) * force_limit
+            ax.axhline(bound, color=SERIES_COLORS[kind],
+                       label=f'{SERIES_NAMES[kind]} bound ({100 * margin:g} % margin)',
+                       **MARGIN_STYLE)
+            ax.axhline(-bound, color=SERIES_COLORS[kind], **MARGIN_STYLE)
+
+
+def _draw_compare_theta(fig, series, winding):
+    """Draw theta of every series over time and over normalised time."""
+    axes = fig.subplots(2, 1)
+    fig.suptitle(f'Passive link angle ({winding} winding)')
+    for s in series:
+        color = SERIES_COLORS[s.kind]
+        axes[0].plot(s.t, s.q[:, 2], color=color, label=s.label)
+        axes[0].plot(s.T, s.q[-1, 2], 'o', color=color)
+        axes[1].plot(s.t / s.T, s.q[:, 2], color=color)
+    axes[0].set_xlabel('t [s]')
+    axes[1].set_xlabel('t / T [-]')
+    for ax in axes:
+        ax.set_ylabel('theta [rad]')
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc='best', fontsize='small')
+
+
+def _draw_compare_link_path(fig, series, length, winding):
+    """Draw, one panel per series, the passive axis path and link snapshots."""
+    axes = np.atleast_1d(fig.subplots(1, len(series)))
+    fig.suptitle(f'Passive axis path and link at {COMPARE_SNAPSHOTS} even instants, '
+                 f'light to dark ({winding} winding)')
+    bars = [_snapshots(s, length) for s in series]
+    limits = _common_limits(series, bars)
+    for ax, s, (x, y, tip_x, tip_y) in zip(axes, series, bars):
+        color = SERIES_COLORS[s.kind]
+        for i, shade in enumerate(np.linspace(*SNAPSHOT_SHADES, x.size)):
+            ax.plot([x[i], tip_x[i]], [y[i], tip_y[i]], color=str(shade), **SNAPSHOT_STYLE)
+        ax.plot(s.q[:, 0], s.q[:, 1], color=color, label='passive axis (x, y)')
+        ax.plot(x[[0, -1]], y[[0, -1]], 'o', color=color)
+        ax.set_xlim(*limits[0])
+        ax.set_ylim(*limits[1])
+        ax.set_aspect('equal', adjustable='box')
+        ax.set_title(s.label, fontsize='medium')
+        ax.set_xlabel('x [m]')
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel('y [m]')
+
+
+def _snapshots(series, length):
+    """Return ``(x, y, tip_x, tip_y)`` of the link at even instants of a series."""
+    times = np.linspace(0.0, series.T, COMPARE_SNAPSHOTS)
+    x, y, theta = (np.interp(times, series.t, series.q[:, k]) for k in range(3))
+    return x, y, x + length * np.cos(theta), y + length * np.sin(theta)
+
+
+def _common_limits(series, bars):
+    """Return padded ``((x_min, x_max), (y_min, y_max))`` holding every path and link."""
+    xs = np.concatenate([s.q[:, 0] for s in series] + [np.r_[b[0], b[2]] for b in bars])
+    ys = np.concatenate([s.q[:, 1] for s in series] + [np.r_[b[1], b[3]] for b in bars])
+    return ((xs.min() - PATH_PADDING, xs.max() + PATH_PADDING),
+            (ys.min() - PATH_PADDING, ys.max() + PATH_PADDING))

@@ -78,7 +78,7 @@ FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3, hump
 BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, humps=3)
 # Global searches rank candidates on a third of the even samples; what they
 # return is confirmed at BOUNDARY_PRECISION before it is used.
-GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=2,
+GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=1,
                                     uniform_fraction=1.0 / 3.0)
 MIN_UNIFORM_SAMPLES = 16
 LOCAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=False, rounds=3)
