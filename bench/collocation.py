@@ -58,6 +58,8 @@ from xr_planner_ros.resources import default_config_path
 DEFAULT_NODES = 100
 T_BOUNDS = (0.1, 60.0)              # free final time [s]
 MAX_TURNS = 2                       # 'any' winding: k in -MAX_TURNS..MAX_TURNS
+REGULAR_SIGNS = (-1.0, 1.0)         # --regular: rho kept negative, then positive
+REGULAR_RHO_FLOOR = 1e-3            # --regular: |rho| bound when limits.rho_min is 0
 WINDINGS = ('exact', 'any')
 PAPER_METHOD = 'scan'               # the certified paper-mode optimum
 WARM_T_FACTORS = (1.0, 0.5, 2.0)    # T guesses relative to the warm-start plan's T
@@ -284,12 +286,28 @@ def _add_limits(opti, states, derivatives, limits):
                                  derivatives[N_Q:N_Q + N_ACTIVE, :], limits.acceleration))
 
 
+def _add_regularity(opti, states, derivatives, params, sign, rho_min):
+    """
+    Keep ``sign * rho >= rho_min``: the CP acceleration never passes zero.
+
+    ``rho = c x'' + s (y'' + g0) - K theta'^2`` is the CP acceleration (plus
+    gravity) along the link; the forces are continuous, so ``rho`` is, and a
+    fixed sign is exactly what a flatness plan needs (``|rho| >= rho_min``
+    on one branch).
+    """
+    K = (params.I3 + params.m3 * params.d ** 2) / (params.m3 * params.d)
+    theta, theta_d = states[2, :], states[N_Q + 2, :]
+    x_dd, y_dd = derivatives[N_Q, :], derivatives[N_Q + 1, :]
+    rho = ca.cos(theta) * x_dd + ca.sin(theta) * (y_dd + params.g0) - K * theta_d ** 2
+    opti.subject_to(sign * rho >= rho_min)
+
+
 def _rest_state(pose, theta):
     """Return ``(x, y, theta, 0, 0, 0)`` for a pose with a chosen angle."""
     return np.array([pose.x, pose.y, theta, 0.0, 0.0, 0.0])
 
 
-def build_problem(config, nodes, theta_goal):
+def build_problem(config, nodes, theta_goal, regular_sign=None):
     """
     Transcribe the minimum-time problem for one goal angle.
 
@@ -301,6 +319,9 @@ def build_problem(config, nodes, theta_goal):
         Collocation intervals.
     theta_goal : float
         Final link angle (goal angle plus whole turns) [rad].
+    regular_sign : float, optional
+        +1 or -1: keep ``rho`` on that side of ``+-rho_min`` (see
+        :func:`_add_regularity`); None: no regularity constraint.
 
     Returns
     -------
@@ -319,6 +340,10 @@ def build_problem(config, nodes, theta_goal):
     opti.subject_to(opti.bounded(-config.limits.force, U, config.limits.force))
     _add_limits(opti, X, D, config.limits)
     _add_limits(opti, X_mid, D_mid, config.limits)
+    if regular_sign is not None:
+        rho_min = max(config.limits.rho_min, REGULAR_RHO_FLOOR)
+        for states, derivatives in ((X, D), (X_mid, D_mid)):
+            _add_regularity(opti, states, derivatives, config.robot, regular_sign, rho_min)
     opti.subject_to(X[:, 0] == _rest_state(config.start, config.start.theta))
     opti.subject_to(X[:, -1] == _rest_state(config.goal, theta_goal))
     opti.solver('ipopt', IPOPT_OPTIONS)
@@ -396,22 +421,24 @@ def _guesses(config, plan, robot, nodes, theta_goal, cold, multistart):
             yield cold_guess(config, nodes, T_guess, theta_goal)
 
 
-def _solve_turns(config, nodes, turns, plan, cold, multistart):
+def _solve_turns(config, nodes, turns, plan, cold, multistart, regular=False):
     """
     Solve for one turn count from several guesses.
 
     Returns every attempt, and the shortest converged one (else the last).
     With ``multistart`` every guess is tried (the problem has local optima);
-    otherwise the first converged guess is kept.
+    otherwise the first converged guess is kept. With ``regular``, both
+    signs of ``rho`` are tried.
     """
     theta_goal = config.goal.theta + TURN * turns
-    problem = build_problem(config, nodes, theta_goal)
     robot = PPRRobot(config.robot)
     attempts = []
-    for guess in _guesses(config, plan, robot, nodes, theta_goal, cold, multistart):
-        attempts.append(_solve_once(problem, guess))
-        if attempts[-1].success and not multistart:
-            break
+    for sign in REGULAR_SIGNS if regular else (None,):
+        problem = build_problem(config, nodes, theta_goal, sign)
+        for guess in _guesses(config, plan, robot, nodes, theta_goal, cold, multistart):
+            attempts.append(_solve_once(problem, guess))
+            if attempts[-1].success and not multistart:
+                break
     converged = [a for a in attempts if a.success]
     return attempts, min(converged, key=lambda a: a.T) if converged else attempts[-1]
 
@@ -491,7 +518,7 @@ def _turn_range(winding, max_turns):
 
 
 def solve_minimum_time(config, winding, nodes=DEFAULT_NODES, warm_start_plan=None,
-                       cold=False, max_turns=MAX_TURNS, multistart=True):
+                       cold=False, max_turns=MAX_TURNS, multistart=True, regular=False):
     """
     Minimum-time rest-to-rest motion of the full dynamics (collocation).
 
@@ -514,6 +541,12 @@ def solve_minimum_time(config, winding, nodes=DEFAULT_NODES, warm_start_plan=Non
     multistart : bool
         Try every guess (warm ones and straight lines) and keep the shortest
         converged T; otherwise stop at the first converged guess.
+    regular : bool
+        Add the flatness planner's regularity condition (``rho`` keeps one
+        sign, ``|rho| >= rho_min``): the optimum of every regular smooth
+        motion, the fair bound for a flatness plan. Without it the optimum
+        may switch the sign of ``rho`` by a force jump (bang-bang), which no
+        flat trajectory can.
 
     Returns
     -------
@@ -524,7 +557,7 @@ def solve_minimum_time(config, winding, nodes=DEFAULT_NODES, warm_start_plan=Non
     turn_counts = _turn_range(winding, max_turns)
     if warm_start_plan is None and not cold:
         warm_start_plan = paper_plan(config, winding)
-    runs = {k: _solve_turns(config, nodes, k, warm_start_plan, cold, multistart)
+    runs = {k: _solve_turns(config, nodes, k, warm_start_plan, cold, multistart, regular)
             for k in turn_counts}
     best_k, best = _pick({k: kept for k, (_, kept) in runs.items()})
     theta_goal = config.goal.theta + TURN * best_k
@@ -620,6 +653,8 @@ def main(argv=None):
     parser.add_argument('--cold', action='store_true', help='straight-line initial guess')
     parser.add_argument('--first', action='store_true',
                         help='keep the first converged guess instead of the best of all')
+    parser.add_argument('--regular', action='store_true',
+                        help='add the flatness regularity condition (rho keeps one sign)')
     parser.add_argument('--save', metavar='FILE',
                         help='write the kept solution(s) as JSON (for xr-plan --optimum)')
     args = parser.parse_args(argv)
@@ -629,14 +664,14 @@ def main(argv=None):
         plan = paper_plan(config, winding)
         result = solve_minimum_time(config, winding, nodes=args.nodes, warm_start_plan=plan,
                                     cold=args.cold, max_turns=args.max_turns,
-                                    multistart=not args.first)
+                                    multistart=not args.first, regular=args.regular)
         rows.append(_row(result, plan))
         results.append(result)
     if args.save:
         save_solutions(args.save, results, args.winding == 'both')
     if args.json:
         print(json.dumps({'config': args.config, 'nodes': args.nodes, 'cold': args.cold,
-                          'results': rows}, indent=2))
+                          'regular': args.regular, 'results': rows}, indent=2))
     else:
         print_table(rows)
 

@@ -65,9 +65,9 @@
         xi_max: 10.0
         xi_sign: either           # common sign of xi_s, xi_g: negative | positive | either
         safety_margin: 0.03       # fraction of every limit kept free
-        particles: 32
-        iterations: 100
-        stall_iterations: 20
+        particles: 48
+        iterations: 150
+        stall_iterations: 30
         tolerance: 1.0e-4         # [s]
         polish_rounds: 200        # compass-search rounds cap
     sampling:

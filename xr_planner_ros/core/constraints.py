@@ -350,7 +350,7 @@ class ConstraintChecker:
         one sub-batch and refined together.
         """
         pairs = np.argwhere(refine)
-        if pairs.size == 0:
+        if pairs.size == 0 or self.precision.rounds == 0:
             return peaks
         which, rows = pairs[:, 0], pairs[:, 1]
         # Refine around the highest few local maxima of each pair: two humps

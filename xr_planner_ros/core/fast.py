@@ -55,8 +55,12 @@ T_REFERENCE = 1.0
 SCALING_POWERS = {'position': 0.0, 'velocity': 1.0, 'acceleration': 2.0, 'force': 2.0,
                   'rho': -2.0}
 # The closed-form T is raised by this relative amount, so that round-off
-# cannot put its binding value a hair above the limit.
+# cannot put its binding value a hair above the limit; should it still, the
+# realised T is stretched by these factors in turn until it passes.
 T_ROUNDING_GUARD = 1e-9
+T_STRETCHES = (1.0, 1.0 + 1e-6, 1.0 + 1e-4)
+# With gravity (no exact scaling) the best particle's T is stretched by these.
+UNSCALED_STRETCHES = (1.0, 1.001, 1.01, 1.05)
 # Compass-search polish: first step (fraction of the box width), the step
 # below which it stops, and the factor a step shrinks by after a failed round.
 POLISH_FIRST_STEP = 0.05
@@ -105,7 +109,7 @@ class FastSettings:
     xi_max: float = 10.0
     xi_sign: XiSign = XiSign.EITHER
     safety_margin: float = 0.03
-    swarm: PSOSettings = PSOSettings(particles=32, iterations=100, stall_iterations=20,
+    swarm: PSOSettings = PSOSettings(particles=48, iterations=150, stall_iterations=30,
                                      tolerance=1e-4)
     polish_rounds: int = 200
 
@@ -310,9 +314,11 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
 
 
 METHOD_NAME = 'pso+compass'
-# The time-scaled search refines every peak (values at T_REFERENCE say
-# nothing about feasibility at the T that follows from them).
-SCALED_SEARCH_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=2)
+# The time-scaled search ranks on sampled peaks (a third of the even samples,
+# no refinement: within ~2 % of the true peaks); the T of the chosen shape
+# then follows from a full-precision check.
+SCALED_SEARCH_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=0,
+                                    uniform_fraction=1.0 / 3.0)
 
 
 @dataclass(frozen=True)
@@ -385,9 +391,35 @@ def _realise(checker, space, x, settings, fast):
     """Return the chosen candidate at its own T (time-scaled: T from a full check)."""
     candidate = space.decode(x)
     if not space.time_scaled:
-        return candidate
+        return _confirmed_unscaled(checker, candidate)
     times = scaled_times(check_candidates(checker, candidate), candidate, settings, fast)
     T = times.T if times.feasible[0] else np.array([settings.T_max])
+    # The scaling is exact up to round-off in the peak refinement; a T whose
+    # binding value lands a hair above its limit is stretched a little.
+    for stretch in T_STRETCHES:
+        realised = _scaled_to(candidate, T * stretch)
+        if check_candidates(checker, realised).feasible[0]:
+            return realised
+    return realised
+
+
+def _confirmed_unscaled(checker, candidate):
+    """
+    Return the candidate, or a slightly slower one, that passes the full check.
+
+    The penalised search ranks on coarser samples than the final check; a
+    best particle a hair outside a limit is moved to a slightly longer T.
+    """
+    for stretch in UNSCALED_STRETCHES:
+        stretched = Candidates(T=candidate.T * stretch, xi_s=candidate.xi_s,
+                               xi_g=candidate.xi_g, shape=candidate.shape)
+        if check_candidates(checker, stretched).feasible[0]:
+            return stretched
+    return candidate
+
+
+def _scaled_to(candidate, T):
+    """Return a time-scaled candidate (decoded at ``T_REFERENCE``) at motion time ``T``."""
     scale = (T_REFERENCE / T) ** 2
     return Candidates(T=T, xi_s=candidate.xi_s * scale, xi_g=candidate.xi_g * scale,
                       shape=candidate.shape)
