@@ -16,11 +16,15 @@
 Closed-loop benchmark: tracking against mass mismatch, noise and poles.
 
 Lockstep core simulation (the nodes' lockstep sequence, without DDS) of the
-paper's plan at 200 Hz: final error, max and RMS tracking error, peak force.
-Also runs the plain law (no ZOH compensation, no disturbance observer) for
-comparison. ``--json`` prints one JSON object.
+paper task's plan (``--mode paper``, default, or ``fast``) at 200 Hz: final
+error, max and RMS tracking error, peak force. Also runs the plain law (no
+ZOH compensation, no disturbance observer) for comparison. The poles are
+the configured ones; the controller speeds them up for short motions
+(``controller.pole_time_product``), so on a fast plan of about 2.5 s every
+pole up to -4/s runs at -4/s. ``--json`` prints one JSON object.
 
-    python bench/bench_closed_loop.py [--json] [--quick]
+    python bench/bench_closed_loop.py [--mode paper|fast] [--winding exact|any]
+                                      [--json] [--quick]
 """
 
 import argparse
@@ -70,10 +74,14 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--json', action='store_true')
     parser.add_argument('--quick', action='store_true', help='poles -2 only')
+    parser.add_argument('--mode', choices=('paper', 'fast'), default='paper')
+    parser.add_argument('--winding', choices=('exact', 'any'), default='exact')
     args = parser.parse_args()
     config = load_planner_config(str(default_config_path()))
     planner = Planner(config)
-    plan = planner.plan(config.start, config.goal)
+    plan = planner.plan(config.start, config.goal, mode=args.mode, winding=args.winding)
+    if not args.json:
+        print(f'{args.mode} mode, {args.winding} winding: T = {plan.result.T:.6f} s')
     rows = []
     for label, mismatch, pole, noise, plain in cases(args.quick):
         result = run_case(plan, mismatch, pole, noise, plain)
@@ -83,7 +91,8 @@ def main():
         if not args.json:
             print_row(rows[-1])
     if args.json:
-        print(json.dumps({'T': plan.result.T, 'rate_hz': 200.0, 'results': rows}, indent=2))
+        print(json.dumps({'T': plan.result.T, 'mode': args.mode, 'winding': args.winding,
+                          'rate_hz': 200.0, 'results': rows}, indent=2))
 
 
 def print_row(r):

@@ -20,8 +20,11 @@ and fast mode plan with seeds ``0..seeds-1``: T and the planning wall time
 (the whole ``Planner.plan`` call) are given as medians, with the T range over
 the seeds. The collocation optimum ``T_opt`` of the full dynamics
 (``collocation.solve_minimum_time``, its default multistart; its time is that
-of every IPOPT call) is the lower bound of every flatness plan; the ratios
-are ``T / T_opt`` of the medians.
+of every IPOPT call) is given twice: ``optimum`` is the physical bound (its
+forces may switch the sign of ``rho`` by a jump, bang-bang), ``regular``
+adds the condition every flat plan meets (``rho`` keeps one sign, ``|rho| >=
+rho_min``), the fair bound for this planner. The ratios are ``T / T_opt`` of
+the medians against each.
 
 Per fast plan: the smallest margin ``1 - g`` over the constraints at its T
 (``result.margins``; the fast mode keeps ``optimizer.fast.safety_margin``
@@ -42,6 +45,7 @@ import numpy as np
 
 WINDINGS = ('exact', 'any')
 MODES = ('paper', 'fast')
+OPTIMA = ('optimum', 'regular')
 DEFAULT_SEEDS = 5
 
 
@@ -85,17 +89,23 @@ def bench_winding(planner, config, winding, seeds, nodes):
         rows = [plan_row(*timed_plan(planner, config, mode, winding, seed), seed)
                 for seed in range(seeds)]
         modes[mode] = mode_summary(rows)
-    optimum = solve_minimum_time(config, winding, nodes=nodes)
-    T_opt = float(optimum.T) if optimum.success else None
+    optima = {name: _optimum(solve_minimum_time(config, winding, nodes=nodes,
+                                                regular=name == 'regular'), nodes)
+              for name in OPTIMA}
     for summary in modes.values():
-        summary['ratio_to_optimum'] = summary['T_median'] / T_opt if T_opt else None
+        summary['ratio_to'] = {name: summary['T_median'] / opt['T'] if opt['T'] else None
+                               for name, opt in optima.items()}
     paper_rho = {r['seed']: r.get('min_abs_rho') for r in modes['paper']['plans']}
     for row in modes['fast']['plans']:
         row['paper_min_abs_rho'] = paper_rho[row['seed']]
-    return {'winding': winding, 'modes': modes,
-            'optimum': {'T': T_opt, 'success': bool(optimum.success), 'turns': optimum.turns,
-                        'status': optimum.status, 'solve_time_s': optimum.solve_time_s,
-                        'attempts': optimum.attempts, 'nodes': nodes}}
+    return {'winding': winding, 'modes': modes, 'optima': optima}
+
+
+def _optimum(result, nodes):
+    """Return the figures of one collocation optimum."""
+    return {'T': float(result.T) if result.success else None, 'success': bool(result.success),
+            'turns': result.turns, 'status': result.status,
+            'solve_time_s': result.solve_time_s, 'attempts': result.attempts, 'nodes': nodes}
 
 
 def print_table(payload):
@@ -103,16 +113,17 @@ def print_table(payload):
     print(f"{payload['seeds']} seed(s); fast safety margin {payload['fast_safety_margin']:g}; "
           f"collocation {payload['nodes']} nodes")
     print(f"{'winding':8} {'mode':8} {'T med [s]':>10} {'T range [s]':>17} "
-          f"{'time med [s]':>12} {'T/T_opt':>8}")
+          f"{'time med [s]':>12} {'T/T_opt':>8} {'T/T_reg':>8}")
     for entry in payload['results']:
         for mode, s in entry['modes'].items():
             spread = f"{s['T_min']:.4f}-{s['T_max']:.4f}"
+            ratios = [_fmt(s['ratio_to'][name], '8.2f') for name in OPTIMA]
             print(f"{entry['winding']:8} {mode:8} {s['T_median']:10.4f} {spread:>17} "
-                  f"{s['plan_time_median_s']:12.3f} {_fmt(s['ratio_to_optimum'], '8.2f')}")
-        opt = entry['optimum']
-        print(f"{entry['winding']:8} {'optimum':8} {_fmt(opt['T'], '10.4f')} "
-              f"{'k=' + str(opt['turns']):>17} {opt['solve_time_s']:12.3f} "
-              f"{_fmt(None if opt['T'] is None else 1.0, '8.2f')}  {opt['status']}")
+                  f"{s['plan_time_median_s']:12.3f} {ratios[0]} {ratios[1]}")
+        for name, opt in entry['optima'].items():
+            print(f"{entry['winding']:8} {name:8} {_fmt(opt['T'], '10.4f')} "
+                  f"{'k=' + str(opt['turns']):>17} {opt['solve_time_s']:12.3f} "
+                  f"{'':17} {opt['status']}")
     print()
     print(f"{'fast plan':14} {'T [s]':>7} {'k':>3} {'min margin':>10} {'(constraint)':16} "
           f"{'min|rho| fast':>13} {'paper':>9} {'|f| ends':>8}")

@@ -250,3 +250,14 @@ def test_fast_mode_refuses_a_given_T_or_another_method(fast_planner):
         fast_planner.plan(config.start, config.goal, T=3.0)
     with pytest.raises(ValueError, match='paper mode'):
         fast_planner.plan(config.start, config.goal, method='scan')
+
+
+def test_controller_speeds_up_its_poles_for_short_motions():
+    """Poles scale so that |slowest pole| T >= pole_time_product; long motions keep them."""
+    settings = ControllerSettings(poles=(-1.0, -1.0, -2.0, -2.0), pole_time_product=10.0)
+    assert settings.poles_for(20.0) == settings.poles
+    short = settings.poles_for(2.5)
+    assert min(abs(p) for p in short) * 2.5 == pytest.approx(10.0)
+    assert short[2] / short[0] == pytest.approx(2.0)
+    off = replace(settings, pole_time_product=0.0)
+    assert off.poles_for(0.1) == off.poles

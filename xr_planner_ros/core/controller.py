@@ -252,6 +252,12 @@ class DFLController:
         self._previous = None
         self._applied = np.zeros(2)
 
+    def update_settings(self, settings):
+        """Take new settings; the gains follow, for the reference being tracked."""
+        self.settings = settings
+        self.gains = (settings.gains_for(self.reference.duration) if self.reference is not None
+                      else settings.gains)
+
     def start(self, reference):
         """Begin tracking a :class:`SampledReference` (time 0 is its start)."""
         first = reference.at(0.0)

@@ -124,8 +124,7 @@ class ControllerNode(Node):
 
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):
-            self.core.settings = controller_settings(self.params.values)
-            self.core.gains = self.core.settings.gains
+            self.core.update_settings(controller_settings(self.params.values))
 
     def _on_reference(self, msg):
         try:
