@@ -48,6 +48,7 @@ SQP_BOUNDARY_STEP = 1e-3
 SECANT_NEAREST = 1e-5
 SECANT_FARTHEST = 0.2
 SMOOTH_EXCESS = 0.5
+SECANT_POINTS = 7
 SECANT_EDGE = 1e-9
 # Candidates confirmed per check when a search's best T is confirmed.
 CONFIRM_BATCH = 4
@@ -391,7 +392,6 @@ def _multisection(checker, bad, good, resolution, points, within_limits):
     the bracket by orders of magnitude; elsewhere they are evenly spaced.
     """
     uniform = np.linspace(0.0, 1.0, points + 2)[1:-1]
-    offsets = _secant_offsets(points)
     # Below a few float spacings of T no bracket can shrink further.
     floor = FLOAT_SPACINGS * np.spacing(np.maximum(np.abs(good), np.abs(bad)))
     excess_good = np.full(good.size, np.nan)
@@ -402,9 +402,11 @@ def _multisection(checker, bad, good, resolution, points, within_limits):
             (excess_bad < SMOOTH_EXCESS) & (excess_bad > excess_good)
         with np.errstate(divide='ignore', invalid='ignore'):
             crossing = excess_good / (excess_good - excess_bad)
-        frac = np.where(smooth[:, None], np.sort(np.clip(crossing[:, None] + offsets,
-                                                         SECANT_EDGE, 1.0 - SECANT_EDGE)),
-                        uniform)
+        # When every bracket is smooth, a short ladder around the secant will do.
+        count = SECANT_POINTS if smooth.all() else points
+        secant = np.sort(np.clip(crossing[:, None] + _secant_offsets(count), SECANT_EDGE,
+                                 1.0 - SECANT_EDGE))
+        frac = np.where(smooth[:, None], secant, uniform) if count == points else secant
         probe = good[:, None] + (bad - good)[:, None] * frac
         report = checker.check(probe.ravel())
         ok = report.within_limits if within_limits else report.feasible
@@ -415,8 +417,8 @@ def _multisection(checker, bad, good, resolution, points, within_limits):
         excess = excess.reshape(probe.shape)
         # Move the feasible end as far as the feasible run from it reaches.
         last_good = np.cumprod(ok, axis=1).sum(axis=1)
-        moved_good, moved_bad = last_good > 0, last_good < points
-        at_good, at_bad = np.maximum(last_good - 1, 0), np.minimum(last_good, points - 1)
+        moved_good, moved_bad = last_good > 0, last_good < count
+        at_good, at_bad = np.maximum(last_good - 1, 0), np.minimum(last_good, count - 1)
         good = np.where(moved_good, probe[idx, at_good], good)
         excess_good = np.where(moved_good, excess[idx, at_good], excess_good)
         bad = np.where(moved_bad, probe[idx, at_bad], bad)
