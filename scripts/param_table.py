@@ -39,8 +39,9 @@ def main():
             default = spec.default
             if isinstance(default, float):
                 default = f'{default:g}'
+            description = spec.description.replace('|', '\\|')
             print(f'| {section} | `{spec.name}` | {default} | {value_range(spec)} | '
-                  f'{spec.description}{" (read-only)" if spec.read_only else ""} |')
+                  f'{description}{" (read-only)" if spec.read_only else ""} |')
 
 
 if __name__ == '__main__':
