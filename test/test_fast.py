@@ -261,3 +261,22 @@ def test_controller_speeds_up_its_poles_for_short_motions():
     assert short[2] / short[0] == pytest.approx(2.0)
     off = replace(settings, pole_time_product=0.0)
     assert off.poles_for(0.1) == off.poles
+
+
+def test_fast_mode_with_a_nonzero_eta_plans_without_time_scaling(fast_planner):
+    """eta != 0 at the ends breaks the exact time-scaling; the penalised search still plans."""
+    config = fast_planner.config
+    boundary = {**config.boundary, 'eta_s': 0.05, 'eta_g': 0.05}
+    planner = Planner(replace(config, boundary=boundary))
+    plan = planner.plan(config.start, config.goal)
+    assert plan.result.feasible, plan.result.message
+    for name, value in dense_values(plan).items():
+        assert value <= 1.0 - plan.result.safety_margin + DENSE_TOL, name
+
+
+def test_a_goal_inside_the_safety_margin_is_refused_with_the_reason(fast_planner):
+    """A goal between the shrunk and the full joint range gets a clear message."""
+    config = fast_planner.config
+    result = fast_planner.plan(config.start, Pose2D(1.5, 2.95, 0.5)).result
+    assert not result.feasible and result.binding_constraint == 'position_y'
+    assert 'safety margin' in result.message and result.method == 'pso+compass'

@@ -349,3 +349,28 @@ def test_evaluate_fixed_counts_one_evaluation(planner, task):
     """Check a fixed T costs one trajectory evaluation."""
     result = evaluate_fixed(planner.checker(task), PAPER_T)
     assert result.evaluations == 1 and result.iterations == 0
+
+
+@pytest.mark.parametrize('method', [Method.SCAN, Method.PSO, Method.EVOLUTIONARY])
+def test_a_T_min_just_below_the_boundary_is_judged_at_the_final_verdict(planner, task, scans,
+                                                                        method):
+    """With T_min in the sliver where coarse samples pass, the plan is still feasible."""
+    boundary = scans[Winding.EXACT].T
+    result = run(planner, task, method, Winding.EXACT, T_min=boundary - 1e-6)
+    assert result.feasible, result.message
+    assert result.T == pytest.approx(boundary, abs=2e-6)
+    for start, _ in result.intervals:
+        assert planner.checker(task, Winding.EXACT).check([start]).feasible[0]
+
+
+def test_swarm_converges_on_a_smooth_bowl():
+    """The generic swarm reaches the minimum of a 4-D bowl (the stall rule sees real gains)."""
+    from xr_planner_ros.core.optimize import PSOSettings
+    from xr_planner_ros.core.swarm import particle_swarm
+    settings = PSOSettings(particles=24, iterations=200, stall_iterations=10, tolerance=1e-12)
+    for seed in range(3):
+        swarm = particle_swarm(lambda x: np.sum((x - 0.3) ** 2, axis=1), -np.ones(4),
+                               np.ones(4), settings, np.random.default_rng(seed))
+        assert swarm.value < 1e-5
+        assert swarm.personal_value[0] == swarm.value
+        assert np.all(np.diff(swarm.personal_value) >= 0.0)

@@ -167,3 +167,12 @@ def test_unusable_optimum_exits_2_with_one_error_line(capsys, tmp_path, argv):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(ERROR_PREFIX), err
     assert not out
+
+
+def test_plot_without_an_other_mode_plan_warns_and_succeeds(capsys, tmp_path):
+    """With gravity, paper mode's fixed xi cannot plan: a warning, the plan's own figures."""
+    out = tmp_path / 'figures'
+    code, _, err = run_cli(capsys, *FAST_ARGS, '--set', 'robot.g0=1.0', '--plot', str(out))
+    assert code == EXIT_FEASIBLE, err
+    assert 'warning: no paper-mode plan' in err
+    assert len(list(out.iterdir())) == PLAN_FIGURE_COUNT

@@ -94,11 +94,22 @@ def run(args):
 
 
 def other_mode_plan(plan, planner):
-    """Plan the same task, winding and seed in the other mode (paper <-> fast)."""
+    """
+    Plan the same task, winding and seed in the other mode (paper <-> fast).
+
+    Returns None, with a warning on stderr, when the other mode cannot plan
+    the task at all (e.g. paper mode's fixed xi gives rho of opposite signs
+    at the ends with gravity).
+    """
     other = (PlannerMode.PAPER if plan.result.mode == PlannerMode.FAST.value
              else PlannerMode.FAST)
-    return planner.plan(plan.task.start, plan.task.goal, winding=plan.result.winding,
-                        mode=other)
+    try:
+        return planner.plan(plan.task.start, plan.task.goal, winding=plan.result.winding,
+                            mode=other)
+    except ValueError as exc:
+        print(f'xr-plan: warning: no {other.value}-mode plan to compare with: {exc}',
+              file=sys.stderr)
+        return None
 
 
 def write_figures(args, plan, planner, optima):
@@ -114,7 +125,7 @@ def write_figures(args, plan, planner, optima):
     plans = [plan]
     if args.T is None:
         plans.append(other_mode_plan(plan, planner))
-    plans = [p for p in plans if np.isfinite(p.result.T)]
+    plans = [p for p in plans if p is not None and np.isfinite(p.result.T)]
     if len(plans) > 1 or optimum is not None:
         plots.write_comparison_figures(plans, args.plot, planner.config.limits.force, optimum)
 

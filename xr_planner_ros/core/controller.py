@@ -252,6 +252,13 @@ class DFLController:
         self._previous = None
         self._applied = np.zeros(2)
 
+    @property
+    def poles(self):
+        """Poles in use: the configured ones, sped up for a short reference."""
+        if self.reference is None:
+            return self.settings.poles
+        return self.settings.poles_for(self.reference.duration)
+
     def update_settings(self, settings):
         """Take new settings; the gains follow, for the reference being tracked."""
         self.settings = settings

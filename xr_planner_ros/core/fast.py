@@ -66,6 +66,8 @@ UNSCALED_STRETCHES = (1.0, 1.001, 1.01, 1.05)
 POLISH_FIRST_STEP = 0.05
 POLISH_LAST_STEP = 1e-4
 POLISH_SHRINK = 0.5
+# The swarm's best personal bests re-evaluated at full precision.
+CONFIRM_CANDIDATES = 8
 # Random particles are replaced by these seeds: the paper's boundary values
 # and the straight path at a few fractions of the T range.
 SEED_T_FRACTIONS = (1.0, 0.5, 0.25)
@@ -153,14 +155,20 @@ class DecisionSpace:
     T_min, T_max : float
         Motion-time range [s].
     time_scaled : bool
-        Search ``log10 |xi T^2|`` with ``T`` in closed form (``g0 = 0``)
-        instead of ``T`` and ``log10 |xi|``.
+        Search ``log10 |xi T^2|`` with ``T`` in closed form (``g0 = 0`` and
+        ``eta = 0`` at both ends) instead of ``T`` and ``log10 |rho|``.
+    rho_offsets : tuple of float
+        ``g0 sin(theta)`` at start and goal. The coordinates are those of
+        ``rho = xi + offset`` at the ends, so that the common sign (which
+        regularity needs) is that of ``rho``; the bounds ``xi_min, xi_max``
+        apply to ``|rho|`` at the ends (``= |xi|`` without gravity).
 
     """
 
-    def __init__(self, settings, T_min, T_max, time_scaled):
+    def __init__(self, settings, T_min, T_max, time_scaled, rho_offsets=(0.0, 0.0)):
         self.settings = settings
         self.time_scaled = time_scaled
+        self.rho_offsets = np.asarray(rho_offsets, dtype=float)
         self.n_shape = settings.shape_coefficients
         sign = XiSign(settings.xi_sign)
         self.has_sign = sign is XiSign.EITHER
@@ -192,27 +200,35 @@ class DecisionSpace:
         else:
             sign = self.fixed_sign
         T = np.full(len(x), T_REFERENCE) if self.time_scaled else x[:, 0]
-        xi = sign * 10.0 ** x[:, self.xi_start:self.xi_start + 2].T
+        rho = sign * 10.0 ** x[:, self.xi_start:self.xi_start + 2].T
         if self.time_scaled:
-            xi = xi / T_REFERENCE ** 2
+            rho = rho / T_REFERENCE ** 2
+        xi = rho - self.rho_offsets[:, None]
         shape = x[:, self.shape_start:].reshape(len(x), 2, self.n_shape).transpose(0, 2, 1)
         return Candidates(T=T, xi_s=xi[0], xi_g=xi[1], shape=shape)
 
     def encode(self, T, xi_s, xi_g, shape=None):
         """Decision vector of one candidate (the inverse of :meth:`decode`)."""
         scale = T ** 2 if self.time_scaled else 1.0
+        rho_s, rho_g = xi_s + self.rho_offsets[0], xi_g + self.rho_offsets[1]
         head = [] if self.time_scaled else [T]
-        head += [np.log10(abs(xi_s) * scale), np.log10(abs(xi_g) * scale)]
-        head += [np.sign(xi_s)] if self.has_sign else []
+        head += [np.log10(abs(rho_s) * scale), np.log10(abs(rho_g) * scale)]
+        head += [np.sign(rho_s)] if self.has_sign else []
         shape = np.zeros((self.n_shape, 2)) if shape is None else np.asarray(shape)
         return np.concatenate([head, shape.T.ravel()])
 
     def seeds(self, xi_s, xi_g, T_min, T_max):
         """Straight-path seeds at the paper's boundary values, where they fit the box."""
-        if not (self.has_sign or np.sign(xi_s) == self.fixed_sign):
+        rho_s, rho_g = xi_s + self.rho_offsets[0], xi_g + self.rho_offsets[1]
+        if rho_s * rho_g <= 0.0 or not (self.has_sign or np.sign(rho_s) == self.fixed_sign):
             return None
         T = T_min + (T_max - T_min) * np.array(SEED_T_FRACTIONS)
         return np.clip([self.encode(t, xi_s, xi_g) for t in T], self.lower, self.upper)
+
+
+def _gravity_offsets(link, task):
+    """``g0 sin(theta)`` at the start and goal: ``rho = xi + offset`` there."""
+    return (link.g0 * np.sin(task.start.theta), link.g0 * np.sin(task.goal.theta))
 
 
 def check_candidates(checker, candidates):
@@ -301,8 +317,10 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
     started = time.perf_counter()
     start_evals = checker.evaluations
     checker.cancel = cancel
-    space = DecisionSpace(fast, settings.T_min, settings.T_max,
-                          time_scaled=checker.robot.link.g0 == 0.0)
+    task = checker.task
+    time_scaled = checker.robot.link.g0 == 0.0 and task.eta_s == 0.0 and task.eta_g == 0.0
+    space = DecisionSpace(fast, settings.T_min, settings.T_max, time_scaled,
+                          rho_offsets=_gravity_offsets(checker.robot.link, task))
     try:
         found = _search(checker, space, settings, fast, rng)
     except PlanCancelled:
@@ -310,7 +328,7 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
     finally:
         checker.cancel = None
         checker.precision = FINAL_PRECISION
-    return _fast_result(checker, found, started, start_evals)
+    return _fast_result(checker, space, found, settings, started, start_evals)
 
 
 METHOD_NAME = 'pso+compass'
@@ -323,9 +341,10 @@ SCALED_SEARCH_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds
 
 @dataclass(frozen=True)
 class _Found:
-    """Chosen candidate of the search."""
+    """Chosen candidate of the search (None: nothing passed the full check)."""
 
     candidate: Candidates
+    x: np.ndarray
     iterations: int
     polish_rounds: int
     improved_by_polish: float
@@ -348,17 +367,28 @@ def _objective(checker, space, settings, fast):
 
 
 def _search(checker, space, settings, fast, rng):
-    """Swarm over the box, then polish the best particle by compass search."""
+    """
+    Swarm over the box, confirm its best particles at full precision, polish.
+
+    The swarm ranks on coarse samples; its best personal bests are then
+    re-evaluated at the final check's precision and the compass search
+    polishes the best of them at that precision, so what it returns is
+    judged exactly as the final check will judge it.
+    """
     checker.precision = (SCALED_SEARCH_PRECISION if space.time_scaled
                          else GLOBAL_SEARCH_PRECISION)
     objective = _objective(checker, space, settings, fast)
     seeds = space.seeds(checker.task.xi_s, checker.task.xi_g, settings.T_min, settings.T_max)
     swarm = particle_swarm(objective, space.lower, space.upper, fast.swarm, rng, seeds)
-    x, value, rounds = _compass(objective, swarm.x, swarm.value, space, fast.polish_rounds)
     checker.precision = FINAL_PRECISION
-    return _Found(candidate=_realise(checker, space, x, settings, fast),
+    shortlist = swarm.personal_x[:CONFIRM_CANDIDATES]
+    confirmed = objective(shortlist)
+    best = int(np.argmin(confirmed))
+    x, value, rounds = _compass(objective, shortlist[best], float(confirmed[best]), space,
+                                fast.polish_rounds)
+    return _Found(candidate=_realise(checker, space, x, settings, fast), x=x,
                   iterations=swarm.iterations, polish_rounds=rounds,
-                  improved_by_polish=swarm.value - value)
+                  improved_by_polish=float(confirmed[best]) - value)
 
 
 def _compass(objective, x, value, space, max_rounds):
@@ -388,34 +418,39 @@ def _compass(objective, x, value, space, max_rounds):
 
 
 def _realise(checker, space, x, settings, fast):
-    """Return the chosen candidate at its own T (time-scaled: T from a full check)."""
+    """
+    Return the chosen candidate at its own T, feasible at full precision, or None.
+
+    Time-scaled candidates get their T from a full-precision check.
+    """
     candidate = space.decode(x)
     if not space.time_scaled:
-        return _confirmed_unscaled(checker, candidate)
+        return _confirmed_unscaled(checker, candidate, settings)
     times = scaled_times(check_candidates(checker, candidate), candidate, settings, fast)
-    T = times.T if times.feasible[0] else np.array([settings.T_max])
+    if not times.feasible[0]:
+        return None
     # The scaling is exact up to round-off in the peak refinement; a T whose
     # binding value lands a hair above its limit is stretched a little.
     for stretch in T_STRETCHES:
-        realised = _scaled_to(candidate, T * stretch)
-        if check_candidates(checker, realised).feasible[0]:
+        realised = _scaled_to(candidate, times.T * stretch)
+        if realised.T[0] <= settings.T_max and check_candidates(checker, realised).feasible[0]:
             return realised
-    return realised
+    return None
 
 
-def _confirmed_unscaled(checker, candidate):
+def _confirmed_unscaled(checker, candidate, settings):
     """
     Return the candidate, or a slightly slower one, that passes the full check.
 
-    The penalised search ranks on coarser samples than the final check; a
-    best particle a hair outside a limit is moved to a slightly longer T.
+    A polished candidate a hair outside a limit is moved to a slightly longer
+    T; None when none passes (or T would leave the range).
     """
     for stretch in UNSCALED_STRETCHES:
         stretched = Candidates(T=candidate.T * stretch, xi_s=candidate.xi_s,
                                xi_g=candidate.xi_g, shape=candidate.shape)
-        if check_candidates(checker, stretched).feasible[0]:
+        if stretched.T[0] <= settings.T_max and check_candidates(checker, stretched).feasible[0]:
             return stretched
-    return candidate
+    return None
 
 
 def _scaled_to(candidate, T):
@@ -425,11 +460,16 @@ def _scaled_to(candidate, T):
                       shape=candidate.shape)
 
 
-def _fast_result(checker, found, started, start_evals):
+def _fast_result(checker, space, found, settings, started, start_evals):
     """Check the chosen candidate at full precision and name the outcome."""
     candidate = found.candidate
+    if candidate is None:
+        # Nothing passed: report the best decision vector (time-scaled: at T_max).
+        candidate = space.decode(found.x)
+        if space.time_scaled:
+            candidate = _scaled_to(candidate, np.array([settings.T_max]))
     report = check_candidates(checker, candidate)
-    feasible = bool(report.feasible[0])
+    feasible = bool(report.feasible[0]) and found.candidate is not None
     T = float(candidate.T[0])
     status = Status.CONVERGED if feasible else Status.INFEASIBLE
     binding = report.binding(0)
@@ -442,8 +482,9 @@ def _fast_result(checker, found, started, start_evals):
         margins=report.margins(0), turns=turns,
         message=_message(status, T, binding, turns, checker, found), mode='fast',
         safety_margin=checker.safety_margin,
-        xi_s=float(candidate.xi_s[0]), xi_g=float(candidate.xi_g[0]),
-        shape=candidate.shape[0].tolist())
+        xi_s=float(candidate.xi_s[0]) if feasible else None,
+        xi_g=float(candidate.xi_g[0]) if feasible else None,
+        shape=candidate.shape[0].tolist() if feasible else [])
 
 
 def _message(status, T, binding, turns, checker, found):

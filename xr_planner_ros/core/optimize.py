@@ -77,6 +77,14 @@ class PlannerMode(enum.Enum):
     FAST = 'fast'      # T, xi_s, xi_g and free shape coefficients
 
 
+# Check precision of each method's search (whatever a search returns is
+# confirmed at the final verdict: see _confirmed_best and _confirm_edges).
+SEARCH_PRECISIONS = {Method.PSO: GLOBAL_SEARCH_PRECISION,
+                     Method.EVOLUTIONARY: GLOBAL_SEARCH_PRECISION,
+                     Method.SQP: LOCAL_SEARCH_PRECISION,
+                     Method.SCAN: GLOBAL_SEARCH_PRECISION}
+
+
 class Status(enum.Enum):
     """Outcome of a plan."""
 
@@ -272,8 +280,7 @@ def minimum_time(checker, settings, rng=None, cancel=None):
     search = {Method.PSO: _pso, Method.SQP: _sqp, Method.EVOLUTIONARY: _evolutionary,
               Method.SCAN: _scan}[method]
     checker.cancel = cancel
-    checker.precision = (LOCAL_SEARCH_PRECISION if method is Method.SQP
-                         else GLOBAL_SEARCH_PRECISION)
+    checker.precision = SEARCH_PRECISIONS[method]
     try:
         T_best = search(checker, settings, rng, log)
     except PlanCancelled:
@@ -443,7 +450,12 @@ def _polish_down(checker, settings, T_best, infeasible_below):
     if not np.isfinite(T_best):
         return T_best
     if not np.isfinite(infeasible_below):
-        if checker.check([settings.T_min]).feasible[0]:
+        search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
+        try:
+            T_min_feasible = checker.check([settings.T_min]).feasible[0]
+        finally:
+            checker.precision = search_precision
+        if T_min_feasible:
             return settings.T_min
         infeasible_below = settings.T_min
     return float(refine_boundaries(checker, [infeasible_below], [T_best],
@@ -569,13 +581,37 @@ def _onto_feasible_side(checker, settings, T):
                                    within_limits=True)[0])
 
 
+def _confirm_edges(checker, grid, ok):
+    """
+    Confirm, at the final verdict, the feasible grid points that end a run.
+
+    The grid is ranked on coarse samples: an infeasible verdict there is
+    certain, a feasible one is confirmed where it bounds an interval (and
+    again for the new ends wherever a confirmation fails).
+    """
+    ok = ok.copy()
+    confirmed = np.zeros(ok.size, bool)
+    search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
+    try:
+        while True:
+            padded = np.concatenate([[False], ok, [False]])
+            ends = ok & ((padded[:-2] != ok) | (padded[2:] != ok)) & ~confirmed
+            if not ends.any():
+                return ok
+            confirmed |= ends
+            ok[ends] = checker.check(grid[ends]).feasible
+    finally:
+        checker.precision = search_precision
+
+
 def _scan(checker, settings, rng, log):
     """Dense grid plus bisection at every feasibility boundary."""
     cfg = settings.scan
     count = int(np.ceil((settings.T_max - settings.T_min) / cfg.step)) + 1
     grid = np.linspace(settings.T_min, settings.T_max, count)
     chunks = np.array_split(grid, max(1, int(np.ceil(count / SCAN_CHUNK))))
-    ok = np.concatenate([checker.check(chunk).feasible for chunk in chunks])
+    ok = _confirm_edges(checker, grid,
+                        np.concatenate([checker.check(chunk).feasible for chunk in chunks]))
     log.iterations = 1
     change = np.flatnonzero(ok[1:] != ok[:-1])
     left, right = grid[change], grid[change + 1]

@@ -181,7 +181,7 @@ PLANNER_PARAMS = (
     ParamSpec('optimizer.evolutionary.tolerance', 1e-6, 'relative convergence tolerance',
               0.0, 1.0),
     ParamSpec('optimizer.fast.shape_coefficients', 4,
-              'free shape coefficients per flat output (0: T and xi only)', 0, 16),
+              'free shape coefficients per flat output (0: T and xi only)', 0, 8),
     ParamSpec('optimizer.fast.shape_bound', 1.0, 'bound on every shape coefficient [m]',
               0.0, BIG),
     ParamSpec('optimizer.fast.xi_min', 0.02, 'smallest |xi_s|, |xi_g| [m/s^2]', 1e-9, BIG),

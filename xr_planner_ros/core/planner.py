@@ -22,7 +22,7 @@ import numpy as np
 from .constraints import ConstraintChecker
 from .flatness import FlatTrajectoryBatch, RestToRestTask
 from .model import PPRRobot
-from .fast import fast_minimum_time
+from .fast import fast_minimum_time, METHOD_NAME as FAST_METHOD
 from .optimize import (evaluate_fixed, Method, minimum_time, PlannerMode, PlanResult,
                        Status)
 
@@ -199,7 +199,7 @@ class Planner:
         if method is not None:
             settings = replace(settings, method=Method(method))
         _check_mode_arguments(mode, method, T)
-        outside = self._outside_joint_range(start, goal)
+        outside = self._outside_joint_range(start, goal, checker.safety_margin)
         rng = np.random.default_rng(self.config.seed) if rng is None else rng
         if outside is not None:
             result = _rejected(outside, settings, checker, mode)
@@ -213,18 +213,28 @@ class Planner:
             task = replace(task, xi_s=result.xi_s, xi_g=result.xi_g)
         return Plan(result=result, task=task, robot=self.robot)
 
-    def _outside_joint_range(self, start, goal):
-        """Return the :class:`RangeViolation` of an end pose, or None."""
+    def _outside_joint_range(self, start, goal, margin=0.0):
+        """
+        Return the :class:`RangeViolation` of an end pose, or None.
+
+        With a safety margin the range shrinks by that fraction of its half
+        width at both ends, as the constraint check does.
+        """
         lim = self.config.limits
         for label, pose in (('start', start), ('goal', goal)):
             active = self.robot.joint_trajectory(pose.as_array())
             for name, value, lo, hi in zip(self.robot.active_joint_names, active,
                                            lim.position_min, lim.position_max):
-                if not lo <= value <= hi:
-                    return RangeViolation(
-                        constraint=f'position_{name}',
-                        message=f'{label} {name}={float(value):g} m is outside the joint '
-                        f'range [{lo:g}, {hi:g}] m')
+                keep = margin * (hi - lo) / 2.0
+                if lo + keep <= value <= hi - keep:
+                    continue
+                where = f'outside the joint range [{lo:g}, {hi:g}] m'
+                if lo <= value <= hi:
+                    where = (f'within the {100.0 * margin:g} % safety margin of the joint range '
+                             f'[{lo:g}, {hi:g}] m (a plan keeps to [{lo + keep:g}, '
+                             f'{hi - keep:g}] m; lower the safety margin to reach it)')
+                return RangeViolation(constraint=f'position_{name}',
+                                      message=f'{label} {name}={float(value):g} m is {where}')
         return None
 
 
@@ -259,8 +269,9 @@ class RangeViolation:
 
 def _rejected(violation, settings, checker, mode):
     """Return an infeasible result for a task rejected before any search."""
+    method = FAST_METHOD if mode is PlannerMode.FAST else Method(settings.method).value
     return PlanResult(T=float('nan'), feasible=False, status=Status.INFEASIBLE,
-                      method=Method(settings.method).value, winding=checker.winding.value,
+                      method=method, winding=checker.winding.value,
                       iterations=0, evaluations=0, wall_time_s=0.0,
                       binding_constraint=violation.constraint, margins={}, turns=0,
                       message=f'infeasible: {violation.message}', mode=mode.value,

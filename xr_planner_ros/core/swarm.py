@@ -40,12 +40,19 @@ class SwarmResult:
         Objective at ``x``.
     iterations : int
         Iterations run (the initial evaluation not counted).
+    personal_x : numpy.ndarray
+        Every particle's best position, ``(particles, dimensions)``, sorted
+        by value (best first).
+    personal_value : numpy.ndarray
+        Their objective values, ``(particles,)``, ascending.
 
     """
 
     x: np.ndarray
     value: float
     iterations: int
+    personal_x: np.ndarray = None
+    personal_value: np.ndarray = None
 
 
 def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basin=None):
@@ -95,12 +102,14 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basi
              + settings.social * r2 * (best_x[g] - x))
         x = np.clip(x + v, lower, upper)
         f = objective(x)
+        previous, previous_x = best_f[g], best_x[g].copy()
         improved = f < best_f
         best_x[improved], best_f[improved] = x[improved], f[improved]
-        previous, previous_x = best_f[g], best_x[g].copy()
         g = int(np.argmin(best_f))
         stalled = previous - best_f[g] < settings.tolerance
         if not stalled and same_basin is not None:
             stalled = same_basin(previous_x, best_x[g])
         stall = stall + 1 if stalled else 0
-    return SwarmResult(x=best_x[g].copy(), value=float(best_f[g]), iterations=iterations)
+    order = np.argsort(best_f, kind='stable')
+    return SwarmResult(x=best_x[g].copy(), value=float(best_f[g]), iterations=iterations,
+                       personal_x=best_x[order], personal_value=best_f[order])

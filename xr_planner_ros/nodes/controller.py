@@ -264,7 +264,8 @@ class ControllerNode(Node):
         values = {'mode': mode.value, **self.stats.__dict__,
                   **summary.as_dict(prefix='loop_'), 'rejected_reference': self.rejection,
                   'latency_ms': 1e3 * self.latency.estimate,
-                  'disturbance_n': ' '.join(f'{f:.4g}' for f in self.core.correction)}
+                  'disturbance_n': ' '.join(f'{f:.4g}' for f in self.core.correction),
+                  'poles': ' '.join(f'{p:.4g}' for p in self.core.poles)}
         message = mode.value if not self.rejection else f'{mode.value}; {self.rejection}'
         self.diagnostics_pub.publish(diagnostic_array(
             self._now_ns(), f'{self.get_name()}: controller', self.get_namespace(), level,

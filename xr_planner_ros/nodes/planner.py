@@ -239,7 +239,8 @@ class PlannerNode(Node):
         """Log the state and keep it for ``/diagnostics``."""
         status = {'state': state.value, 'reason': reason}
         if result is not None:
-            status.update({'T': result.T, 'method': result.method, 'winding': result.winding,
+            status.update({'T': result.T, 'mode': result.mode, 'method': result.method,
+                           'winding': result.winding, 'safety_margin': result.safety_margin,
                            'solve_time_s': result.wall_time_s, 'turns': result.turns,
                            'binding_constraint': result.binding_constraint,
                            'evaluations': result.evaluations})
