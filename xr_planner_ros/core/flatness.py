@@ -53,6 +53,7 @@ ROOT_IMAG_TOL = 1e-7
 # Roots this close to s = 0 or 1 are the rest ends (d|rho|^2/ds = 0 there when
 # eta = 0), not near-singular instants inside the motion.
 END_ROOT_GAP = 1e-9
+NEWTON_STEPS = 1
 
 
 @dataclass(frozen=True)
@@ -563,7 +564,7 @@ def _batched_real_roots(coeffs):
     Real roots of low-to-high polynomials, one per row, NaN-padded.
 
     Uses the eigenvalues of the companion matrices of the whole batch in one
-    call, then two Newton steps to polish.
+    call, then a Newton step to polish (the roots only place samples).
     """
     batch, n = coeffs.shape
     degree = n - 1
@@ -579,7 +580,7 @@ def _batched_real_roots(coeffs):
     real = np.abs(eig.imag) <= ROOT_IMAG_TOL * (1.0 + np.abs(eig.real))
     roots = np.where(real, eig.real, np.nan)
     deriv = coeffs[:, 1:] * np.arange(1, n)
-    for _ in range(2):
+    for _ in range(NEWTON_STEPS):
         value, slope = _polyval(coeffs, roots), _polyval(deriv, roots)
         step = np.where(np.abs(slope) > 0.0, value / np.where(slope == 0.0, 1.0, slope), 0.0)
         roots = roots - np.clip(step, -1e-3, 1e-3)

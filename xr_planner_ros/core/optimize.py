@@ -50,6 +50,8 @@ SECANT_FARTHEST = 0.2
 SMOOTH_EXCESS = 0.5
 SECANT_POINTS = 7
 SECANT_EDGE = 1e-9
+# Interior probes per bracket and round of the evenly spaced bisection.
+BOUNDARY_POINTS = 15
 # Candidates confirmed per check when a search's best T is confirmed.
 CONFIRM_BATCH = 4
 # A bracket narrower than this many float spacings of T cannot shrink further.
@@ -353,7 +355,8 @@ def _message(status, method, T, binding, turns, checker, log):
     return f'{text}. {log.note}'.strip()
 
 
-def refine_boundaries(checker, infeasible, feasible, resolution, points=15, within_limits=False):
+def refine_boundaries(checker, infeasible, feasible, resolution, points=None,
+                      within_limits=False, excess=None):
     """
     Locate feasibility boundaries by simultaneous multi-section.
 
@@ -369,6 +372,9 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=15, with
         Interior points evaluated per bracket and round.
     within_limits : bool
         Judge only the continuous limits (``peak <= 1``), not the winding.
+    excess : tuple of array_like, optional
+        ``(at_infeasible, at_feasible)``: peak minus limit at the ends, when
+        known (NaN where not), so that the first round can use the secant.
 
     Returns
     -------
@@ -378,18 +384,23 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=15, with
     """
     bad = np.array(infeasible, dtype=float)
     good = np.array(feasible, dtype=float)
+    points = BOUNDARY_POINTS if points is None else points
     if bad.size == 0:
         return good
+    if excess is None:
+        excess = (np.full(bad.size, np.nan), np.full(bad.size, np.nan))
     # The boundary is located with the verdict of the final check, so the
     # T returned is feasible there too.
     search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
     try:
-        return _multisection(checker, bad, good, resolution, points, within_limits)
+        return _multisection(checker, bad, good, resolution, points, within_limits,
+                             np.array(excess[0], float), np.array(excess[1], float))
     finally:
         checker.precision = search_precision
 
 
-def _multisection(checker, bad, good, resolution, points, within_limits):
+def _multisection(checker, bad, good, resolution, points, within_limits, excess_bad,
+                  excess_good):
     """
     Shrink every bracket ``[good, bad]`` below the resolution (see refine_boundaries).
 
@@ -401,8 +412,6 @@ def _multisection(checker, bad, good, resolution, points, within_limits):
     uniform = np.linspace(0.0, 1.0, points + 2)[1:-1]
     # Below a few float spacings of T no bracket can shrink further.
     floor = FLOAT_SPACINGS * np.spacing(np.maximum(np.abs(good), np.abs(bad)))
-    excess_good = np.full(good.size, np.nan)
-    excess_bad = np.full(good.size, np.nan)
     idx = np.arange(good.size)
     while np.any(np.abs(good - bad) > np.maximum(resolution, floor)):
         smooth = np.isfinite(excess_good) & np.isfinite(excess_bad) & \
@@ -489,6 +498,9 @@ def _best_after_polish(checker, settings, T_best, found, seen_T, seen_ok, log):
     """Confirm a global method's best T, then polish it onto the boundary below it."""
     T_all, ok_all = np.concatenate(seen_T), np.concatenate(seen_ok)
     if found:
+        T_fast = _confirm_and_polish(checker, settings, T_all, ok_all)
+        if T_fast is not None:
+            return T_fast
         T_best, confirmed_bad = _confirmed_best(checker, T_all[ok_all])
         T_all = np.concatenate([T_all, confirmed_bad])
         ok_all = np.concatenate([ok_all, np.zeros(confirmed_bad.size, bool)])
@@ -499,6 +511,37 @@ def _best_after_polish(checker, settings, T_best, found, seen_T, seen_ok, log):
     below = T_all[(~ok_all) & (T_all < T_best)]
     infeasible_below = below.max() if below.size else float('nan')
     return _polish_down(checker, settings, float(T_best), infeasible_below)
+
+
+def _confirm_and_polish(checker, settings, T_all, ok_all):
+    """
+    Confirm the lowest feasible T and start the bisection below it in one batch.
+
+    The lowest T the search found feasible and one round of probes between
+    it and the nearest infeasible T below are checked together at the final
+    verdict. Returns the boundary, or None when the confirmation fails or
+    no infeasible T lies below (the general path then takes over).
+    """
+    T_best = T_all[ok_all].min()
+    below = T_all[(~ok_all) & (T_all < T_best)]
+    if below.size == 0:
+        return None
+    low = below.max()
+    probes = np.concatenate([[T_best], np.linspace(T_best, low, BOUNDARY_POINTS + 2)[1:-1]])
+    search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
+    try:
+        report = checker.check(probes)
+    finally:
+        checker.precision = search_precision
+    if not report.feasible[0]:
+        return None
+    excess = report.peak - (1.0 - report.safety_margin)
+    excess = np.where(report.winding_ok, excess, np.nan)
+    run = int(np.cumprod(report.feasible).sum())
+    good, excess_good = probes[run - 1], excess[run - 1]
+    bad, excess_bad = (probes[run], excess[run]) if run < probes.size else (low, np.nan)
+    return float(refine_boundaries(checker, [bad], [good], settings.boundary_resolution,
+                                   excess=([excess_bad], [excess_good]))[0])
 
 
 def _confirmed_best(checker, candidates):
