@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 import pytest
+from test_cli import run_cli
 
 from xr_planner_ros import plots
-from xr_planner_ros.cli import main
 
 FAST_ARGS = ('--mode', 'fast', '--set', 'optimizer.fast.iterations=20',
              '--set', 'optimizer.fast.particles=12', '--set', 'optimizer.fast.polish_rounds=20')
@@ -57,16 +57,6 @@ def write_json(path, doc):
     """Write a document (or raw text) and return the path as a string."""
     path.write_text(doc if isinstance(doc, str) else json.dumps(doc), encoding='utf-8')
     return str(path)
-
-
-def run_cli(capsys, *argv):
-    """Run ``main`` in-process; return ``(exit code, stdout, stderr)``."""
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def description(path):

@@ -149,36 +149,9 @@ def shape_basis(n_shape):
     return basis
 
 
-def boundary_values(link, pose, xi, eta):
-    """
-    Flat-output value and derivatives 0..3 at rest.
-
-    Parameters
-    ----------
-    link : PassiveLink
-        The passive link.
-    pose : Pose2D
-        Rest pose.
-    xi, eta : float
-        Compensator state at that instant.
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape ``(4, 2)``: ``Y, Y', Y'', Y'''`` (time derivatives).
-
-    """
-    c, s = math.cos(pose.theta), math.sin(pose.theta)
-    rho = xi + link.g0 * s
-    return np.array([[pose.x + link.K * c, pose.y + link.K * s],
-                     [0.0, 0.0],
-                     [rho * c, rho * s - link.g0],
-                     [eta * c, eta * s]])
-
-
 def boundary_rows(link, pose, xi, eta):
     """
-    Flat-output boundary values for a batch of compensator values.
+    Flat-output value and derivatives 1..3 at rest, for a batch of xi values.
 
     Parameters
     ----------
@@ -194,14 +167,16 @@ def boundary_rows(link, pose, xi, eta):
     Returns
     -------
     numpy.ndarray
-        ``(B, 4, 2)``: the flat output and its derivatives 1..3 per row.
+        ``(B, 4, 2)``: ``Y`` and its first three time derivatives, per row.
 
     """
-    rows = np.broadcast_to(boundary_values(link, pose, 0.0, eta), (xi.size, 4, 2)).copy()
     c, s = math.cos(pose.theta), math.sin(pose.theta)
-    rho = xi + link.g0 * s
+    rho = np.asarray(xi, dtype=float) + link.g0 * s
+    rows = np.zeros((rho.size, 4, 2))
+    rows[:, 0] = [pose.x + link.K * c, pose.y + link.K * s]
     rows[:, 2, 0] = rho * c
     rows[:, 2, 1] = rho * s - link.g0
+    rows[:, 3] = [eta * c, eta * s]
     return rows
 
 
