@@ -93,9 +93,10 @@ class FastSettings:
     shape_bound : float
         Bound on every shape coefficient [m].
     xi_min, xi_max : float
-        Bounds on ``|xi_s|`` and ``|xi_g|`` [m/s^2].
+        Bounds on ``|xi_s|`` and ``|xi_g|`` [m/s^2] (with in-plane gravity,
+        on ``|rho| = |xi + g0 sin(theta)|`` at the ends).
     xi_sign : XiSign
-        Their common sign.
+        Their common sign (with gravity, that of ``rho``).
     safety_margin : float
         Fraction of every limit a plan keeps free.
     swarm : PSOSettings
@@ -316,12 +317,12 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
     """
     started = time.perf_counter()
     start_evals = checker.evaluations
-    checker.cancel = cancel
     task = checker.task
     time_scaled = checker.robot.link.g0 == 0.0 and task.eta_s == 0.0 and task.eta_g == 0.0
     space = DecisionSpace(fast, settings.T_min, settings.T_max, time_scaled,
                           rho_offsets=_gravity_offsets(checker.robot.link, task))
     try:
+        checker.cancel = cancel
         found = _search(checker, space, settings, fast, rng)
     except PlanCancelled:
         return cancelled_result('fast', METHOD_NAME, checker, started, start_evals)
