@@ -284,8 +284,11 @@ def _drive(monitor, processes, goal, options):
     """Send the goal, wait for the motion, and measure it."""
     deadline = time.monotonic() + options.timeout_s
     startup = min(deadline, time.monotonic() + STARTUP_TIMEOUT_S)
-    monitor.spin_until(lambda: monitor.states and monitor.planner_listens(), startup,
-                       processes)
+    # The planner's /diagnostics timer runs on its own clock: once it has
+    # reported, that clock has started (under use_sim_time, /clock reached it),
+    # so the goal cannot be refused for want of a time to stamp it with.
+    monitor.spin_until(lambda: monitor.states and monitor.planner_listens()
+                       and monitor.planner_status is not None, startup, processes)
     monitor.goal_pub.publish(Pose2D(x=float(goal[0]), y=float(goal[1]), theta=float(goal[2])))
 
     def planned():
