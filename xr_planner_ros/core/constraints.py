@@ -23,6 +23,7 @@ The regularity constraint ``|rho| >= rho_min`` is normalised as
 peaks are never missed between samples.
 """
 
+import contextlib
 from dataclasses import dataclass
 import enum
 import math
@@ -190,6 +191,11 @@ class ConstraintReport:
         return self.peak <= 1.0 - self.safety_margin
 
     @property
+    def limit_excess(self):
+        """Largest value minus its limit (with the margin), ``(B,)``: > 0 outside."""
+        return self.peak - (1.0 - self.safety_margin)
+
+    @property
     def feasible(self):
         """Whether each row satisfies every constraint, ``(B,)``."""
         return self.within_limits & self.winding_ok
@@ -197,7 +203,7 @@ class ConstraintReport:
     @property
     def violation(self):
         """How far each row is from feasibility (0 when feasible), ``(B,)``."""
-        excess = np.maximum(self.peak - (1.0 - self.safety_margin), 0.0)
+        excess = np.maximum(self.limit_excess, 0.0)
         return np.where(self.winding_ok, excess, excess + 1.0 + np.abs(self.turns))
 
     def binding(self, row=0):
@@ -250,6 +256,15 @@ class ConstraintChecker:
         self.evaluations = 0
         self.cancel = None
         self.precision = FINAL_PRECISION
+
+    @contextlib.contextmanager
+    def at_precision(self, precision):
+        """Check at ``precision`` inside the block, then restore the previous one."""
+        previous, self.precision = self.precision, precision
+        try:
+            yield self
+        finally:
+            self.precision = previous
 
     def trajectory(self, T, xi_s=None, xi_g=None, shape=None):
         """Return the flat trajectory batch of motion times and, optionally, shapes."""

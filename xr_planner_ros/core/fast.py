@@ -38,7 +38,7 @@ one constraint check), then a compass search polishes the best particle
 margin, and the result is checked once more at full precision.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import enum
 import time
 
@@ -426,31 +426,28 @@ def _realise(checker, space, x, settings, fast):
     """
     candidate = space.decode(x)
     if not space.time_scaled:
-        return _confirmed_unscaled(checker, candidate, settings)
+        return _first_passing(checker, (replace(candidate, T=candidate.T * stretch)
+                                        for stretch in UNSCALED_STRETCHES), settings.T_max)
     times = scaled_times(check_candidates(checker, candidate), candidate, settings, fast)
     if not times.feasible[0]:
         return None
     # The scaling is exact up to round-off in the peak refinement; a T whose
     # binding value lands a hair above its limit is stretched a little.
-    for stretch in T_STRETCHES:
-        realised = _scaled_to(candidate, times.T * stretch)
-        if realised.T[0] <= settings.T_max and check_candidates(checker, realised).feasible[0]:
-            return realised
-    return None
+    return _first_passing(checker, (_scaled_to(candidate, times.T * stretch)
+                                    for stretch in T_STRETCHES), settings.T_max)
 
 
-def _confirmed_unscaled(checker, candidate, settings):
+def _first_passing(checker, candidates, T_max):
     """
-    Return the candidate, or a slightly slower one, that passes the full check.
+    Return the first candidate that passes the full check within ``T <= T_max``.
 
-    A polished candidate a hair outside a limit is moved to a slightly longer
-    T; None when none passes (or T would leave the range).
+    The candidates are the chosen one stretched to slightly longer T, in
+    turn: a polished candidate a hair outside a limit moves just enough.
+    None when none passes.
     """
-    for stretch in UNSCALED_STRETCHES:
-        stretched = Candidates(T=candidate.T * stretch, xi_s=candidate.xi_s,
-                               xi_g=candidate.xi_g, shape=candidate.shape)
-        if stretched.T[0] <= settings.T_max and check_candidates(checker, stretched).feasible[0]:
-            return stretched
+    for candidate in candidates:
+        if candidate.T[0] <= T_max and check_candidates(checker, candidate).feasible[0]:
+            return candidate
     return None
 
 

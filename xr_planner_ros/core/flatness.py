@@ -107,7 +107,6 @@ class RestToRestTask:
 
 
 BOUNDARY_INVERSE = hermite_inverse(4)
-DERIVATIVE_POWERS = derivative_powers(N_COEFFS, MAX_ORDER)
 # The shape bump s^4 (1 - s)^4, scaled to 1 at s = 1/2.
 BUMP_ORDER = 4
 BUMP_PEAK = 0.5 ** (-2 * BUMP_ORDER)
@@ -295,13 +294,14 @@ class FlatTrajectoryBatch:
         self.T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
         if not np.all(np.isfinite(self.T)) or np.any(self.T <= 0.0):
             raise ValueError('motion times T must be finite and positive')
-        if xi_s is None and xi_g is None:
-            self.sign = np.full(self.T.size, regularity_sign(link, task))
-            self.valid = np.ones(self.T.size, bool)
+        per_row = xi_s is not None or xi_g is not None
         self.xi_s = _per_row(task.xi_s if xi_s is None else xi_s, self.T.size)
         self.xi_g = _per_row(task.xi_g if xi_g is None else xi_g, self.T.size)
-        if not hasattr(self, 'sign'):
+        if per_row:
             self.sign, self.valid = regularity_signs(link, task, self.xi_s, self.xi_g)
+        else:
+            self.sign = np.full(self.T.size, regularity_sign(link, task))
+            self.valid = np.ones(self.T.size, bool)
         self.shape = None if shape is None else np.asarray(shape, dtype=float)
         self.coeffs = self._coefficients()
         self.degree = self.coeffs.shape[1] - 1

@@ -391,12 +391,9 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=None,
         excess = (np.full(bad.size, np.nan), np.full(bad.size, np.nan))
     # The boundary is located with the verdict of the final check, so the
     # T returned is feasible there too.
-    search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
-    try:
+    with checker.at_precision(BOUNDARY_PRECISION):
         return _multisection(checker, bad, good, resolution, points, within_limits,
                              np.array(excess[0], float), np.array(excess[1], float))
-    finally:
-        checker.precision = search_precision
 
 
 def _multisection(checker, bad, good, resolution, points, within_limits, excess_bad,
@@ -427,10 +424,7 @@ def _multisection(checker, bad, good, resolution, points, within_limits, excess_
         report = checker.check(probe.ravel())
         ok = report.within_limits if within_limits else report.feasible
         ok = ok.reshape(probe.shape)
-        excess = report.peak - (1.0 - report.safety_margin)
-        if not within_limits:
-            excess = np.where(report.winding_ok, excess, np.nan)
-        excess = excess.reshape(probe.shape)
+        excess = _bisection_excess(report, within_limits).reshape(probe.shape)
         # Move the feasible end as far as the feasible run from it reaches.
         last_good = np.cumprod(ok, axis=1).sum(axis=1)
         moved_good, moved_bad = last_good > 0, last_good < count
@@ -440,6 +434,13 @@ def _multisection(checker, bad, good, resolution, points, within_limits, excess_
         bad = np.where(moved_bad, probe[idx, at_bad], bad)
         excess_bad = np.where(moved_bad, excess[idx, at_bad], excess_bad)
     return good
+
+
+def _bisection_excess(report, within_limits=False):
+    """Excess over the limits, NaN where the verdict also needs a winding that fails."""
+    if within_limits:
+        return report.limit_excess
+    return np.where(report.winding_ok, report.limit_excess, np.nan)
 
 
 def _secant_offsets(points):
@@ -459,11 +460,8 @@ def _polish_down(checker, settings, T_best, infeasible_below):
     if not np.isfinite(T_best):
         return T_best
     if not np.isfinite(infeasible_below):
-        search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
-        try:
+        with checker.at_precision(BOUNDARY_PRECISION):
             T_min_feasible = checker.check([settings.T_min]).feasible[0]
-        finally:
-            checker.precision = search_precision
         if T_min_feasible:
             return settings.T_min
         infeasible_below = settings.T_min
@@ -528,15 +526,11 @@ def _confirm_and_polish(checker, settings, T_all, ok_all):
         return None
     low = below.max()
     probes = np.concatenate([[T_best], np.linspace(T_best, low, BOUNDARY_POINTS + 2)[1:-1]])
-    search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
-    try:
+    with checker.at_precision(BOUNDARY_PRECISION):
         report = checker.check(probes)
-    finally:
-        checker.precision = search_precision
     if not report.feasible[0]:
         return None
-    excess = report.peak - (1.0 - report.safety_margin)
-    excess = np.where(report.winding_ok, excess, np.nan)
+    excess = _bisection_excess(report)
     run = int(np.cumprod(report.feasible).sum())
     good, excess_good = probes[run - 1], excess[run - 1]
     bad, excess_bad = (probes[run], excess[run]) if run < probes.size else (low, np.nan)
@@ -560,16 +554,13 @@ def _confirmed_best(checker, candidates):
 
     """
     ordered = np.unique(candidates)
-    search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
-    try:
+    with checker.at_precision(BOUNDARY_PRECISION):
         for first in range(0, ordered.size, CONFIRM_BATCH):
             chunk = ordered[first:first + CONFIRM_BATCH]
             ok = checker.check(chunk).feasible
             if ok.any():
                 hit = int(np.argmax(ok))
                 return float(chunk[hit]), ordered[:first + hit]
-    finally:
-        checker.precision = search_precision
     return float('nan'), ordered
 
 
@@ -634,8 +625,7 @@ def _confirm_edges(checker, grid, ok):
     """
     ok = ok.copy()
     confirmed = np.zeros(ok.size, bool)
-    search_precision, checker.precision = checker.precision, BOUNDARY_PRECISION
-    try:
+    with checker.at_precision(BOUNDARY_PRECISION):
         while True:
             padded = np.concatenate([[False], ok, [False]])
             ends = ok & ((padded[:-2] != ok) | (padded[2:] != ok)) & ~confirmed
@@ -643,8 +633,6 @@ def _confirm_edges(checker, grid, ok):
                 return ok
             confirmed |= ends
             ok[ends] = checker.check(grid[ends]).feasible
-    finally:
-        checker.precision = search_precision
 
 
 def _scan(checker, settings, rng, log):
