@@ -404,6 +404,8 @@ def _highest_local_maxima(values, count):
 
     Rows with fewer maxima repeat their highest one.
     """
+    if count == 1:
+        return np.argmax(values, axis=1)[:, None]
     padded = np.pad(values, ((0, 0), (1, 1)), constant_values=-np.inf)
     is_max = (values >= padded[:, :-2]) & (values >= padded[:, 2:])
     ranked = np.argsort(np.where(is_max, -values, np.inf), axis=1, kind='stable')[:, :count]

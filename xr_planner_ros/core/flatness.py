@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-from .polynomials import derivative_powers, hermite_inverse
+from .polynomials import derivative_powers, hermite_inverse, rising_roots
 
 DEGREE = 7
 N_COEFFS = DEGREE + 1
@@ -49,11 +49,9 @@ MAX_ORDER = 4
 # order r / |u'|; the local samples are spaced evenly in that turning angle.
 LOCAL_ANGLE_SPAN = 1.5
 LOCAL_SCALE_MAX = 0.05
-ROOT_IMAG_TOL = 1e-7
 # Roots this close to s = 0 or 1 are the rest ends (d|rho|^2/ds = 0 there when
 # eta = 0), not near-singular instants inside the motion.
 END_ROOT_GAP = 1e-9
-NEWTON_STEPS = 1
 
 
 @dataclass(frozen=True)
@@ -395,9 +393,8 @@ class FlatTrajectoryBatch:
         """
         poly = self.regularity_polynomial()
         deriv = poly[:, 1:] * np.arange(1, poly.shape[1])
-        roots = _batched_real_roots(deriv)
-        second = _polyval(deriv[:, 1:] * np.arange(1, deriv.shape[1]), roots)
-        keep = (roots > END_ROOT_GAP) & (roots < 1.0 - END_ROOT_GAP) & (second > 0.0)
+        roots = rising_roots(deriv)
+        keep = (roots > END_ROOT_GAP) & (roots < 1.0 - END_ROOT_GAP)
         minima = np.sort(np.where(keep, roots, np.nan), axis=1)
         count = int(keep.sum(axis=1).max()) if keep.size else 0
         return minima[:, :count]
@@ -524,39 +521,3 @@ class FlatTrajectoryBatch:
 def _per_row(value, rows):
     """Broadcast a scalar or ``(B,)`` value to a float array of ``rows``."""
     return np.broadcast_to(np.asarray(value, dtype=float), (rows,))
-
-
-def _polyval(coeffs, x):
-    """Evaluate low-to-high polynomials row-wise: ``coeffs (B, n)``, ``x (B, m)``."""
-    out = np.zeros_like(x)
-    for k in range(coeffs.shape[1] - 1, -1, -1):
-        out = out * x + coeffs[:, k:k + 1]
-    return out
-
-
-def _batched_real_roots(coeffs):
-    """
-    Real roots of low-to-high polynomials, one per row, NaN-padded.
-
-    Uses the eigenvalues of the companion matrices of the whole batch in one
-    call, then a Newton step to polish (the roots only place samples).
-    """
-    batch, n = coeffs.shape
-    degree = n - 1
-    scale = np.max(np.abs(coeffs), axis=1)
-    scale = np.where(scale > 0.0, scale, 1.0)
-    lead = coeffs[:, -1]
-    tiny = 1e-13 * scale
-    lead = np.where(np.abs(lead) < tiny, np.where(lead < 0, -tiny, tiny), lead)
-    companion = np.zeros((batch, degree, degree))
-    companion[:, np.arange(1, degree), np.arange(degree - 1)] = 1.0
-    companion[:, :, -1] = -coeffs[:, :-1] / lead[:, None]
-    eig = np.linalg.eigvals(companion)
-    real = np.abs(eig.imag) <= ROOT_IMAG_TOL * (1.0 + np.abs(eig.real))
-    roots = np.where(real, eig.real, np.nan)
-    deriv = coeffs[:, 1:] * np.arange(1, n)
-    for _ in range(NEWTON_STEPS):
-        value, slope = _polyval(coeffs, roots), _polyval(deriv, roots)
-        step = np.where(np.abs(slope) > 0.0, value / np.where(slope == 0.0, 1.0, slope), 0.0)
-        roots = roots - np.clip(step, -1e-3, 1e-3)
-    return roots

@@ -50,6 +50,10 @@ SECANT_FARTHEST = 0.2
 SMOOTH_EXCESS = 0.5
 SECANT_POINTS = 7
 SECANT_EDGE = 1e-9
+# A boundary's feasible end keeps at least this much of its binding limit
+# free (normalised): the final check batches its rows differently, so its
+# rounding differs in the last bits, and it must agree with the bisection.
+BOUNDARY_GUARD = 1e-9
 # Interior probes per bracket and round of the evenly spaced bisection.
 BOUNDARY_POINTS = 15
 # Candidates confirmed per check when a search's best T is confirmed.
@@ -423,7 +427,7 @@ def _multisection(checker, bad, good, resolution, points, within_limits, excess_
         probe = good[:, None] + (bad - good)[:, None] * frac
         report = checker.check(probe.ravel())
         ok = report.within_limits if within_limits else report.feasible
-        ok = ok.reshape(probe.shape)
+        ok = (ok & (report.limit_excess <= -BOUNDARY_GUARD)).reshape(probe.shape)
         excess = _bisection_excess(report, within_limits).reshape(probe.shape)
         # Move the feasible end as far as the feasible run from it reaches.
         last_good = np.cumprod(ok, axis=1).sum(axis=1)
@@ -485,8 +489,9 @@ def _pso(checker, settings, rng, log):
         between = (T_all > new[0]) & (T_all < old[0])
         return bool(old[0] <= settings.T_max and np.all(ok_all[between]))
 
+    # The objective is T itself or above T_max: never below T.
     swarm = particle_swarm(objective, [settings.T_min], [settings.T_max], settings.pso, rng,
-                           same_basin=same_interval)
+                           same_basin=same_interval, lower_bound=lambda x: x[:, 0])
     log.iterations = swarm.iterations
     return _best_after_polish(checker, settings, float(swarm.x[0]),
                               swarm.value <= settings.T_max, seen_T, seen_ok, log)

@@ -18,6 +18,9 @@ Polynomial building blocks shared by flatness and reference interpolation.
 Coefficients are stored low to high: ``p(s) = sum_i c[i] s**i``.
 """
 
+import functools
+import math
+
 import numpy as np
 
 
@@ -59,3 +62,149 @@ def hermite_inverse(n_derivatives):
     rows = [at_zero @ powers[k] for k in range(n_derivatives)]
     rows += [at_one @ powers[k] for k in range(n_derivatives)]
     return np.linalg.inv(np.array(rows))
+
+
+# Root isolation: each row's polynomial is written in the Bernstein basis of
+# this many equal subintervals of [0, 1]. Its coefficients on a subinterval
+# change sign at least as often as the polynomial does there (variation
+# diminishing), so one sign change means exactly one simple root inside.
+ROOT_SUBINTERVALS = 32
+# Safeguarded Newton steps per isolated root (quadratic convergence from a
+# regula falsi start on an interval of 1/32; the roots only place samples).
+ROOT_NEWTON_STEPS = 4
+# Eigenvalue roots: imaginary parts below this (relative) count as real.
+ROOT_IMAG_TOL = 1e-7
+
+
+@functools.lru_cache(maxsize=None)
+def bernstein_on_subintervals(n_coeffs, count):
+    """
+    Map monomial coefficients on ``[0, 1]`` to Bernstein coefficients on subintervals.
+
+    Parameters
+    ----------
+    n_coeffs : int
+        Number of coefficients (degree + 1).
+    count : int
+        Number of equal subintervals ``[k / count, (k + 1) / count]``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_coeffs, count * n_coeffs)``: ``coeffs @ M`` holds, for each
+        subinterval in turn, the Bernstein coefficients of the polynomial
+        there (the first and last are its values at the subinterval's ends).
+
+    """
+    degree = n_coeffs - 1
+    to_bernstein = np.array([[math.comb(j, k) / math.comb(degree, k) if j >= k else 0.0
+                              for j in range(n_coeffs)] for k in range(n_coeffs)])
+    width = 1.0 / count
+    blocks = []
+    for start in np.arange(count) * width:
+        # p(start + width t) = sum_k q_k t^k with q_k = sum_i c_i C(i, k) start^(i-k) width^k.
+        shift = np.array([[math.comb(i, k) * start ** (i - k) * width ** k if i >= k else 0.0
+                           for k in range(n_coeffs)] for i in range(n_coeffs)])
+        blocks.append(shift @ to_bernstein)
+    matrix = np.concatenate(blocks, axis=1)
+    matrix.setflags(write=False)
+    return matrix
+
+
+def polyval_rows(coeffs, x):
+    """Evaluate low-to-high polynomials row-wise: ``coeffs (B, n)``, ``x (B, m)``."""
+    out = np.zeros_like(x)
+    for k in range(coeffs.shape[1] - 1, -1, -1):
+        out = out * x + coeffs[:, k:k + 1]
+    return out
+
+
+def rising_roots(coeffs):
+    """
+    Roots in ``[0, 1]`` where each row's polynomial goes from negative to positive.
+
+    Roots are isolated on the subintervals of :func:`bernstein_on_subintervals`
+    and polished by safeguarded Newton steps. Rows where some subinterval
+    has two or more sign changes (roots closer than a subinterval, or a
+    multiple root) are solved by companion-matrix eigenvalues instead.
+
+    Parameters
+    ----------
+    coeffs : numpy.ndarray
+        ``(B, n)`` low-to-high coefficients.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(B, M)`` roots, NaN-padded, in no particular order.
+
+    """
+    batch, n_coeffs = coeffs.shape
+    count = ROOT_SUBINTERVALS
+    bern = (coeffs @ bernstein_on_subintervals(n_coeffs, count)).reshape(batch, count,
+                                                                         n_coeffs)
+    negative = np.signbit(bern)
+    changes = np.count_nonzero(negative[..., 1:] != negative[..., :-1], axis=2)
+    ambiguous = np.any(changes > 1, axis=1)
+    rows, cells = np.nonzero((changes == 1) & negative[..., 0] & ~ambiguous[:, None])
+    found = np.full((batch, count), np.nan)
+    found[rows, cells] = _polish_isolated(coeffs[rows], cells / count, (cells + 1) / count,
+                                          bern[rows, cells, 0], bern[rows, cells, -1])
+    if ambiguous.any():
+        found[ambiguous] = np.nan
+        roots = np.full((batch, n_coeffs - 1), np.nan)
+        roots[ambiguous] = _rising_eigen_roots(coeffs[ambiguous])
+        found = np.concatenate([found, roots], axis=1)
+    keep = np.isfinite(found).sum(axis=1).max(initial=0)
+    return np.sort(found, axis=1)[:, :keep]
+
+
+def _polish_isolated(coeffs, low, high, at_low, at_high):
+    """Safeguarded Newton on brackets holding one rising root each, ``(K,)``."""
+    exponents = np.arange(coeffs.shape[1])
+    slope_coeffs = coeffs[:, 1:] * exponents[1:]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        x = np.where(at_high > at_low, low + (high - low) * at_low / (at_low - at_high),
+                     0.5 * (low + high))
+        for _ in range(ROOT_NEWTON_STEPS):
+            powers = x[:, None] ** exponents
+            value = np.einsum('kn,kn->k', coeffs, powers)
+            slope = np.einsum('kn,kn->k', slope_coeffs, powers[:, :-1])
+            low = np.where(value < 0.0, x, low)
+            high = np.where(value < 0.0, high, x)
+            newton = x - value / slope
+            x = np.where((newton >= low) & (newton <= high), newton, 0.5 * (low + high))
+    return x
+
+
+def _rising_eigen_roots(coeffs):
+    """Real roots with a positive slope, from companion eigenvalues, NaN elsewhere."""
+    roots = batched_real_roots(coeffs)
+    slope = polyval_rows(coeffs[:, 1:] * np.arange(1, coeffs.shape[1]), roots)
+    return np.where(slope > 0.0, roots, np.nan)
+
+
+def batched_real_roots(coeffs):
+    """
+    Real roots of low-to-high polynomials, one per row, NaN-padded.
+
+    Uses the eigenvalues of the companion matrices of the whole batch in one
+    call, then a Newton step to polish (the roots only place samples).
+    """
+    batch, n = coeffs.shape
+    degree = n - 1
+    scale = np.max(np.abs(coeffs), axis=1)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    lead = coeffs[:, -1]
+    tiny = 1e-13 * scale
+    lead = np.where(np.abs(lead) < tiny, np.where(lead < 0, -tiny, tiny), lead)
+    companion = np.zeros((batch, degree, degree))
+    companion[:, np.arange(1, degree), np.arange(degree - 1)] = 1.0
+    companion[:, :, -1] = -coeffs[:, :-1] / lead[:, None]
+    eig = np.linalg.eigvals(companion)
+    real = np.abs(eig.imag) <= ROOT_IMAG_TOL * (1.0 + np.abs(eig.real))
+    roots = np.where(real, eig.real, np.nan)
+    value = polyval_rows(coeffs, roots)
+    slope = polyval_rows(coeffs[:, 1:] * np.arange(1, n), roots)
+    step = np.where(np.abs(slope) > 0.0, value / np.where(slope == 0.0, 1.0, slope), 0.0)
+    return roots - np.clip(step, -1e-3, 1e-3)

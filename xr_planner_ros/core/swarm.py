@@ -55,7 +55,8 @@ class SwarmResult:
     personal_value: np.ndarray = None
 
 
-def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basin=None):
+def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basin=None,
+                   lower_bound=None):
     """
     Minimise ``objective`` over the box ``[lower, upper]``.
 
@@ -76,6 +77,11 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basi
     same_basin : callable, optional
         ``(old_best, new_best) -> bool``: an improvement within the same
         basin counts as stalled (a later polish reaches its bottom anyway).
+    lower_bound : callable, optional
+        ``(P, D) -> (P,)``: a value the objective never goes below. A
+        particle whose bound is not below its personal best cannot improve
+        it, so it is not evaluated; the run is the same, with fewer
+        evaluations.
 
     Returns
     -------
@@ -101,7 +107,7 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basi
         v = (settings.inertia * v + settings.cognitive * r1 * (best_x - x)
              + settings.social * r2 * (best_x[g] - x))
         x = np.clip(x + v, lower, upper)
-        f = objective(x)
+        f = _evaluate_hopeful(objective, lower_bound, x, best_f)
         previous, previous_x = best_f[g], best_x[g].copy()
         improved = f < best_f
         best_x[improved], best_f[improved] = x[improved], f[improved]
@@ -113,3 +119,18 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basi
     order = np.argsort(best_f, kind='stable')
     return SwarmResult(x=best_x[g].copy(), value=float(best_f[g]), iterations=iterations,
                        personal_x=best_x[order], personal_value=best_f[order])
+
+
+def _evaluate_hopeful(objective, lower_bound, x, personal_best):
+    """
+    Objective of the particles that could beat their personal best, +inf elsewhere.
+
+    Without ``lower_bound`` every particle is evaluated.
+    """
+    if lower_bound is None:
+        return objective(x)
+    hopeful = lower_bound(x) < personal_best
+    f = np.full(x.shape[0], np.inf)
+    if hopeful.any():
+        f[hopeful] = objective(x[hopeful])
+    return f
