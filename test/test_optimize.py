@@ -374,3 +374,30 @@ def test_swarm_converges_on_a_smooth_bowl():
         assert swarm.value < 1e-5
         assert swarm.personal_value[0] == swarm.value
         assert np.all(np.diff(swarm.personal_value) >= 0.0)
+
+
+def test_swarm_lower_bound_skips_particles_without_changing_the_run():
+    """A particle that cannot beat its personal best is not evaluated; the run is the same."""
+    from xr_planner_ros.core.optimize import PSOSettings
+    from xr_planner_ros.core.swarm import particle_swarm
+    feasible = [(0.3, 0.35), (0.6, 0.9)]
+
+    def objective(x, rows):
+        rows.append(x.shape[0])
+        t = x[:, 0]
+        inside = np.zeros(t.size, bool)
+        for low, high in feasible:
+            inside |= (t >= low) & (t <= high)
+        distance = np.min([np.abs(t - (low + high) / 2) for low, high in feasible], axis=0)
+        return np.where(inside, t, 2.0 + distance)
+
+    settings = PSOSettings(particles=16, iterations=30, stall_iterations=30)
+    for seed in range(5):
+        plain_rows, bounded_rows = [], []
+        plain = particle_swarm(lambda x: objective(x, plain_rows), [0.0], [1.0], settings,
+                               np.random.default_rng(seed))
+        bounded = particle_swarm(lambda x: objective(x, bounded_rows), [0.0], [1.0], settings,
+                                 np.random.default_rng(seed), lower_bound=lambda x: x[:, 0])
+        assert bounded.value == plain.value and bounded.iterations == plain.iterations
+        np.testing.assert_array_equal(bounded.personal_x, plain.personal_x)
+        assert sum(bounded_rows) < sum(plain_rows)

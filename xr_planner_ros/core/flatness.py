@@ -50,8 +50,11 @@ MAX_ORDER = 4
 LOCAL_ANGLE_SPAN = 1.5
 LOCAL_SCALE_MAX = 0.05
 # Roots this close to s = 0 or 1 are the rest ends (d|rho|^2/ds = 0 there when
-# eta = 0), not near-singular instants inside the motion.
-END_ROOT_GAP = 1e-9
+# eta = 0), not near-singular instants inside the motion; rounding can put
+# such a root ~1e-9 inside when another root is near. A genuine minimum this
+# close to an end is sampled by the end sample itself (|rho| changes by
+# ~1e-12 over it).
+END_ROOT_GAP = 1e-6
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ Polynomial building blocks shared by flatness and reference interpolation.
 Coefficients are stored low to high: ``p(s) = sum_i c[i] s**i``.
 """
 
+from dataclasses import dataclass
 import functools
 import math
 
@@ -69,9 +70,12 @@ def hermite_inverse(n_derivatives):
 # change sign at least as often as the polynomial does there (variation
 # diminishing), so one sign change means exactly one simple root inside.
 ROOT_SUBINTERVALS = 32
-# Safeguarded Newton steps per isolated root (quadratic convergence from a
-# regula falsi start on an interval of 1/32; the roots only place samples).
-ROOT_NEWTON_STEPS = 4
+# Safeguarded Newton on a bracket: stop once every step is below ROOT_XTOL
+# (rounding makes the last steps wander by ~1e-12; the roots place samples,
+# and at a minimum of |rho|^2 an error of 1e-10 changes it by ~1e-20),
+# after at most ROOT_MAX_STEPS (bisection alone needs ~30 from 1/32).
+ROOT_XTOL = 1e-10
+ROOT_MAX_STEPS = 60
 # Eigenvalue roots: imaginary parts below this (relative) count as real.
 ROOT_IMAG_TOL = 1e-7
 
@@ -119,14 +123,42 @@ def polyval_rows(coeffs, x):
     return out
 
 
+@dataclass(frozen=True)
+class RootBrackets:
+    """
+    Intervals that hold one rising root each.
+
+    Attributes
+    ----------
+    rows : numpy.ndarray
+        Row of the polynomial, ``(K,)``.
+    low, high : numpy.ndarray
+        Ends, ``(K,)``: the polynomial is negative at ``low``, not at ``high``.
+
+    """
+
+    rows: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+    @staticmethod
+    def concatenate(parts):
+        """Join several sets of brackets."""
+        return RootBrackets(*(np.concatenate([getattr(p, name) for p in parts])
+                              for name in ('rows', 'low', 'high')))
+
+
 def rising_roots(coeffs):
     """
-    Roots in ``[0, 1]`` where each row's polynomial goes from negative to positive.
+    Roots in ``(0, 1)`` where each row's polynomial goes from negative to positive.
 
-    Roots are isolated on the subintervals of :func:`bernstein_on_subintervals`
-    and polished by safeguarded Newton steps. Rows where some subinterval
-    has two or more sign changes (roots closer than a subinterval, or a
-    multiple root) are solved by companion-matrix eigenvalues instead.
+    A root at an end itself may or may not be reported, depending on rounding.
+
+    Every root is bracketed, then polished by safeguarded Newton steps to
+    ``ROOT_XTOL``. Brackets come from the Bernstein coefficients on the
+    subintervals of :func:`bernstein_on_subintervals`; rows where some
+    subinterval has two or more sign changes (roots closer than a
+    subinterval) are bracketed around their companion-matrix eigenvalues.
 
     Parameters
     ----------
@@ -136,9 +168,24 @@ def rising_roots(coeffs):
     Returns
     -------
     numpy.ndarray
-        ``(B, M)`` roots, NaN-padded, in no particular order.
+        ``(B, M)`` roots, sorted, NaN-padded (``M`` the largest count).
 
     """
+    isolated, ambiguous = _bernstein_brackets(coeffs)
+    brackets = RootBrackets.concatenate([isolated, _eigen_brackets(coeffs, ambiguous)])
+    roots = _polish(coeffs[brackets.rows], brackets.low, brackets.high)
+    inside = (roots > 0.0) & (roots < 1.0)
+    rows, roots = brackets.rows[inside], roots[inside]
+    order = np.lexsort((roots, rows))
+    rows, roots = rows[order], roots[order]
+    counts = np.bincount(rows, minlength=coeffs.shape[0])
+    out = np.full((coeffs.shape[0], counts.max(initial=0)), np.nan)
+    out[rows, np.arange(rows.size) - np.repeat(np.cumsum(counts) - counts, counts)] = roots
+    return out
+
+
+def _bernstein_brackets(coeffs):
+    """Brackets of the rows whose subintervals each change sign at most once, and the rest."""
     batch, n_coeffs = coeffs.shape
     count = ROOT_SUBINTERVALS
     bern = (coeffs @ bernstein_on_subintervals(n_coeffs, count)).reshape(batch, count,
@@ -147,41 +194,53 @@ def rising_roots(coeffs):
     changes = np.count_nonzero(negative[..., 1:] != negative[..., :-1], axis=2)
     ambiguous = np.any(changes > 1, axis=1)
     rows, cells = np.nonzero((changes == 1) & negative[..., 0] & ~ambiguous[:, None])
-    found = np.full((batch, count), np.nan)
-    found[rows, cells] = _polish_isolated(coeffs[rows], cells / count, (cells + 1) / count,
-                                          bern[rows, cells, 0], bern[rows, cells, -1])
-    if ambiguous.any():
-        found[ambiguous] = np.nan
-        roots = np.full((batch, n_coeffs - 1), np.nan)
-        roots[ambiguous] = _rising_eigen_roots(coeffs[ambiguous])
-        found = np.concatenate([found, roots], axis=1)
-    keep = np.isfinite(found).sum(axis=1).max(initial=0)
-    return np.sort(found, axis=1)[:, :keep]
+    return RootBrackets(rows, cells / count, (cells + 1) / count), np.flatnonzero(ambiguous)
 
 
-def _polish_isolated(coeffs, low, high, at_low, at_high):
+def _eigen_brackets(coeffs, rows):
+    """
+    Brackets of the rising roots of some rows from their companion eigenvalues.
+
+    The real eigenvalues in ``[0, 1]`` are sorted; each is bracketed by the
+    midpoints to its neighbours (0 and 1 beyond the first and last), and
+    kept where the polynomial does rise across its bracket (a double root
+    does not).
+    """
+    if rows.size == 0:
+        return RootBrackets(rows, np.empty(0), np.empty(0))
+    roots = batched_real_roots(coeffs[rows])
+    roots = np.sort(np.where((roots >= 0.0) & (roots <= 1.0), roots, np.nan), axis=1)
+    column = np.ones((rows.size, 1))
+    below = np.concatenate([0.0 * column, roots[:, :-1]], axis=1)
+    above = np.concatenate([roots[:, 1:], np.nan * column], axis=1)
+    low = np.where(np.arange(roots.shape[1]) == 0, 0.0, 0.5 * (below + roots))
+    high = np.where(np.isnan(above), 1.0, 0.5 * (roots + above))
+    own = coeffs[rows]
+    rising = (polyval_rows(own, low) < 0.0) & ~(polyval_rows(own, high) < 0.0)
+    keep = np.isfinite(roots) & rising
+    owner = np.broadcast_to(rows[:, None], roots.shape)
+    return RootBrackets(owner[keep], low[keep], high[keep])
+
+
+def _polish(coeffs, low, high):
     """Safeguarded Newton on brackets holding one rising root each, ``(K,)``."""
     exponents = np.arange(coeffs.shape[1])
     slope_coeffs = coeffs[:, 1:] * exponents[1:]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        x = np.where(at_high > at_low, low + (high - low) * at_low / (at_low - at_high),
-                     0.5 * (low + high))
-        for _ in range(ROOT_NEWTON_STEPS):
+    x = 0.5 * (low + high)
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+        for _ in range(ROOT_MAX_STEPS):
             powers = x[:, None] ** exponents
             value = np.einsum('kn,kn->k', coeffs, powers)
             slope = np.einsum('kn,kn->k', slope_coeffs, powers[:, :-1])
-            low = np.where(value < 0.0, x, low)
-            high = np.where(value < 0.0, high, x)
+            below = value < 0.0
+            low, high = np.where(below, x, low), np.where(below, high, x)
             newton = x - value / slope
-            x = np.where((newton >= low) & (newton <= high), newton, 0.5 * (low + high))
+            step = np.where((newton >= low) & (newton <= high), newton, 0.5 * (low + high))
+            converged = np.abs(step - x) <= ROOT_XTOL
+            x = step
+            if converged.all():
+                break
     return x
-
-
-def _rising_eigen_roots(coeffs):
-    """Real roots with a positive slope, from companion eigenvalues, NaN elsewhere."""
-    roots = batched_real_roots(coeffs)
-    slope = polyval_rows(coeffs[:, 1:] * np.arange(1, coeffs.shape[1]), roots)
-    return np.where(slope > 0.0, roots, np.nan)
 
 
 def batched_real_roots(coeffs):
