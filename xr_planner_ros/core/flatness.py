@@ -268,6 +268,80 @@ class CompensatorSamples:
     sigma2: np.ndarray
 
 
+class TimeExpansion:
+    """
+    A task's flat outputs as polynomials in the motion time T.
+
+    With the task's own ``xi`` and ``eta`` and no shape terms, the boundary
+    vector scales derivative ``k`` by ``T^k``, so the coefficients in ``s``
+    are ``sum_k T^k C_k`` with ``C_k`` fixed per task; so are their time
+    derivatives (``T^(k - j) D^j C_k``) and ``|rho|^2`` (products of the
+    ``C_k''`` and gravity). A batch of T then costs a few small matrix
+    products instead of solving the boundary conditions row by row.
+
+    Parameters
+    ----------
+    link : PassiveLink
+        The passive link.
+    task : RestToRestTask
+        Start, goal and compensator boundary values.
+
+    """
+
+    def __init__(self, link, task):
+        start = boundary_rows(link, task.start, np.array([task.xi_s]), task.eta_s)[0]
+        goal = boundary_rows(link, task.goal, np.array([task.xi_g]), task.eta_g)[0]
+        orders = MAX_ORDER + 1
+        self.powers_of_T = np.arange(4)
+        # C[k]: coefficients (N_COEFFS, 2) of the part that scales with T^k.
+        boundary = np.zeros((4, 2 * 4, 2))
+        boundary[self.powers_of_T, self.powers_of_T] = start
+        boundary[self.powers_of_T, 4 + self.powers_of_T] = goal
+        self.C = np.einsum('ij,kja->kia', BOUNDARY_INVERSE, boundary)
+        # D[k, j] = D^j C_k, laid out (k, j, component, coefficient).
+        derivatives = np.einsum('jmn,kna->kjam', _derivative_powers(N_COEFFS), self.C)
+        self.derivatives = derivatives
+        self.derivative_exponents = self.powers_of_T[:, None] - np.arange(orders)[None, :]
+        self.regularity = self._regularity_terms(link)
+
+    def _regularity_terms(self, link):
+        """Products of the accelerations: ``|u|^2 = sum T^e G[e]`` for the exponents ``e``."""
+        second = self.derivatives[:, 2, :, :N_COEFFS - 2]          # (k, component, 6)
+        gravity = np.zeros((1, 2, N_COEFFS - 2))
+        gravity[0, 1, 0] = link.g0
+        terms = np.concatenate([second, gravity])                  # u = sum T^p_k A_k
+        exponents = np.concatenate([self.powers_of_T - 2, [0]])
+        width = 2 * (N_COEFFS - 2) - 1
+        table = {}
+        for k in range(terms.shape[0]):
+            for m in range(terms.shape[0]):
+                product = sum(np.convolve(terms[k, a], terms[m, a]) for a in range(2))
+                key = int(exponents[k] + exponents[m])
+                table[key] = table.get(key, np.zeros(width)) + product
+        self.regularity_exponents = np.array(sorted(table))
+        return np.array([table[key] for key in self.regularity_exponents])
+
+    def coefficients(self, T):
+        """Coefficients in ``s`` of every row, ``(B, N_COEFFS, 2)``."""
+        return np.einsum('bk,kna->bna', T[:, None] ** self.powers_of_T, self.C)
+
+    def derivative_coefficients(self, T):
+        """Coefficients of the time derivatives 0..4, ``(B, 2 * 5, N_COEFFS)``, order-major."""
+        scale = T[:, None, None] ** self.derivative_exponents
+        out = np.einsum('bkj,kjan->bjan', scale, self.derivatives)
+        return out.reshape(T.size, -1, N_COEFFS)
+
+    def regularity_polynomial(self, T):
+        """Coefficients in ``s`` of ``|rho|^2`` of every row, ``(B, 2 DEGREE - 3)``."""
+        return (T[:, None] ** self.regularity_exponents) @ self.regularity
+
+
+@functools.lru_cache(maxsize=64)
+def time_expansion(link, task):
+    """Return the (cached) :class:`TimeExpansion` of a link and task."""
+    return TimeExpansion(link, task)
+
+
 class FlatTrajectoryBatch:
     """
     Rest-to-rest CP trajectories for a batch of motion times.
@@ -304,14 +378,21 @@ class FlatTrajectoryBatch:
             self.sign = np.full(self.T.size, regularity_sign(link, task))
             self.valid = np.ones(self.T.size, bool)
         self.shape = None if shape is None else np.asarray(shape, dtype=float)
-        self.coeffs = self._coefficients()
+        if per_row or (self.shape is not None and self.shape.shape[1] > 0):
+            self.expansion = None
+            self.coeffs = self._coefficients()
+            self.derivative_coefficients = self._derivative_coefficients()
+        else:
+            self.expansion = time_expansion(link, task)
+            self.coeffs = self.expansion.coefficients(self.T)
+            self.derivative_coefficients = self.expansion.derivative_coefficients(self.T)
         self.degree = self.coeffs.shape[1] - 1
-        self.derivative_coefficients = self._derivative_coefficients()
 
     def take(self, rows):
         """Return the sub-batch of the given rows, without recomputing anything."""
         sub = object.__new__(FlatTrajectoryBatch)
         sub.link, sub.task, sub.degree = self.link, self.task, self.degree
+        sub.expansion = self.expansion
         for name in ('T', 'sign', 'valid', 'xi_s', 'xi_g', 'coeffs',
                      'derivative_coefficients'):
             setattr(sub, name, getattr(self, name)[rows])
@@ -372,6 +453,8 @@ class FlatTrajectoryBatch:
 
     def regularity_polynomial(self):
         """Coefficients (low to high) in ``s`` of ``|u|^2 = rho^2``, ``(B, 2 degree - 3)``."""
+        if self.expansion is not None:
+            return self.expansion.regularity_polynomial(self.T)
         powers = _derivative_powers(self.degree + 1)[2]
         second = np.einsum('ij,bja->bia', powers, self.coeffs)[:, :self.degree - 1]
         second = second / self.T[:, None, None] ** 2
@@ -396,11 +479,7 @@ class FlatTrajectoryBatch:
         """
         poly = self.regularity_polynomial()
         deriv = poly[:, 1:] * np.arange(1, poly.shape[1])
-        roots = rising_roots(deriv)
-        keep = (roots > END_ROOT_GAP) & (roots < 1.0 - END_ROOT_GAP)
-        minima = np.sort(np.where(keep, roots, np.nan), axis=1)
-        count = int(keep.sum(axis=1).max()) if keep.size else 0
-        return minima[:, :count]
+        return rising_roots(deriv, END_ROOT_GAP, 1.0 - END_ROOT_GAP)
 
     def sample_grid(self, n_uniform, n_local):
         """

@@ -81,16 +81,18 @@ ROOT_IMAG_TOL = 1e-7
 
 
 @functools.lru_cache(maxsize=None)
-def bernstein_on_subintervals(n_coeffs, count):
+def bernstein_on_subintervals(n_coeffs, count, start=0.0, stop=1.0):
     """
-    Map monomial coefficients on ``[0, 1]`` to Bernstein coefficients on subintervals.
+    Map monomial coefficients to Bernstein coefficients on subintervals.
 
     Parameters
     ----------
     n_coeffs : int
         Number of coefficients (degree + 1).
     count : int
-        Number of equal subintervals ``[k / count, (k + 1) / count]``.
+        Number of equal subintervals of ``[start, stop]``.
+    start, stop : float
+        The interval that is divided.
 
     Returns
     -------
@@ -103,11 +105,11 @@ def bernstein_on_subintervals(n_coeffs, count):
     degree = n_coeffs - 1
     to_bernstein = np.array([[math.comb(j, k) / math.comb(degree, k) if j >= k else 0.0
                               for j in range(n_coeffs)] for k in range(n_coeffs)])
-    width = 1.0 / count
+    width = (stop - start) / count
     blocks = []
-    for start in np.arange(count) * width:
-        # p(start + width t) = sum_k q_k t^k with q_k = sum_i c_i C(i, k) start^(i-k) width^k.
-        shift = np.array([[math.comb(i, k) * start ** (i - k) * width ** k if i >= k else 0.0
+    for left in start + np.arange(count) * width:
+        # p(left + width t) = sum_k q_k t^k with q_k = sum_i c_i C(i, k) left^(i-k) width^k.
+        shift = np.array([[math.comb(i, k) * left ** (i - k) * width ** k if i >= k else 0.0
                            for k in range(n_coeffs)] for i in range(n_coeffs)])
         blocks.append(shift @ to_bernstein)
     matrix = np.concatenate(blocks, axis=1)
@@ -148,22 +150,25 @@ class RootBrackets:
                               for name in ('rows', 'low', 'high')))
 
 
-def rising_roots(coeffs):
+def rising_roots(coeffs, start=0.0, stop=1.0):
     """
-    Roots in ``(0, 1)`` where each row's polynomial goes from negative to positive.
-
-    A root at an end itself may or may not be reported, depending on rounding.
+    Roots in ``(start, stop)`` where each row's polynomial goes from negative to positive.
 
     Every root is bracketed, then polished by safeguarded Newton steps to
     ``ROOT_XTOL``. Brackets come from the Bernstein coefficients on the
     subintervals of :func:`bernstein_on_subintervals`; rows where some
     subinterval has two or more sign changes (roots closer than a
     subinterval) are bracketed around their companion-matrix eigenvalues.
+    Keep roots that are known (a rest end, where the value is zero up to
+    rounding) just outside ``[start, stop]``: a root at an end itself may or
+    may not be reported, depending on rounding.
 
     Parameters
     ----------
     coeffs : numpy.ndarray
         ``(B, n)`` low-to-high coefficients.
+    start, stop : float
+        The interval searched.
 
     Returns
     -------
@@ -171,10 +176,11 @@ def rising_roots(coeffs):
         ``(B, M)`` roots, sorted, NaN-padded (``M`` the largest count).
 
     """
-    isolated, ambiguous = _bernstein_brackets(coeffs)
-    brackets = RootBrackets.concatenate([isolated, _eigen_brackets(coeffs, ambiguous)])
+    isolated, ambiguous = _bernstein_brackets(coeffs, start, stop)
+    brackets = RootBrackets.concatenate([isolated,
+                                         _eigen_brackets(coeffs, ambiguous, start, stop)])
     roots = _polish(coeffs[brackets.rows], brackets.low, brackets.high)
-    inside = (roots > 0.0) & (roots < 1.0)
+    inside = (roots > start) & (roots < stop)
     rows, roots = brackets.rows[inside], roots[inside]
     order = np.lexsort((roots, rows))
     rows, roots = rows[order], roots[order]
@@ -184,37 +190,39 @@ def rising_roots(coeffs):
     return out
 
 
-def _bernstein_brackets(coeffs):
+def _bernstein_brackets(coeffs, start, stop):
     """Brackets of the rows whose subintervals each change sign at most once, and the rest."""
     batch, n_coeffs = coeffs.shape
     count = ROOT_SUBINTERVALS
-    bern = (coeffs @ bernstein_on_subintervals(n_coeffs, count)).reshape(batch, count,
-                                                                         n_coeffs)
+    bern = (coeffs @ bernstein_on_subintervals(n_coeffs, count, start, stop)).reshape(
+        batch, count, n_coeffs)
     negative = np.signbit(bern)
     changes = np.count_nonzero(negative[..., 1:] != negative[..., :-1], axis=2)
     ambiguous = np.any(changes > 1, axis=1)
     rows, cells = np.nonzero((changes == 1) & negative[..., 0] & ~ambiguous[:, None])
-    return RootBrackets(rows, cells / count, (cells + 1) / count), np.flatnonzero(ambiguous)
+    width = (stop - start) / count
+    brackets = RootBrackets(rows, start + cells * width, start + (cells + 1) * width)
+    return brackets, np.flatnonzero(ambiguous)
 
 
-def _eigen_brackets(coeffs, rows):
+def _eigen_brackets(coeffs, rows, start, stop):
     """
     Brackets of the rising roots of some rows from their companion eigenvalues.
 
-    The real eigenvalues in ``[0, 1]`` are sorted; each is bracketed by the
-    midpoints to its neighbours (0 and 1 beyond the first and last), and
-    kept where the polynomial does rise across its bracket (a double root
-    does not).
+    The real eigenvalues in ``[start, stop]`` are sorted; each is bracketed
+    by the midpoints to its neighbours (``start`` and ``stop`` beyond the
+    first and last), and kept where the polynomial does rise across its
+    bracket (a double root does not).
     """
     if rows.size == 0:
         return RootBrackets(rows, np.empty(0), np.empty(0))
     roots = batched_real_roots(coeffs[rows])
-    roots = np.sort(np.where((roots >= 0.0) & (roots <= 1.0), roots, np.nan), axis=1)
+    roots = np.sort(np.where((roots >= start) & (roots <= stop), roots, np.nan), axis=1)
     column = np.ones((rows.size, 1))
-    below = np.concatenate([0.0 * column, roots[:, :-1]], axis=1)
+    below = np.concatenate([start * column, roots[:, :-1]], axis=1)
     above = np.concatenate([roots[:, 1:], np.nan * column], axis=1)
-    low = np.where(np.arange(roots.shape[1]) == 0, 0.0, 0.5 * (below + roots))
-    high = np.where(np.isnan(above), 1.0, 0.5 * (roots + above))
+    low = np.where(np.arange(roots.shape[1]) == 0, start, 0.5 * (below + roots))
+    high = np.where(np.isnan(above), stop, 0.5 * (roots + above))
     own = coeffs[rows]
     rising = (polyval_rows(own, low) < 0.0) & ~(polyval_rows(own, high) < 0.0)
     keep = np.isfinite(roots) & rising
