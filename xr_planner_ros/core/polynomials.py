@@ -136,18 +136,21 @@ class RootBrackets:
         Row of the polynomial, ``(K,)``.
     low, high : numpy.ndarray
         Ends, ``(K,)``: the polynomial is negative at ``low``, not at ``high``.
+    guess : numpy.ndarray
+        First estimate of the root inside, ``(K,)``.
 
     """
 
     rows: np.ndarray
     low: np.ndarray
     high: np.ndarray
+    guess: np.ndarray
 
     @staticmethod
     def concatenate(parts):
         """Join several sets of brackets."""
         return RootBrackets(*(np.concatenate([getattr(p, name) for p in parts])
-                              for name in ('rows', 'low', 'high')))
+                              for name in ('rows', 'low', 'high', 'guess')))
 
 
 def rising_roots(coeffs, start=0.0, stop=1.0):
@@ -179,7 +182,7 @@ def rising_roots(coeffs, start=0.0, stop=1.0):
     isolated, ambiguous = _bernstein_brackets(coeffs, start, stop)
     brackets = RootBrackets.concatenate([isolated,
                                          _eigen_brackets(coeffs, ambiguous, start, stop)])
-    roots = _polish(coeffs[brackets.rows], brackets.low, brackets.high)
+    roots = _polish(coeffs[brackets.rows], brackets)
     inside = (roots > start) & (roots < stop)
     rows, roots = brackets.rows[inside], roots[inside]
     order = np.lexsort((roots, rows))
@@ -201,8 +204,11 @@ def _bernstein_brackets(coeffs, start, stop):
     ambiguous = np.any(changes > 1, axis=1)
     rows, cells = np.nonzero((changes == 1) & negative[..., 0] & ~ambiguous[:, None])
     width = (stop - start) / count
-    brackets = RootBrackets(rows, start + cells * width, start + (cells + 1) * width)
-    return brackets, np.flatnonzero(ambiguous)
+    low, high = start + cells * width, start + (cells + 1) * width
+    # Regula falsi between the end values (the first and last coefficients).
+    at_low, at_high = bern[rows, cells, 0], bern[rows, cells, -1]
+    guess = low + width * at_low / (at_low - at_high)
+    return RootBrackets(rows, low, high, guess), np.flatnonzero(ambiguous)
 
 
 def _eigen_brackets(coeffs, rows, start, stop):
@@ -215,7 +221,7 @@ def _eigen_brackets(coeffs, rows, start, stop):
     bracket (a double root does not).
     """
     if rows.size == 0:
-        return RootBrackets(rows, np.empty(0), np.empty(0))
+        return RootBrackets(rows, np.empty(0), np.empty(0), np.empty(0))
     roots = batched_real_roots(coeffs[rows])
     roots = np.sort(np.where((roots >= start) & (roots <= stop), roots, np.nan), axis=1)
     column = np.ones((rows.size, 1))
@@ -227,14 +233,16 @@ def _eigen_brackets(coeffs, rows, start, stop):
     rising = (polyval_rows(own, low) < 0.0) & ~(polyval_rows(own, high) < 0.0)
     keep = np.isfinite(roots) & rising
     owner = np.broadcast_to(rows[:, None], roots.shape)
-    return RootBrackets(owner[keep], low[keep], high[keep])
+    return RootBrackets(owner[keep], low[keep], high[keep], roots[keep])
 
 
-def _polish(coeffs, low, high):
+def _polish(coeffs, brackets):
     """Safeguarded Newton on brackets holding one rising root each, ``(K,)``."""
     exponents = np.arange(coeffs.shape[1])
     slope_coeffs = coeffs[:, 1:] * exponents[1:]
-    x = 0.5 * (low + high)
+    low, high = brackets.low, brackets.high
+    inside = (brackets.guess > low) & (brackets.guess < high)
+    x = np.where(inside, brackets.guess, 0.5 * (low + high))
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         for _ in range(ROOT_MAX_STEPS):
             powers = x[:, None] ** exponents
