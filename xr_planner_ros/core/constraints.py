@@ -346,7 +346,8 @@ class ConstraintChecker:
         joints = active.shape[0]
         lo = np.asarray(lim.position_min, dtype=float)
         hi = np.asarray(lim.position_max, dtype=float)
-        forces = self.robot.inverse_dynamics(samples.q, samples.qd, samples.qdd).forces
+        forces = self.robot.inverse_dynamics(samples.q, samples.qd, samples.qdd,
+                                             samples.direction).forces
         out = np.empty((4 * joints,) + active.shape[1:])
         expand = (slice(None),) + (None,) * (active.ndim - 1)
         np.subtract(active, ((lo + hi) / 2.0)[expand], out=out[:joints])

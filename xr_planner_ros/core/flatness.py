@@ -224,13 +224,15 @@ class StateSamples:
     ----------
     T : numpy.ndarray
         Motion times, ``(B,)`` [s].
-    t : numpy.ndarray
-        Sample times, ``(B, N)`` [s].
+    s : numpy.ndarray
+        Normalised sample times, ``(N,)`` or ``(B, N)``.
     flat : numpy.ndarray
         CP outputs and time derivatives 0..4, ``(5, 2, B, N)``.
     q, qd, qdd : numpy.ndarray
         ``(x, y, theta)`` and derivatives, ``(3, B, N)``; theta is on the
         continuous branch that starts at the start angle.
+    direction : numpy.ndarray
+        ``(cos theta, sin theta)``, ``(2, B, N)``.
     rho : numpy.ndarray
         Regularity index ``xi + g0 sin(theta)``, ``(B, N)`` [m/s^2].
     turns : numpy.ndarray
@@ -239,13 +241,19 @@ class StateSamples:
     """
 
     T: np.ndarray
-    t: np.ndarray
+    s: np.ndarray
     flat: np.ndarray
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    direction: np.ndarray
     rho: np.ndarray
     turns: np.ndarray
+
+    @property
+    def t(self):
+        """Sample times ``(B, N)`` [s]."""
+        return np.broadcast_to(self.s, self.rho.shape) * self.T[:, None]
 
 
 @dataclass(frozen=True)
@@ -499,7 +507,7 @@ class FlatTrajectoryBatch:
             Shape ``(B, N)``, each row sorted, starting at 0 and ending at 1.
 
         """
-        uniform = np.broadcast_to(np.linspace(0.0, 1.0, n_uniform), (self.T.size, n_uniform))
+        uniform = np.broadcast_to(_uniform_grid(n_uniform), (self.T.size, n_uniform))
         minima = self.near_singular_instants() if n_local > 0 else np.zeros((self.T.size, 0))
         if minima.shape[1] == 0:
             return np.array(uniform)
@@ -509,7 +517,7 @@ class FlatTrajectoryBatch:
         u_rate = flat[3] * self.T[:, None]
         scale = np.hypot(*u) / np.maximum(np.hypot(*u_rate), 1e-300)
         scale = np.clip(scale, 1e-12, LOCAL_SCALE_MAX)
-        angles = np.tan(np.linspace(-LOCAL_ANGLE_SPAN, LOCAL_ANGLE_SPAN, n_local))
+        angles = _local_offsets(n_local)
         local = centre[..., None] + scale[..., None] * angles
         local = np.where(np.isnan(minima)[..., None], 0.0, np.clip(local, 0.0, 1.0))
         grid = np.concatenate([uniform, local.reshape(self.T.size, -1)], axis=1)
@@ -536,22 +544,27 @@ class FlatTrajectoryBatch:
         u1, u2 = flat[2, 0], flat[2, 1] + self.link.g0
         (w1, w2), (z1, z2) = flat[3], flat[4]
         uu = u1 * u1 + u2 * u2
-        cross = u1 * w2 - u2 * w1
-        theta_d = cross / uu
+        theta_d = (u1 * w2 - u2 * w1) / uu
         theta_dd = (u1 * z2 - u2 * z1 - 2.0 * theta_d * (u1 * w1 + u2 * w2)) / uu
         norm = np.sqrt(uu)
-        sign = self.sign[:, None]
-        c, sn = sign * u1 / norm, sign * u2 / norm
-        theta = self._continuous_angle(c, sn)
-        centripetal = c * theta_d ** 2 + sn * theta_dd
-        normal = sn * theta_d ** 2 - c * theta_dd
-        q = np.stack([flat[0, 0] - K * c, flat[0, 1] - K * sn, theta])
-        qd = np.stack([flat[1, 0] + K * sn * theta_d, flat[1, 1] - K * c * theta_d, theta_d])
-        qdd = np.stack([flat[2, 0] + K * centripetal, flat[2, 1] + K * normal, theta_dd])
-        turns = np.round((theta[:, -1] - self.task.goal.theta) / (2.0 * math.pi)).astype(int)
-        t = np.broadcast_to(np.asarray(s, dtype=float), theta.shape) * self.T[:, None]
-        return StateSamples(T=self.T, t=t, flat=flat, q=q, qd=qd, qdd=qdd,
-                            rho=sign * norm, turns=turns)
+        direction = np.empty((2,) + uu.shape)
+        c, sn = direction
+        np.multiply(u1, self.sign[:, None] / norm, out=c)
+        np.multiply(u2, self.sign[:, None] / norm, out=sn)
+        q, qd, qdd = (np.empty((3,) + uu.shape) for _ in range(3))
+        q[2] = self._continuous_angle(c, sn)
+        qd[2], qdd[2] = theta_d, theta_dd
+        np.subtract(flat[0, 0], K * c, out=q[0])
+        np.subtract(flat[0, 1], K * sn, out=q[1])
+        np.add(flat[1, 0], K * sn * theta_d, out=qd[0])
+        np.subtract(flat[1, 1], K * c * theta_d, out=qd[1])
+        rate_squared = theta_d * theta_d
+        np.add(flat[2, 0], K * (c * rate_squared + sn * theta_dd), out=qdd[0])
+        np.add(flat[2, 1], K * (sn * rate_squared - c * theta_dd), out=qdd[1])
+        turns = np.round((q[2, :, -1] - self.task.goal.theta) / (2.0 * math.pi)).astype(int)
+        return StateSamples(T=self.T, s=np.asarray(s, dtype=float), flat=flat, q=q, qd=qd,
+                            qdd=qdd, direction=direction, rho=self.sign[:, None] * norm,
+                            turns=turns)
 
     def compensator(self, state):
         """
@@ -569,9 +582,9 @@ class FlatTrajectoryBatch:
 
         """
         K, g0 = self.link.K, self.link.g0
-        theta, theta_d = state.q[2], state.qd[2]
+        theta_d = state.qd[2]
         (w1, w2), (z1, z2) = state.flat[3], state.flat[4]
-        c, sn = np.cos(theta), np.sin(theta)
+        c, sn = state.direction
         rho = state.rho
         xi = rho - g0 * sn
         eta = c * w1 + sn * w2 - g0 * c * theta_d
@@ -598,6 +611,22 @@ class FlatTrajectoryBatch:
         np.cumsum(step, axis=1, out=theta[:, 1:])
         theta[:, 1:] += first
         return theta
+
+
+@functools.lru_cache(maxsize=None)
+def _uniform_grid(count):
+    """Return ``count`` evenly spaced normalised times on ``[0, 1]`` (read-only)."""
+    grid = np.linspace(0.0, 1.0, count)
+    grid.setflags(write=False)
+    return grid
+
+
+@functools.lru_cache(maxsize=None)
+def _local_offsets(count):
+    """Offsets of the local samples, in units of the turning time scale (read-only)."""
+    offsets = np.tan(np.linspace(-LOCAL_ANGLE_SPAN, LOCAL_ANGLE_SPAN, count))
+    offsets.setflags(write=False)
+    return offsets
 
 
 def _per_row(value, rows):

@@ -110,7 +110,7 @@ class ActiveChain(Protocol):
     def joint_trajectory(self, q):
         """Map passive-axis positions ``(3, ...)`` to active joint positions."""
 
-    def inverse_dynamics(self, q, qd, qdd):
+    def inverse_dynamics(self, q, qd, qdd, direction=None):
         """Return active forces and the passive-joint residual."""
 
     def forward_dynamics(self, q, qd, forces):
@@ -167,7 +167,7 @@ class PPRRobot:
         """Return the active joint positions ``(2, ...)`` (identity for PPR)."""
         return q[:2]
 
-    def inverse_dynamics(self, q, qd, qdd):
+    def inverse_dynamics(self, q, qd, qdd, direction=None):
         """
         Compute active forces and the passive residual.
 
@@ -176,6 +176,8 @@ class PPRRobot:
         q, qd, qdd : numpy.ndarray
             Positions, velocities and accelerations, component first:
             shape ``(3, ...)``.
+        direction : numpy.ndarray, optional
+            ``(cos theta, sin theta)``, ``(2, ...)``, when already known.
 
         Returns
         -------
@@ -185,7 +187,7 @@ class PPRRobot:
         """
         theta, theta_d = q[2], qd[2]
         x_dd, y_dd, theta_dd = qdd[0], qdd[1], qdd[2]
-        c, s = np.cos(theta), np.sin(theta)
+        c, s = (np.cos(theta), np.sin(theta)) if direction is None else direction
         g0 = self.params.g0
         f1 = self.mx * x_dd - self.md * (c * theta_d ** 2 + s * theta_dd)
         f2 = self.my * (y_dd + g0) - self.md * (s * theta_d ** 2 - c * theta_dd)

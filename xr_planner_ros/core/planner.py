@@ -117,7 +117,7 @@ class Plan:
     def _table(self, batch, grid):
         state = batch.state(grid[None, :])
         comp = batch.compensator(state)
-        dynamics = self.robot.inverse_dynamics(state.q, state.qd, state.qdd)
+        dynamics = self.robot.inverse_dynamics(state.q, state.qd, state.qdd, state.direction)
         return TrajectoryTable(
             t=state.t[0], q=state.q[:, 0].T, qd=state.qd[:, 0].T, qdd=state.qdd[:, 0].T,
             forces=dynamics.forces[:, 0].T, passive_residual=dynamics.passive_residual[0],
