@@ -42,7 +42,7 @@ its log file and progress bar switched off. DE: ``popsize`` from
 polish=False``, ``tol=atol=0`` so that the budget alone stops it.
 
     python bench/bench_peers.py [--seeds 20] [--tol 1e-3] [--target 0.9]
-        [--max-evals 16384] [--bisect 2] [--json]
+        [--max-evals 16384] [--bisect 2] [--repeats 3] [--json]
 """
 
 import argparse
@@ -217,6 +217,20 @@ def reach(peer, planner, winding, tried, start, T_opt, args):
     return high
 
 
+def interleaved_walls(runners, seeds, repeats):
+    """
+    Wall time of every runner and seed, fastest of ``repeats``, runners taking turns.
+
+    ``runners`` maps a name to ``seed -> outcome``; returns name -> ``(seeds,)`` [s].
+    """
+    walls = {name: np.full(seeds, np.inf) for name in runners}
+    for seed in range(seeds):
+        for _ in range(repeats):
+            for name, runner in runners.items():
+                walls[name][seed] = min(walls[name][seed], runner(seed)['wall_s'])
+    return walls
+
+
 def compare(planner, peers, winding, args):
     """Ours and every peer in one winding mode: rows of (a) and (b)."""
     config = planner.config
@@ -237,10 +251,17 @@ def compare(planner, peers, winding, args):
         needed.append(dict(
             method=peer.name, winding=winding, reached=high is not None,
             iterations=high if high is not None else max(tried),
-            speedup=last['wall_median_ms'] / ours['wall_median_ms'],
             tried=[{'iterations': n, 'evaluations': s['evaluations'],
                     'success_rate': s['success_rate']} for n, s in sorted(tried.items())],
             **last))
+    runners = {'ours (pso)': functools.partial(run_ours, planner, winding)}
+    for peer, row in zip(peers, needed[1:]):
+        runners[peer.name] = functools.partial(peer.run, planner, winding, row['iterations'])
+    walls = interleaved_walls(runners, args.seeds, args.repeats)
+    ours_ms = 1e3 * float(np.median(walls['ours (pso)']))
+    for row in needed:
+        row['interleaved_ms'] = 1e3 * float(np.median(walls[row['method']]))
+        row['speedup'] = row['interleaved_ms'] / ours_ms
     return {'winding': winding, 'T_optimum': float(T_opt), 'budget': budget,
             'equal_budget': equal, 'to_reach': needed}
 
@@ -255,7 +276,7 @@ def run(args):
              Peer('scipy DE', planner.config.optimizer.evolutionary.popsize,
                   functools.partial(run_de, precision=precision))]
     return {'seeds': args.seeds, 'tol_s': args.tol, 'target': args.target,
-            'max_evals': args.max_evals, 'bisect': args.bisect,
+            'max_evals': args.max_evals, 'bisect': args.bisect, 'repeats': args.repeats,
             'peer_check_precision': precision,
             'results': [compare(planner, peers, w, args) for w in WINDINGS]}
 
@@ -280,7 +301,9 @@ def print_table(payload):
     print(f"\n(b) budget to reach |T - T*| <= {tol:g} s in >= {100 * payload['target']:.0f} % "
           f"of seeds (cap {payload['max_evals']} evaluations)\n"
           f"{'winding':8} {'method':11} {'evals':>6} {'ok':>6} {'wall ms':>8} {'obj ms':>7} "
-          f"{'ovh ms':>7} {'speed-up':>9}  evaluations tried (success)")
+          f"{'ovh ms':>7} {'timed ms':>9} {'speed-up':>9}  evaluations tried (success)\n"
+          f"(timed ms: median over seeds of the fastest of {payload['repeats']} interleaved "
+          "runs; speed-up from it)")
     for block in payload['results']:
         for r in block['to_reach']:
             speedup = f"{r['speedup']:.2f}x" if r['reached'] else f">={r['speedup']:.2f}x"
@@ -290,7 +313,7 @@ def print_table(payload):
             print(f"{r['winding']:8} {r['method']:11} {r['evaluations']:6d} "
                   f"{r['successes']:>3}/{r['runs']:<2} {r['wall_median_ms']:8.1f} "
                   f"{r['objective_median_ms']:7.1f} {r['overhead_median_ms']:7.1f} "
-                  f"{speedup:>9}  {tried}{note}")
+                  f"{r['interleaved_ms']:9.1f} {speedup:>9}  {tried}{note}")
 
 
 def _error(value):
@@ -309,6 +332,8 @@ def main():
                         help='largest peer budget tried in (b)')
     parser.add_argument('--bisect', type=int, default=2,
                         help='bisection steps after doubling in (b)')
+    parser.add_argument('--repeats', type=int, default=3,
+                        help='interleaved repeats per seed when timing the speed-up')
     parser.add_argument('--peer-precision', choices=('boundary', 'search'), default='boundary',
                         help='check precision of the peers\' objective: boundary = the final '
                         'verdict (they have no confirmation step), search = what our swarm '

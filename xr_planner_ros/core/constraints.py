@@ -26,6 +26,7 @@ peaks are never missed between samples.
 import contextlib
 from dataclasses import dataclass
 import enum
+import functools
 import math
 
 import numpy as np
@@ -375,6 +376,13 @@ class ConstraintChecker:
         count = humps.shape[1]
         which, rows = np.repeat(which, count), np.repeat(rows, count)
         best = humps.ravel()
+        # A hump sampled below the threshold cannot decide anything; nor can
+        # a repeat of a row's highest one (rows with fewer maxima).
+        limit = 1.0 - self.safety_margin
+        first = np.repeat(humps[:, 0], count)
+        useful = magnitudes[which, rows, best] > self.precision.refine_above * limit
+        useful &= (best != first) | (np.arange(best.size) % count == 0)
+        which, rows, best = which[useful], rows[useful], best[useful]
         width = grid.shape[1]
         centre = grid[rows, best]
         # Neighbours strictly below and above the best sample (rows may repeat s = 0).
@@ -384,11 +392,12 @@ class ConstraintChecker:
         high = grid[rows, np.minimum(above, width - 1)]
         found = peaks[which, rows]
         sub_batch = batch.take(rows)
-        fractions = np.linspace(0.0, 1.0, PEAK_REFINE_POINTS + 2)[1:-1]
+        fractions = _refine_fractions()
         index = np.arange(rows.size)
         for _ in range(self.precision.rounds):
             probe = low[:, None] + (high - low)[:, None] * fractions
-            values = self._normalised_magnitudes(sub_batch.state(probe))[which, index]
+            state = sub_batch.state(probe, follow_angle=False)
+            values = self._normalised_magnitudes(state)[which, index]
             pick = np.argmax(values, axis=1)
             centre = probe[index, pick]
             found = np.maximum(found, _parabolic_peak(values, pick))
@@ -399,6 +408,14 @@ class ConstraintChecker:
         return refined
 
 
+@functools.lru_cache(maxsize=None)
+def _refine_fractions():
+    """Positions of the refinement probes inside a bracket (read-only)."""
+    fractions = np.linspace(0.0, 1.0, PEAK_REFINE_POINTS + 2)[1:-1]
+    fractions.setflags(write=False)
+    return fractions
+
+
 def _highest_local_maxima(values, count):
     """
     Find the ``count`` highest local maxima of every row; indices ``(R, count)``.
@@ -407,8 +424,9 @@ def _highest_local_maxima(values, count):
     """
     if count == 1:
         return np.argmax(values, axis=1)[:, None]
-    padded = np.pad(values, ((0, 0), (1, 1)), constant_values=-np.inf)
-    is_max = (values >= padded[:, :-2]) & (values >= padded[:, 2:])
+    is_max = np.ones(values.shape, bool)
+    is_max[:, 1:] &= values[:, 1:] >= values[:, :-1]
+    is_max[:, :-1] &= values[:, :-1] >= values[:, 1:]
     ranked = np.argsort(np.where(is_max, -values, np.inf), axis=1, kind='stable')[:, :count]
     first = ranked[:, :1]
     taken = np.take_along_axis(is_max, ranked, axis=1)

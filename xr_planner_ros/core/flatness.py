@@ -523,7 +523,7 @@ class FlatTrajectoryBatch:
         grid = np.concatenate([uniform, local.reshape(self.T.size, -1)], axis=1)
         return np.sort(grid, axis=1)
 
-    def state(self, s):
+    def state(self, s, follow_angle=True):
         """
         Evaluate flat outputs, the state on its branch, and rho.
 
@@ -532,6 +532,10 @@ class FlatTrajectoryBatch:
         s : numpy.ndarray
             Sorted normalised times, ``(N,)`` or ``(B, N)``, starting at 0:
             theta is followed along the samples from the start angle.
+        follow_angle : bool
+            With False, ``s`` may be any times: theta itself (``q[2]``) is
+            NaN and ``turns`` 0; everything else, including ``direction``,
+            is computed (peak refinement between samples needs no branch).
 
         Returns
         -------
@@ -552,7 +556,7 @@ class FlatTrajectoryBatch:
         np.multiply(u1, self.sign[:, None] / norm, out=c)
         np.multiply(u2, self.sign[:, None] / norm, out=sn)
         q, qd, qdd = (np.empty((3,) + uu.shape) for _ in range(3))
-        q[2] = self._continuous_angle(c, sn)
+        q[2] = self._continuous_angle(c, sn) if follow_angle else np.nan
         qd[2], qdd[2] = theta_d, theta_dd
         np.subtract(flat[0, 0], K * c, out=q[0])
         np.subtract(flat[0, 1], K * sn, out=q[1])
@@ -561,7 +565,9 @@ class FlatTrajectoryBatch:
         rate_squared = theta_d * theta_d
         np.add(flat[2, 0], K * (c * rate_squared + sn * theta_dd), out=qdd[0])
         np.add(flat[2, 1], K * (sn * rate_squared - c * theta_dd), out=qdd[1])
-        turns = np.round((q[2, :, -1] - self.task.goal.theta) / (2.0 * math.pi)).astype(int)
+        turns = np.zeros(self.T.size, int)
+        if follow_angle:
+            turns = np.round((q[2, :, -1] - self.task.goal.theta) / (2.0 * math.pi)).astype(int)
         return StateSamples(T=self.T, s=np.asarray(s, dtype=float), flat=flat, q=q, qd=qd,
                             qdd=qdd, direction=direction, rho=self.sign[:, None] * norm,
                             turns=turns)
