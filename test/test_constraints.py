@@ -43,6 +43,9 @@ ONE_TURN_T = 24.0
 BRUTE_FORCE_SAMPLES = 200001
 # The checker may under-estimate a peak by at most this fraction of it.
 PEAK_RTOL = 1e-3
+# The final check's peaks are exact to this fraction (a parabola through
+# the wide early refinement brackets once over-estimated peaks by up to 7e-5).
+EXACT_PEAK_RTOL = 1e-7
 RHO_MIN_RTOL = 1e-6
 REFINEMENT_HEADROOM = 0.02
 DEFINITION_RTOL = 1e-12
@@ -162,6 +165,51 @@ def test_checker_does_not_underestimate_peaks(planner, task, checker, T):
     assert not short, 'checker below brute force (checker, brute): ' + ', '.join(
         f'{name} {c:.6g} < {b:.6g} ({100.0 * (1.0 - c / b):.2f} % low)'
         for name, (c, b) in short.items())
+
+
+def polished_peak(robot, task, limits, T, name):
+    """Return a limit's peak: the 200k-grid maximum polished by bounded maximisation."""
+    batch = FlatTrajectoryBatch(robot.link, task, [T])
+
+    def value(si):
+        samples = batch.state(np.concatenate([[0.0], np.atleast_1d(si)]))
+        return hand_normalised_value_at(robot, limits, samples, name)[1:]
+
+    s = np.linspace(0.0, 1.0, BRUTE_FORCE_SAMPLES)
+    spacing = s[1] - s[0]
+    sampled = value(s)
+    best = int(np.argmax(sampled))
+    bounds = (max(s[best] - spacing, 0.0), min(s[best] + spacing, 1.0))
+    polished = minimize_scalar(lambda si: -float(value(si)[0]), bounds=bounds,
+                               method='bounded', options={'xatol': 1e-14})
+    return max(-polished.fun, float(sampled[best]))
+
+
+def hand_normalised_value_at(robot, limits, samples, name):
+    """Return one continuous limit's normalised magnitude at every sample, ``(N,)``."""
+    kind, joint = name.split('_')
+    j = robot.active_joint_names.index(joint)
+    if kind == 'position':
+        lo, hi = limits.position_min[j], limits.position_max[j]
+        return np.abs(samples.q[j, 0] - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
+    if kind == 'velocity':
+        return np.abs(samples.qd[j, 0]) / limits.velocity
+    if kind == 'acceleration':
+        return np.abs(samples.qdd[j, 0]) / limits.acceleration
+    forces = robot.inverse_dynamics(samples.q, samples.qd, samples.qdd).forces
+    return np.abs(forces[j, 0]) / limits.force
+
+
+@pytest.mark.parametrize('T', PEAK_CHECK_T)
+def test_final_check_peaks_are_exact(planner, task, checker, T):
+    """Compare every final peak with the polished brute-force peak, both ways."""
+    report = checker.check([T])
+    for name in report.names:
+        if not name.startswith(CONTINUOUS_PREFIXES):
+            continue
+        expected = polished_peak(planner.robot, task, planner.config.limits, T, name)
+        value = float(report.values[0, report.names.index(name)])
+        assert value == pytest.approx(expected, rel=EXACT_PEAK_RTOL), name
 
 
 def true_min_rho(batch):

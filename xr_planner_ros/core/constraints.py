@@ -400,9 +400,11 @@ class ConstraintChecker:
             values = self._normalised_magnitudes(state)[which, index]
             pick = np.argmax(values, axis=1)
             centre = probe[index, pick]
-            found = np.maximum(found, _parabolic_peak(values, pick))
+            found = np.maximum(found, values[index, pick])
             span = (high - low) / (PEAK_REFINE_POINTS + 1)
             low, high = np.maximum(centre - span, 0.0), np.minimum(centre + span, 1.0)
+        # The parabola through the last round's best probe and its neighbours.
+        found = np.maximum(found, _parabolic_peak(values, pick))
         refined = peaks.copy()
         np.maximum.at(refined, (which, rows), found)
         return refined
