@@ -272,3 +272,19 @@ def test_winding_modes_from_strings():
     assert Winding('any') is Winding.ANY
     with pytest.raises(ValueError):
         Winding('sometimes')
+
+
+def test_search_precision_never_judges_more_harshly_than_the_final_check(planner, task):
+    """Over T across the range and near the boundaries, search values stay below the final ones."""
+    from xr_planner_ros.core.constraints import FINAL_PRECISION, GLOBAL_SEARCH_PRECISION
+    rng = np.random.default_rng(0)
+    T = np.concatenate([np.linspace(1.0, 60.0, 300)] + [
+        edge + rng.uniform(-1e-3, 1e-3, 100) for edge in PEAK_CHECK_T])
+    for winding in Winding:
+        checker = planner.checker(task, winding)
+        with checker.at_precision(GLOBAL_SEARCH_PRECISION):
+            search = checker.check(T)
+        with checker.at_precision(FINAL_PRECISION):
+            final = checker.check(T)
+        assert np.all(search.values <= final.values * (1.0 + EXACT_PEAK_RTOL))
+        assert not np.any(final.feasible & ~search.feasible)

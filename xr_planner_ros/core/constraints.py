@@ -62,6 +62,12 @@ class Precision:
     uniform_fraction : float
         Fraction of the configured evenly spaced samples to use (the
         samples around near-singular instants are always all used).
+    interpolate : bool
+        Raise each refined peak to the vertex of the parabola through the
+        last round's best probe and its neighbours (accurate to ~1e-9 after
+        three rounds; after one, on a coarse grid, it can over-estimate by
+        ~1e-5). Without it every value is a sampled one, so never above the
+        truth, and an "infeasible" verdict is certain.
 
     """
 
@@ -70,6 +76,7 @@ class Precision:
     rounds: int
     humps: int = 1
     uniform_fraction: float = 1.0
+    interpolate: bool = True
 
 
 # Final results: every peak refined, so reported margins are exact.
@@ -78,10 +85,11 @@ FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3, hump
 # 0.9 of the limit cannot exceed it, and a sampled violation is a violation),
 # at a fraction of the cost.
 BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, humps=3)
-# Global searches rank candidates on a third of the even samples; what they
-# return is confirmed at BOUNDARY_PRECISION before it is used.
+# Global searches rank candidates on a third of the even samples, with
+# sampled values only (so what they find infeasible is); what they return
+# is confirmed at BOUNDARY_PRECISION before it is used.
 GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=1,
-                                    uniform_fraction=1.0 / 3.0)
+                                    uniform_fraction=1.0 / 3.0, interpolate=False)
 MIN_UNIFORM_SAMPLES = 16
 LOCAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=False, rounds=3)
 
@@ -403,8 +411,8 @@ class ConstraintChecker:
             found = np.maximum(found, values[index, pick])
             span = (high - low) / (PEAK_REFINE_POINTS + 1)
             low, high = np.maximum(centre - span, 0.0), np.minimum(centre + span, 1.0)
-        # The parabola through the last round's best probe and its neighbours.
-        found = np.maximum(found, _parabolic_peak(values, pick))
+        if self.precision.interpolate:
+            found = np.maximum(found, _parabolic_peak(values, pick))
         refined = peaks.copy()
         np.maximum.at(refined, (which, rows), found)
         return refined
