@@ -39,6 +39,10 @@ SINGULAR_VALUE = 1e12
 # Peak refinement between samples: points per bracket (each round shrinks the
 # bracket around the best point by (points + 1) / 2).
 PEAK_REFINE_POINTS = 9
+# A lower hump of the same constraint is refined too when its sample is
+# within this fraction of the highest one: three times the sampling error
+# (about 1.5 %), so a hump that could really be the highest never is missed.
+RIVAL_HUMP_FRACTION = 0.05
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,9 @@ class Precision:
     uniform_fraction : float
         Fraction of the configured evenly spaced samples to use (the
         samples around near-singular instants are always all used).
+    local_fraction : float
+        Fraction of the configured samples around each near-singular
+        instant to use (rounded to an odd count, so one falls on it).
     interpolate : bool
         Raise each refined peak to the vertex of the parabola through the
         last round's best probe and its neighbours (accurate to ~1e-9 after
@@ -76,6 +83,7 @@ class Precision:
     rounds: int
     humps: int = 1
     uniform_fraction: float = 1.0
+    local_fraction: float = 1.0
     interpolate: bool = True
 
 
@@ -91,6 +99,8 @@ BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, hu
 GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=1,
                                     uniform_fraction=1.0 / 3.0, interpolate=False)
 MIN_UNIFORM_SAMPLES = 16
+# At least this many local samples on each side of a near-singular instant.
+MIN_LOCAL_HALF = 2
 LOCAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=False, rounds=3)
 
 
@@ -307,9 +317,7 @@ class ConstraintChecker:
             raise PlanCancelled()
         batch = self.trajectory(T, xi_s, xi_g, shape)
         self.evaluations += batch.T.size
-        n_uniform = max(MIN_UNIFORM_SAMPLES,
-                        int(round(self.precision.uniform_fraction * self.sampling.n_uniform)))
-        grid = batch.sample_grid(min(n_uniform, self.sampling.n_uniform), self.sampling.n_local)
+        grid = batch.sample_grid(*self._sample_counts())
         samples = batch.state(grid)
         turns = samples.turns
         if self.winding is Winding.EXACT:
@@ -320,6 +328,17 @@ class ConstraintChecker:
         values[~batch.valid] = SINGULAR_VALUE
         return ConstraintReport(T=batch.T, names=self.names, values=values, turns=turns,
                                 winding_ok=winding_ok, safety_margin=self.safety_margin)
+
+    def _sample_counts(self):
+        """Evenly spaced and local sample counts at the current precision."""
+        sampling, precision = self.sampling, self.precision
+        n_uniform = max(MIN_UNIFORM_SAMPLES,
+                        int(round(precision.uniform_fraction * sampling.n_uniform)))
+        n_local = sampling.n_local
+        if precision.local_fraction < 1.0 and n_local > 0:
+            half = int(round(0.5 * (precision.local_fraction * n_local - 1.0)))
+            n_local = min(n_local, 2 * max(half, MIN_LOCAL_HALF) + 1)
+        return min(n_uniform, sampling.n_uniform), n_local
 
     def normalised_values(self, samples, batch=None, grid=None, candidates=None):
         """
@@ -384,12 +403,15 @@ class ConstraintChecker:
         count = humps.shape[1]
         which, rows = np.repeat(which, count), np.repeat(rows, count)
         best = humps.ravel()
-        # A hump sampled below the threshold cannot decide anything; nor can
-        # a repeat of a row's highest one (rows with fewer maxima).
+        # A lower hump is refined only where it could really be the highest
+        # (and, while searching, decide the verdict); repeats of a row's
+        # highest one (rows with fewer maxima) never are.
         limit = 1.0 - self.safety_margin
         first = np.repeat(humps[:, 0], count)
-        useful = magnitudes[which, rows, best] > self.precision.refine_above * limit
-        useful &= (best != first) | (np.arange(best.size) % count == 0)
+        sampled, highest = magnitudes[which, rows, best], magnitudes[which, rows, first]
+        rival = (sampled > self.precision.refine_above * limit) & (best != first) & \
+            (sampled >= (1.0 - RIVAL_HUMP_FRACTION) * highest)
+        useful = rival | (np.arange(best.size) % count == 0)
         which, rows, best = which[useful], rows[useful], best[useful]
         width = grid.shape[1]
         centre = grid[rows, best]
