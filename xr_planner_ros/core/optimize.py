@@ -41,14 +41,15 @@ from .swarm import particle_swarm
 
 # How far above a local method's last iterate the feasible side is looked for [s].
 SQP_BOUNDARY_STEP = 1e-3
-# Secant-guided bracket probes: offsets from the estimate between these
-# fractions of the bracket, used while the excess over the limit at the
-# infeasible end stays below SMOOTH_EXCESS; probes keep SECANT_EDGE from
-# the ends.
-SECANT_NEAREST = 1e-5
+# Secant-guided bracket probes: the estimate and a geometric ladder on each
+# side, from half the target resolution (so an accurate estimate ends the
+# bisection in one round) to SECANT_FARTHEST of the bracket, used while the
+# excess over the limit at the infeasible end stays below SMOOTH_EXCESS;
+# probes keep SECANT_EDGE from the ends.
 SECANT_FARTHEST = 0.2
+SECANT_NEAREST_MAX = 0.02
 SMOOTH_EXCESS = 0.5
-SECANT_POINTS = 7
+SECANT_POINTS = 9
 SECANT_EDGE = 1e-9
 # A boundary's feasible end keeps at least this much of its binding limit
 # free (normalised): the final check batches its rows differently, so its
@@ -386,58 +387,166 @@ def refine_boundaries(checker, infeasible, feasible, resolution, points=None,
         The feasible end of every refined bracket.
 
     """
-    bad = np.array(infeasible, dtype=float)
-    good = np.array(feasible, dtype=float)
     points = BOUNDARY_POINTS if points is None else points
-    if bad.size == 0:
-        return good
-    if excess is None:
-        excess = (np.full(bad.size, np.nan), np.full(bad.size, np.nan))
+    if np.size(infeasible) == 0:
+        return np.array(feasible, dtype=float)
+    at_infeasible, at_feasible = (None, None) if excess is None else excess
+    brackets = _Brackets.of(feasible, infeasible, at_feasible, at_infeasible)
     # The boundary is located with the verdict of the final check, so the
     # T returned is feasible there too.
     with checker.at_precision(BOUNDARY_PRECISION):
-        return _multisection(checker, bad, good, resolution, points, within_limits,
-                             np.array(excess[0], float), np.array(excess[1], float))
+        return _multisection(checker, brackets, resolution, points, within_limits)
 
 
-def _multisection(checker, bad, good, resolution, points, within_limits, excess_bad,
-                  excess_good):
+@dataclass
+class _Brackets:
     """
-    Shrink every bracket ``[good, bad]`` below the resolution (see refine_boundaries).
+    Brackets ``[good, bad]`` of feasibility boundaries, with what is known of them.
 
-    Where the peak constraint value is known and smooth at both ends (no
-    winding change, a modest excess at the infeasible end), the probes
-    cluster around the secant estimate of the crossing, so a round shrinks
-    the bracket by orders of magnitude; elsewhere they are evenly spaced.
+    Attributes
+    ----------
+    good, bad : numpy.ndarray
+        Feasible and infeasible ends, ``(K,)`` [s].
+    excess_good, excess_bad : numpy.ndarray
+        Peak minus limit there (NaN where unknown or the winding fails).
+    third, excess_third : numpy.ndarray
+        A third nearby T and its excess (NaN until a round has run).
+
     """
-    uniform = np.linspace(0.0, 1.0, points + 2)[1:-1]
-    # Below a few float spacings of T no bracket can shrink further.
-    floor = FLOAT_SPACINGS * np.spacing(np.maximum(np.abs(good), np.abs(bad)))
-    idx = np.arange(good.size)
-    while np.any(np.abs(good - bad) > np.maximum(resolution, floor)):
-        smooth = np.isfinite(excess_good) & np.isfinite(excess_bad) & \
-            (excess_bad < SMOOTH_EXCESS) & (excess_bad > excess_good)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            crossing = excess_good / (excess_good - excess_bad)
-        # When every bracket is smooth, a short ladder around the secant will do.
-        count = SECANT_POINTS if smooth.all() else points
-        secant = np.sort(np.clip(crossing[:, None] + _secant_offsets(count), SECANT_EDGE,
-                                 1.0 - SECANT_EDGE))
-        frac = np.where(smooth[:, None], secant, uniform) if count == points else secant
-        probe = good[:, None] + (bad - good)[:, None] * frac
-        report = checker.check(probe.ravel())
-        ok = report.within_limits if within_limits else report.feasible
-        ok = (ok & (report.limit_excess <= -BOUNDARY_GUARD)).reshape(probe.shape)
-        excess = _bisection_excess(report, within_limits).reshape(probe.shape)
-        # Move the feasible end as far as the feasible run from it reaches.
+
+    good: np.ndarray
+    bad: np.ndarray
+    excess_good: np.ndarray
+    excess_bad: np.ndarray
+    third: np.ndarray
+    excess_third: np.ndarray
+
+    @classmethod
+    def of(cls, good, bad, excess_good=None, excess_bad=None):
+        """Brackets from their ends and, optionally, the excesses there."""
+        good, bad = np.array(good, dtype=float), np.array(bad, dtype=float)
+        unknown = np.full(good.size, np.nan)
+
+        def known(value):
+            return unknown.copy() if value is None else np.array(value, dtype=float)
+
+        return cls(good, bad, known(excess_good), known(excess_bad), unknown.copy(),
+                   unknown.copy())
+
+    @property
+    def width(self):
+        """Bracket widths, ``(K,)`` [s]."""
+        return np.abs(self.bad - self.good)
+
+    def probe_fractions(self, points, resolution):
+        """Where to probe next, as fractions from each feasible end (``_bracket_fractions``)."""
+        crossing = _crossing_estimate(self.good, self.bad, self.excess_good, self.excess_bad,
+                                      self.third, self.excess_third)
+        return _bracket_fractions(crossing, _smooth(self.excess_good, self.excess_bad),
+                                  points, _nearest_rung(resolution, self.width))
+
+    def advance(self, probe, ok, excess):
+        """
+        Move the ends after a round of probes, ``(K, P)`` each, sorted from ``good``.
+
+        The feasible end moves as far as the feasible run from it reaches,
+        the infeasible end to the first probe past it. The third point is
+        the probe just past the new infeasible end, else the one just before
+        the new feasible end, else the end given up.
+        """
+        count = probe.shape[1]
+        idx = np.arange(probe.shape[0])
         last_good = np.cumprod(ok, axis=1).sum(axis=1)
         moved_good, moved_bad = last_good > 0, last_good < count
         at_good, at_bad = np.maximum(last_good - 1, 0), np.minimum(last_good, count - 1)
-        good = np.where(moved_good, probe[idx, at_good], good)
-        excess_good = np.where(moved_good, excess[idx, at_good], excess_good)
-        bad = np.where(moved_bad, probe[idx, at_bad], bad)
-        excess_bad = np.where(moved_bad, excess[idx, at_bad], excess_bad)
-    return good
+        outside = np.where(at_bad + 1 < count, at_bad + 1, at_good - 1)
+        usable = moved_good & moved_bad & (outside >= 0)
+        outside = np.clip(outside, 0, count - 1)
+        self.third = np.where(usable, probe[idx, outside],
+                              np.where(moved_good, self.good, self.bad))
+        self.excess_third = np.where(usable, excess[idx, outside],
+                                     np.where(moved_good, self.excess_good, self.excess_bad))
+        self.good = np.where(moved_good, probe[idx, at_good], self.good)
+        self.excess_good = np.where(moved_good, excess[idx, at_good], self.excess_good)
+        self.bad = np.where(moved_bad, probe[idx, at_bad], self.bad)
+        self.excess_bad = np.where(moved_bad, excess[idx, at_bad], self.excess_bad)
+
+
+def _probe_verdicts(report, within_limits=False):
+    """Which probes count as feasible (with BOUNDARY_GUARD to spare), and their excesses."""
+    ok = report.within_limits if within_limits else report.feasible
+    ok = ok & (report.limit_excess <= -BOUNDARY_GUARD)
+    return ok, _bisection_excess(report, within_limits)
+
+
+def _multisection(checker, brackets, resolution, points, within_limits):
+    """
+    Shrink every bracket below the resolution (see refine_boundaries).
+
+    Where the peak constraint value is known and smooth at both ends (no
+    winding change, a modest excess at the infeasible end), the probes
+    cluster around an estimate of the crossing (inverse quadratic through
+    the ends and a third point, else the secant), so a round shrinks the
+    bracket by orders of magnitude; elsewhere they are evenly spaced.
+    """
+    # Below a few float spacings of T no bracket can shrink further.
+    floor = FLOAT_SPACINGS * np.spacing(np.maximum(np.abs(brackets.good),
+                                                   np.abs(brackets.bad)))
+    while np.any(brackets.width > np.maximum(resolution, floor)):
+        frac = brackets.probe_fractions(points, resolution)
+        probe = brackets.good[:, None] + (brackets.bad - brackets.good)[:, None] * frac
+        ok, excess = _probe_verdicts(checker.check(probe.ravel()), within_limits)
+        brackets.advance(probe, ok.reshape(probe.shape), excess.reshape(probe.shape))
+    return brackets.good
+
+
+def _smooth(excess_good, excess_bad):
+    """Whether each bracket's excess is known at both ends and crosses zero modestly."""
+    return np.isfinite(excess_good) & np.isfinite(excess_bad) & \
+        (excess_bad < SMOOTH_EXCESS) & (excess_bad > excess_good)
+
+
+def _crossing_estimate(good, bad, excess_good, excess_bad, third, excess_third):
+    """
+    Where the excess crosses zero, as a fraction of each bracket from its feasible end.
+
+    Inverse quadratic interpolation through the two ends and a third point
+    where that is known and lands inside the bracket, else the secant.
+    """
+    with np.errstate(divide='ignore', invalid='ignore'):
+        secant = excess_good / (excess_good - excess_bad)
+        x3 = (third - good) / (bad - good)
+        # x(e) through (e_good, 0), (e_bad, 1), (e_third, x3), at e = 0.
+        to_bad = excess_good * excess_third / ((excess_bad - excess_good)
+                                               * (excess_bad - excess_third))
+        to_third = excess_good * excess_bad / ((excess_third - excess_good)
+                                               * (excess_third - excess_bad))
+        quadratic = to_bad + x3 * to_third
+    inside = np.isfinite(quadratic) & (quadratic > 0.0) & (quadratic < 1.0)
+    return np.where(inside, quadratic, secant)
+
+
+def _nearest_rung(resolution, width):
+    """Innermost secant offset, as a fraction of each bracket: half the resolution."""
+    with np.errstate(divide='ignore'):
+        return np.minimum(0.5 * resolution / width, SECANT_NEAREST_MAX)
+
+
+def _bracket_fractions(crossing, smooth, points, nearest):
+    """
+    Where to probe each bracket, as fractions from its feasible end, ``(K, P)``.
+
+    Smooth brackets get the ``crossing`` estimate and a geometric ladder on
+    each side; the others ``points`` evenly spaced probes. When every
+    bracket is smooth, a ladder of ``SECANT_POINTS`` will do.
+    """
+    count = SECANT_POINTS if smooth.all() else points
+    secant = np.sort(np.clip(crossing[:, None] + _secant_offsets(count, nearest),
+                             SECANT_EDGE, 1.0 - SECANT_EDGE), axis=1)
+    if count == SECANT_POINTS:
+        return secant
+    uniform = np.broadcast_to(np.linspace(0.0, 1.0, points + 2)[1:-1], secant.shape)
+    return np.where(smooth[:, None], secant, uniform)
 
 
 def _bisection_excess(report, within_limits=False):
@@ -447,11 +556,17 @@ def _bisection_excess(report, within_limits=False):
     return np.where(report.winding_ok, report.limit_excess, np.nan)
 
 
-def _secant_offsets(points):
-    """Fractions of a bracket around a secant estimate: 0 and +- a geometric ladder."""
-    ladder = np.geomspace(SECANT_NEAREST, SECANT_FARTHEST, (points - 1) // 2)
-    offsets = np.concatenate([-ladder[::-1], [0.0], ladder])
-    return np.pad(offsets, (0, points - offsets.size), mode='edge')
+def _secant_offsets(points, nearest):
+    """
+    Fractions of each bracket around its secant estimate, ``(K, points)``.
+
+    0 and +- a geometric ladder from ``nearest`` ``(K,)`` to SECANT_FARTHEST.
+    """
+    rungs = (points - 1) // 2
+    steps = np.linspace(0.0, 1.0, rungs)
+    ladder = nearest[:, None] * (SECANT_FARTHEST / nearest[:, None]) ** steps
+    offsets = np.concatenate([-ladder[:, ::-1], np.zeros((nearest.size, 1)), ladder], axis=1)
+    return np.pad(offsets, ((0, 0), (0, points - offsets.shape[1])), mode='edge')
 
 
 def _penalised(report, T_max):
@@ -473,19 +588,36 @@ def _polish_down(checker, settings, T_best, infeasible_below):
                                    settings.boundary_resolution)[0])
 
 
+class _SeenChecks:
+    """Every T a global search checked: its verdict and its excess over the limits."""
+
+    def __init__(self):
+        self._T, self._ok, self._excess = [], [], []
+
+    def record(self, report):
+        """Keep one report's T, verdicts and excesses (NaN where the winding fails)."""
+        self._T.append(report.T)
+        self._ok.append(report.feasible)
+        self._excess.append(_bisection_excess(report))
+
+    def arrays(self):
+        """Return ``(T, feasible, excess)`` of everything recorded, ``(M,)`` each."""
+        return (np.concatenate(self._T), np.concatenate(self._ok),
+                np.concatenate(self._excess))
+
+
 def _pso(checker, settings, rng, log):
     """Vectorised global-best particle swarm over T, then polish onto the boundary."""
-    seen_T, seen_ok = [], []
+    seen = _SeenChecks()
 
     def objective(x):
         report = checker.check(x[:, 0])
-        seen_T.append(report.T)
-        seen_ok.append(report.feasible)
+        seen.record(report)
         return _penalised(report, settings.T_max)
 
     def same_interval(old, new):
         """Whether no infeasible T was seen between two feasible bests."""
-        T_all, ok_all = np.concatenate(seen_T), np.concatenate(seen_ok)
+        T_all, ok_all, _ = seen.arrays()
         between = (T_all > new[0]) & (T_all < old[0])
         return bool(old[0] <= settings.T_max and np.all(ok_all[between]))
 
@@ -494,14 +626,14 @@ def _pso(checker, settings, rng, log):
                            same_basin=same_interval, lower_bound=lambda x: x[:, 0])
     log.iterations = swarm.iterations
     return _best_after_polish(checker, settings, float(swarm.x[0]),
-                              swarm.value <= settings.T_max, seen_T, seen_ok, log)
+                              swarm.value <= settings.T_max, seen, log)
 
 
-def _best_after_polish(checker, settings, T_best, found, seen_T, seen_ok, log):
+def _best_after_polish(checker, settings, T_best, found, seen, log):
     """Confirm a global method's best T, then polish it onto the boundary below it."""
-    T_all, ok_all = np.concatenate(seen_T), np.concatenate(seen_ok)
+    T_all, ok_all, excess_all = seen.arrays()
     if found:
-        T_fast = _confirm_and_polish(checker, settings, T_all, ok_all)
+        T_fast = _confirm_and_polish(checker, settings, T_all, ok_all, excess_all)
         if T_fast is not None:
             return T_fast
         T_best, confirmed_bad = _confirmed_best(checker, T_all[ok_all])
@@ -516,31 +648,39 @@ def _best_after_polish(checker, settings, T_best, found, seen_T, seen_ok, log):
     return _polish_down(checker, settings, float(T_best), infeasible_below)
 
 
-def _confirm_and_polish(checker, settings, T_all, ok_all):
+def _confirm_and_polish(checker, settings, T_all, ok_all, excess_all):
     """
     Confirm the lowest feasible T and start the bisection below it in one batch.
 
     The lowest T the search found feasible and one round of probes between
     it and the nearest infeasible T below are checked together at the final
-    verdict. Returns the boundary, or None when the confirmation fails or
-    no infeasible T lies below (the general path then takes over).
+    verdict. Where the search's own excesses at both ends are smooth (see
+    :func:`_multisection`), the probes cluster around their secant crossing
+    (the search under-estimates peaks, so the true crossing is near, not
+    at it); elsewhere they are evenly spaced. Returns the boundary, or None
+    when the confirmation fails or no infeasible T lies below (the general
+    path then takes over).
     """
-    T_best = T_all[ok_all].min()
-    below = T_all[(~ok_all) & (T_all < T_best)]
-    if below.size == 0:
+    best = int(np.argmin(np.where(ok_all, T_all, np.inf)))
+    below = (~ok_all) & (T_all < T_all[best])
+    if not below.any():
         return None
-    low = below.max()
-    probes = np.concatenate([[T_best], np.linspace(T_best, low, BOUNDARY_POINTS + 2)[1:-1]])
+    nearest = int(np.argmax(np.where(below, T_all, -np.inf)))
+    brackets = _Brackets.of([T_all[best]], [T_all[nearest]], [excess_all[best]],
+                            [excess_all[nearest]])
+    resolution = settings.boundary_resolution
+    fractions = np.concatenate([[0.0], brackets.probe_fractions(BOUNDARY_POINTS,
+                                                                resolution)[0]])
+    probes = brackets.good + (brackets.bad - brackets.good) * fractions
     with checker.at_precision(BOUNDARY_PRECISION):
         report = checker.check(probes)
-    if not report.feasible[0]:
-        return None
-    excess = _bisection_excess(report)
-    run = int(np.cumprod(report.feasible).sum())
-    good, excess_good = probes[run - 1], excess[run - 1]
-    bad, excess_bad = (probes[run], excess[run]) if run < probes.size else (low, np.nan)
-    return float(refine_boundaries(checker, [bad], [good], settings.boundary_resolution,
-                                   excess=([excess_bad], [excess_good]))[0])
+        if not report.feasible[0]:
+            return None
+        ok, excess = _probe_verdicts(report)
+        ok[0] = True
+        brackets.excess_good = excess[:1]
+        brackets.advance(probes[None], ok[None], excess[None])
+        return float(_multisection(checker, brackets, resolution, BOUNDARY_POINTS, False)[0])
 
 
 def _confirmed_best(checker, candidates):
@@ -572,12 +712,11 @@ def _confirmed_best(checker, candidates):
 def _evolutionary(checker, settings, rng, log):
     """Run SciPy differential evolution on the penalised objective, vectorised."""
     cfg = settings.evolutionary
-    seen_T, seen_ok = [], []
+    seen = _SeenChecks()
 
     def objective(T):
         report = checker.check(np.atleast_2d(T)[0])
-        seen_T.append(report.T)
-        seen_ok.append(report.feasible)
+        seen.record(report)
         return _penalised(report, settings.T_max)
 
     result = sciopt.differential_evolution(
@@ -586,8 +725,7 @@ def _evolutionary(checker, settings, rng, log):
         vectorized=True, updating='deferred')
     log.iterations = int(result.nit)
     found = result.fun <= settings.T_max
-    return _best_after_polish(checker, settings, float(result.x[0]), found, seen_T, seen_ok,
-                              log)
+    return _best_after_polish(checker, settings, float(result.x[0]), found, seen, log)
 
 
 def _sqp(checker, settings, rng, log):
