@@ -288,3 +288,16 @@ def test_search_precision_never_judges_more_harshly_than_the_final_check(planner
             final = checker.check(T)
         assert np.all(search.values <= final.values * (1.0 + EXACT_PEAK_RTOL))
         assert not np.any(final.feasible & ~search.feasible)
+
+
+@pytest.mark.parametrize('fraction, expected', [(1.0, 21), (0.43, 9), (0.1, 5), (0.0, 5)])
+def test_local_fraction_keeps_an_odd_count_with_a_sample_on_each_instant(planner, task,
+                                                                          fraction, expected):
+    """Fewer local samples stay odd (one on the instant) and at least two per side."""
+    from xr_planner_ros.core.constraints import FINAL_PRECISION
+    checker = planner.checker(task)
+    precision = dataclasses.replace(FINAL_PRECISION, local_fraction=fraction)
+    with checker.at_precision(precision):
+        n_uniform, n_local = checker._sample_counts()
+    assert n_uniform == planner.config.sampling.n_uniform
+    assert n_local == expected

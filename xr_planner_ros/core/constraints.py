@@ -93,11 +93,15 @@ FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3, hump
 # 0.9 of the limit cannot exceed it, and a sampled violation is a violation),
 # at a fraction of the cost.
 BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, humps=3)
-# Global searches rank candidates on a third of the even samples, with
-# sampled values only (so what they find infeasible is); what they return
-# is confirmed at BOUNDARY_PRECISION before it is used.
-GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=1,
-                                    uniform_fraction=1.0 / 3.0, interpolate=False)
+# Global searches rank candidates on a third of the even samples and 9 of
+# the 21 around each near-singular instant, unrefined: every value is a
+# sampled one, so what they find infeasible is; what they return is
+# confirmed at BOUNDARY_PRECISION before it is used. (One round of
+# refinement changed neither the plans nor their reliability, at 7 % of
+# the time.)
+GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=0,
+                                    uniform_fraction=1.0 / 3.0, local_fraction=0.43,
+                                    interpolate=False)
 MIN_UNIFORM_SAMPLES = 16
 # At least this many local samples on each side of a near-singular instant.
 MIN_LOCAL_HALF = 2
