@@ -70,6 +70,8 @@ def hermite_inverse(n_derivatives):
 # change sign at least as often as the polynomial does there (variation
 # diminishing), so one sign change means exactly one simple root inside.
 ROOT_SUBINTERVALS = 32
+# Each isolated root's cell is then narrowed to one of this many + 1 steps.
+ROOT_CELL_POINTS = 15
 # Safeguarded Newton on a bracket: stop once every step is below ROOT_XTOL
 # (rounding makes the last steps wander by ~1e-12; the roots place samples,
 # and at a minimum of |rho|^2 an error of 1e-10 changes it by ~1e-20),
@@ -113,6 +115,26 @@ def bernstein_on_subintervals(n_coeffs, count, start=0.0, stop=1.0):
                            for k in range(n_coeffs)] for i in range(n_coeffs)])
         blocks.append(shift @ to_bernstein)
     matrix = np.concatenate(blocks, axis=1)
+    matrix.setflags(write=False)
+    return matrix
+
+
+@functools.lru_cache(maxsize=None)
+def bernstein_evaluation(n_coeffs, points=ROOT_CELL_POINTS):
+    """
+    Evaluate Bernstein polynomials at evenly spaced interior points of their interval.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_coeffs, points)``: ``bern @ E`` gives the values at
+        ``t = 1 / (points + 1), ..., points / (points + 1)``.
+
+    """
+    degree = n_coeffs - 1
+    t = np.arange(1, points + 1) / (points + 1)
+    matrix = np.array([[math.comb(degree, j) * ti ** j * (1.0 - ti) ** (degree - j)
+                        for ti in t] for j in range(n_coeffs)])
     matrix.setflags(write=False)
     return matrix
 
@@ -203,12 +225,19 @@ def _bernstein_brackets(coeffs, start, stop):
     changes = np.count_nonzero(negative[..., 1:] != negative[..., :-1], axis=2)
     ambiguous = np.any(changes > 1, axis=1)
     rows, cells = np.nonzero((changes == 1) & negative[..., 0] & ~ambiguous[:, None])
-    width = (stop - start) / count
-    low, high = start + cells * width, start + (cells + 1) * width
-    # Regula falsi between the end values (the first and last coefficients).
-    at_low, at_high = bern[rows, cells, 0], bern[rows, cells, -1]
+    # Narrow each cell to the step of an evenly spaced evaluation where the
+    # sign changes, then start at the regula falsi point of that step.
+    cell_bern = bern[rows, cells]
+    values = np.concatenate([cell_bern[:, :1], cell_bern @ bernstein_evaluation(n_coeffs),
+                             cell_bern[:, -1:]], axis=1)
+    step = np.argmax(~np.signbit(values), axis=1)
+    step = np.clip(step, 1, values.shape[1] - 1)
+    picks = np.arange(rows.size)
+    at_low, at_high = values[picks, step - 1], values[picks, step]
+    width = (stop - start) / count / (values.shape[1] - 1)
+    low = start + (cells * (values.shape[1] - 1) + step - 1) * width
     guess = low + width * at_low / (at_low - at_high)
-    return RootBrackets(rows, low, high, guess), np.flatnonzero(ambiguous)
+    return RootBrackets(rows, low, low + width, guess), np.flatnonzero(ambiguous)
 
 
 def _eigen_brackets(coeffs, rows, start, stop):
