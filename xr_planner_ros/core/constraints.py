@@ -229,6 +229,12 @@ class ConstraintReport:
         excess = np.maximum(self.limit_excess, 0.0)
         return np.where(self.winding_ok, excess, excess + 1.0 + np.abs(self.turns))
 
+    def take(self, rows):
+        """Return the report of some rows only."""
+        return ConstraintReport(T=self.T[rows], names=self.names, values=self.values[rows],
+                                turns=self.turns[rows], winding_ok=self.winding_ok[rows],
+                                safety_margin=self.safety_margin)
+
     def binding(self, row=0):
         """Name of the constraint closest to (or furthest past) its limit."""
         if not self.winding_ok[row] and self.within_limits[row]:

@@ -255,6 +255,8 @@ class _SearchLog:
     intervals: list = field(default_factory=list)
     note: str = ''
     closest_T: float = None
+    # The final-precision check of the T returned, when the search made it.
+    final_report: object = None
 
 
 def minimum_time(checker, settings, rng=None, cancel=None):
@@ -322,7 +324,9 @@ def evaluate_fixed(checker, T):
 def _finish(checker, method, T_best, log, started, start_evals):
     """Build the result from the search's best T, checking it once more."""
     T_check = T_best if np.isfinite(T_best) else log.closest_T
-    report = checker.check([T_check])
+    report = log.final_report
+    if report is None or report.T[0] != T_check:
+        report = checker.check([T_check])
     feasible = bool(report.feasible[0] and np.isfinite(T_best))
     if method is None:
         status = Status.FEASIBLE if feasible else Status.INFEASIBLE
@@ -411,6 +415,9 @@ class _Brackets:
         Peak minus limit there (NaN where unknown or the winding fails).
     third, excess_third : numpy.ndarray
         A third nearby T and its excess (NaN until a round has run).
+    reports : list, optional
+        Per bracket, the one-row report of the check that put ``good`` where
+        it is (None until it moves); only kept when asked for.
 
     """
 
@@ -420,9 +427,10 @@ class _Brackets:
     excess_bad: np.ndarray
     third: np.ndarray
     excess_third: np.ndarray
+    reports: list = None
 
     @classmethod
-    def of(cls, good, bad, excess_good=None, excess_bad=None):
+    def of(cls, good, bad, excess_good=None, excess_bad=None, keep_reports=False):
         """Brackets from their ends and, optionally, the excesses there."""
         good, bad = np.array(good, dtype=float), np.array(bad, dtype=float)
         unknown = np.full(good.size, np.nan)
@@ -431,7 +439,7 @@ class _Brackets:
             return unknown.copy() if value is None else np.array(value, dtype=float)
 
         return cls(good, bad, known(excess_good), known(excess_bad), unknown.copy(),
-                   unknown.copy())
+                   unknown.copy(), [None] * good.size if keep_reports else None)
 
     @property
     def width(self):
@@ -445,7 +453,7 @@ class _Brackets:
         return _bracket_fractions(crossing, _smooth(self.excess_good, self.excess_bad),
                                   points, _nearest_rung(resolution, self.width))
 
-    def advance(self, probe, ok, excess):
+    def advance(self, probe, ok, excess, report=None):
         """
         Move the ends after a round of probes, ``(K, P)`` each, sorted from ``good``.
 
@@ -466,6 +474,9 @@ class _Brackets:
                               np.where(moved_good, self.good, self.bad))
         self.excess_third = np.where(usable, excess[idx, outside],
                                      np.where(moved_good, self.excess_good, self.excess_bad))
+        if self.reports is not None and report is not None:
+            for k in np.flatnonzero(moved_good):
+                self.reports[k] = report.take([k * count + at_good[k]])
         self.good = np.where(moved_good, probe[idx, at_good], self.good)
         self.excess_good = np.where(moved_good, excess[idx, at_good], self.excess_good)
         self.bad = np.where(moved_bad, probe[idx, at_bad], self.bad)
@@ -495,8 +506,9 @@ def _multisection(checker, brackets, resolution, points, within_limits):
     while np.any(brackets.width > np.maximum(resolution, floor)):
         frac = brackets.probe_fractions(points, resolution)
         probe = brackets.good[:, None] + (brackets.bad - brackets.good)[:, None] * frac
-        ok, excess = _probe_verdicts(checker.check(probe.ravel()), within_limits)
-        brackets.advance(probe, ok.reshape(probe.shape), excess.reshape(probe.shape))
+        report = checker.check(probe.ravel())
+        ok, excess = _probe_verdicts(report, within_limits)
+        brackets.advance(probe, ok.reshape(probe.shape), excess.reshape(probe.shape), report)
     return brackets.good
 
 
@@ -633,7 +645,7 @@ def _best_after_polish(checker, settings, T_best, found, seen, log):
     """Confirm a global method's best T, then polish it onto the boundary below it."""
     T_all, ok_all, excess_all = seen.arrays()
     if found:
-        T_fast = _confirm_and_polish(checker, settings, T_all, ok_all, excess_all)
+        T_fast = _confirm_and_polish(checker, settings, T_all, ok_all, excess_all, log)
         if T_fast is not None:
             return T_fast
         T_best, confirmed_bad = _confirmed_best(checker, T_all[ok_all])
@@ -648,7 +660,7 @@ def _best_after_polish(checker, settings, T_best, found, seen, log):
     return _polish_down(checker, settings, float(T_best), infeasible_below)
 
 
-def _confirm_and_polish(checker, settings, T_all, ok_all, excess_all):
+def _confirm_and_polish(checker, settings, T_all, ok_all, excess_all, log):
     """
     Confirm the lowest feasible T and start the bisection below it in one batch.
 
@@ -657,9 +669,11 @@ def _confirm_and_polish(checker, settings, T_all, ok_all, excess_all):
     verdict. Where the search's own excesses at both ends are smooth (see
     :func:`_multisection`), the probes cluster around their secant crossing
     (the search under-estimates peaks, so the true crossing is near, not
-    at it); elsewhere they are evenly spaced. Returns the boundary, or None
-    when the confirmation fails or no infeasible T lies below (the general
-    path then takes over).
+    at it); elsewhere they are evenly spaced. The later rounds check at the
+    final precision itself (the same verdict), so the check of the boundary
+    found is the final one (``log.final_report``). Returns the boundary, or
+    None when the confirmation fails or no infeasible T lies below (the
+    general path then takes over).
     """
     best = int(np.argmin(np.where(ok_all, T_all, np.inf)))
     below = (~ok_all) & (T_all < T_all[best])
@@ -667,20 +681,24 @@ def _confirm_and_polish(checker, settings, T_all, ok_all, excess_all):
         return None
     nearest = int(np.argmax(np.where(below, T_all, -np.inf)))
     brackets = _Brackets.of([T_all[best]], [T_all[nearest]], [excess_all[best]],
-                            [excess_all[nearest]])
+                            [excess_all[nearest]], keep_reports=True)
     resolution = settings.boundary_resolution
     fractions = np.concatenate([[0.0], brackets.probe_fractions(BOUNDARY_POINTS,
                                                                 resolution)[0]])
     probes = brackets.good + (brackets.bad - brackets.good) * fractions
     with checker.at_precision(BOUNDARY_PRECISION):
         report = checker.check(probes)
-        if not report.feasible[0]:
-            return None
-        ok, excess = _probe_verdicts(report)
-        ok[0] = True
-        brackets.excess_good = excess[:1]
-        brackets.advance(probes[None], ok[None], excess[None])
-        return float(_multisection(checker, brackets, resolution, BOUNDARY_POINTS, False)[0])
+    if not report.feasible[0]:
+        return None
+    ok, excess = _probe_verdicts(report)
+    ok[0] = True
+    brackets.excess_good = excess[:1]
+    brackets.advance(probes[None], ok[None], excess[None])
+    with checker.at_precision(FINAL_PRECISION):
+        T_boundary = float(_multisection(checker, brackets, resolution, BOUNDARY_POINTS,
+                                         False)[0])
+    log.final_report = brackets.reports[0]
+    return T_boundary
 
 
 def _confirmed_best(checker, candidates):
