@@ -401,3 +401,26 @@ def test_swarm_lower_bound_skips_particles_without_changing_the_run():
         assert bounded.value == plain.value and bounded.iterations == plain.iterations
         np.testing.assert_array_equal(bounded.personal_x, plain.personal_x)
         assert sum(bounded_rows) < sum(plain_rows)
+
+
+@pytest.mark.parametrize('lowest_offset, runner_up_offsets', [
+    (-1e-4, [1e-3, 2e-3]),        # the lowest fails, the first runner-up passes
+    (-1e-4, [-5e-5, 3e-3]),       # the first runner-up fails too, the second passes
+    (2e-3, [4e-3, 6e-3])])        # the lowest passes: bisect below it
+def test_confirmation_finds_the_boundary_when_the_search_was_too_lenient(
+        planner, task, scans, lowest_offset, runner_up_offsets):
+    """A search's lowest 'feasible' T may fail the final verdict: the boundary is still found."""
+    from xr_planner_ros.core import optimize
+    boundary = scans[Winding.EXACT].T
+    checker = planner.checker(task, Winding.EXACT)
+    T_all = boundary + np.array([-0.05, lowest_offset] + runner_up_offsets)
+    ok_all = np.array([False, True, True, True])
+    with checker.at_precision(optimize.GLOBAL_SEARCH_PRECISION):
+        excess = optimize._bisection_excess(checker.check(T_all))
+    log = optimize._SearchLog()
+    settings = planner.config.optimizer
+    found = optimize._confirm_and_polish(checker, settings, T_all, ok_all, excess, log)
+    assert found == pytest.approx(boundary, abs=2 * settings.boundary_resolution)
+    assert found >= boundary - settings.boundary_resolution
+    assert checker.check([found]).feasible[0]
+    assert log.final_report.T[0] == found and log.final_report.feasible[0]

@@ -59,6 +59,8 @@ BOUNDARY_GUARD = 1e-9
 BOUNDARY_POINTS = 15
 # Candidates confirmed per check when a search's best T is confirmed.
 CONFIRM_BATCH = 4
+# Feasible T next above a search's lowest, checked with it in case it fails.
+RUNNER_UPS = 2
 # A bracket narrower than this many float spacings of T cannot shrink further.
 FLOAT_SPACINGS = 4.0
 # Largest dense-scan grid (memory: each point is a full trajectory check).
@@ -664,41 +666,70 @@ def _confirm_and_polish(checker, settings, T_all, ok_all, excess_all, log):
     """
     Confirm the lowest feasible T and start the bisection below it in one batch.
 
-    The lowest T the search found feasible and one round of probes between
-    it and the nearest infeasible T below are checked together at the final
-    verdict. Where the search's own excesses at both ends are smooth (see
-    :func:`_multisection`), the probes cluster around their secant crossing
-    (the search under-estimates peaks, so the true crossing is near, not
-    at it); elsewhere they are evenly spaced. The later rounds check at the
-    final precision itself (the same verdict), so the check of the boundary
-    found is the final one (``log.final_report``). Returns the boundary, or
-    None when the confirmation fails or no infeasible T lies below (the
-    general path then takes over).
+    The lowest T the search found feasible, the next ones above it
+    (``RUNNER_UPS``), and one round of probes between it and the nearest
+    infeasible T below are checked together at the final verdict. Where the
+    search's own excesses at both ends are smooth (see :func:`_multisection`),
+    the probes cluster around their secant crossing (the search
+    under-estimates peaks, so the true crossing is near, not at it);
+    elsewhere they are evenly spaced. When the lowest one fails (it lies in
+    the sliver the search's coarser samples let through), the boundary is
+    bracketed by it and the first runner-up that passes. The later rounds
+    check at the final precision itself (the same verdict), so the check of
+    the boundary found is the final one (``log.final_report``). Returns the
+    boundary, or None when no candidate passes or no infeasible T lies below
+    (the general path then takes over).
     """
-    best = int(np.argmin(np.where(ok_all, T_all, np.inf)))
-    below = (~ok_all) & (T_all < T_all[best])
+    feasible_T = np.unique(T_all[ok_all])
+    T_best = feasible_T[0]
+    below = (~ok_all) & (T_all < T_best)
     if not below.any():
         return None
     nearest = int(np.argmax(np.where(below, T_all, -np.inf)))
-    brackets = _Brackets.of([T_all[best]], [T_all[nearest]], [excess_all[best]],
+    best = int(np.argmax(ok_all & (T_all == T_best)))
+    brackets = _Brackets.of([T_best], [T_all[nearest]], [excess_all[best]],
                             [excess_all[nearest]], keep_reports=True)
     resolution = settings.boundary_resolution
     fractions = np.concatenate([[0.0], brackets.probe_fractions(BOUNDARY_POINTS,
                                                                 resolution)[0]])
     probes = brackets.good + (brackets.bad - brackets.good) * fractions
+    runner_ups = feasible_T[1:1 + RUNNER_UPS]
     with checker.at_precision(BOUNDARY_PRECISION):
-        report = checker.check(probes)
-    if not report.feasible[0]:
-        return None
+        report = checker.check(np.concatenate([probes, runner_ups]))
     ok, excess = _probe_verdicts(report)
-    ok[0] = True
-    brackets.excess_good = excess[:1]
-    brackets.advance(probes[None], ok[None], excess[None])
+    if report.feasible[0]:
+        ok[0] = True
+        brackets.excess_good = excess[:1]
+        count = probes.size
+        brackets.advance(probes[None], ok[None, :count], excess[None, :count])
+    else:
+        brackets = _runner_up_brackets(T_best, runner_ups, ok, excess, probes.size)
+        if brackets is None:
+            return None
     with checker.at_precision(FINAL_PRECISION):
         T_boundary = float(_multisection(checker, brackets, resolution, BOUNDARY_POINTS,
                                          False)[0])
     log.final_report = brackets.reports[0]
     return T_boundary
+
+
+def _runner_up_brackets(T_best, runner_ups, ok, excess, first):
+    """
+    Bracket from a failed lowest candidate up to the first runner-up that passed.
+
+    ``ok`` and ``excess`` hold the checks of ``T_best`` at index 0 and of
+    the runner-ups from index ``first``; None when no runner-up passed.
+    """
+    passed = np.flatnonzero(ok[first:])
+    if passed.size == 0:
+        return None
+    k = int(passed[0])
+    low = first + k - 1 if k > 0 else 0
+    brackets = _Brackets.of([runner_ups[k]], [runner_ups[k - 1] if k > 0 else T_best],
+                            [excess[first + k]], [excess[low]], keep_reports=True)
+    if k > 0:
+        brackets.third, brackets.excess_third = np.array([T_best]), excess[:1].copy()
+    return brackets
 
 
 def _confirmed_best(checker, candidates):
