@@ -291,8 +291,8 @@ def test_search_precision_never_judges_more_harshly_than_the_final_check(planner
 
 
 @pytest.mark.parametrize('fraction, expected', [(1.0, 21), (0.43, 9), (0.1, 5), (0.0, 5)])
-def test_local_fraction_keeps_an_odd_count_with_a_sample_on_each_instant(planner, task,
-                                                                          fraction, expected):
+def test_local_fraction_keeps_an_odd_count_with_a_sample_on_each_instant(
+        planner, task, fraction, expected):
     """Fewer local samples stay odd (one on the instant) and at least two per side."""
     from xr_planner_ros.core.constraints import FINAL_PRECISION
     checker = planner.checker(task)
