@@ -274,15 +274,17 @@ def test_winding_modes_from_strings():
         Winding('sometimes')
 
 
-def test_search_precision_never_judges_more_harshly_than_the_final_check(planner, task):
+@pytest.mark.parametrize('name', ['GLOBAL_SEARCH_PRECISION', 'REFINED_SEARCH_PRECISION'])
+def test_search_precision_never_judges_more_harshly_than_the_final_check(planner, task, name):
     """Over T across the range and near the boundaries, search values stay below the final ones."""
-    from xr_planner_ros.core.constraints import FINAL_PRECISION, GLOBAL_SEARCH_PRECISION
+    from xr_planner_ros.core import constraints
+    FINAL_PRECISION, search_precision = constraints.FINAL_PRECISION, getattr(constraints, name)
     rng = np.random.default_rng(0)
     T = np.concatenate([np.linspace(1.0, 60.0, 300)] + [
         edge + rng.uniform(-1e-3, 1e-3, 100) for edge in PEAK_CHECK_T])
     for winding in Winding:
         checker = planner.checker(task, winding)
-        with checker.at_precision(GLOBAL_SEARCH_PRECISION):
+        with checker.at_precision(search_precision):
             search = checker.check(T)
         with checker.at_precision(FINAL_PRECISION):
             final = checker.check(T)

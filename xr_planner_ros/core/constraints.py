@@ -102,6 +102,12 @@ BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, hu
 GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=0,
                                     uniform_fraction=1.0 / 3.0, local_fraction=0.43,
                                     interpolate=False)
+# Differential evolution compares its whole population by value (it stops
+# when their spread vanishes), so it ranks on every local sample and one
+# round of refinement: with the coarser search precision it stopped on the
+# wrong-winding plateau for one seed in 40 (still sampled values only).
+REFINED_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=1,
+                                     uniform_fraction=1.0 / 3.0, interpolate=False)
 MIN_UNIFORM_SAMPLES = 16
 # At least this many local samples on each side of a near-singular instant.
 MIN_LOCAL_HALF = 2

@@ -36,7 +36,7 @@ import numpy as np
 from scipy import optimize as sciopt
 
 from .constraints import (BOUNDARY_PRECISION, FINAL_PRECISION, GLOBAL_SEARCH_PRECISION,
-                          LOCAL_SEARCH_PRECISION, PlanCancelled)
+                          LOCAL_SEARCH_PRECISION, PlanCancelled, REFINED_SEARCH_PRECISION)
 from .swarm import particle_swarm
 
 # How far above a local method's last iterate the feasible side is looked for [s].
@@ -89,7 +89,7 @@ class PlannerMode(enum.Enum):
 # Check precision of each method's search (whatever a search returns is
 # confirmed at the final verdict: see _confirmed_best and _confirm_edges).
 SEARCH_PRECISIONS = {Method.PSO: GLOBAL_SEARCH_PRECISION,
-                     Method.EVOLUTIONARY: GLOBAL_SEARCH_PRECISION,
+                     Method.EVOLUTIONARY: REFINED_SEARCH_PRECISION,
                      Method.SQP: LOCAL_SEARCH_PRECISION,
                      Method.SCAN: GLOBAL_SEARCH_PRECISION}
 
