@@ -78,6 +78,7 @@
       state_timeout_s: 0.5        # older joint_states are stale
       rest_velocity_tol: 0.001    # |velocity| that counts as at rest
       diagnostics_period_s: 1.0
+      separate_process: true      # plans in a child process, off the node's GIL
 
 /**/controller:
   ros__parameters:

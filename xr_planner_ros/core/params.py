@@ -212,6 +212,9 @@ PLANNER_NODE_PARAMS = (
               'largest |joint velocity| that counts as at rest [m/s, rad/s]', 0.0, BIG),
     ParamSpec('planner.diagnostics_period_s', 1.0, 'period of /diagnostics [s]', 0.01, 3600.0,
               read_only=True),
+    ParamSpec('planner.separate_process', True,
+              'compute plans in a child process, off the node\'s GIL (false: on a thread)',
+              read_only=True),
 )
 
 CONTROLLER_PARAMS = (

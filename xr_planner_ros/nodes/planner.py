@@ -40,6 +40,7 @@ from .conversions import (diagnostic_array, path_message, pose_from_pose2d,
                           pose_from_pose_stamped, reference_message, state_from_joint_state,
                           time_msg)
 from .parameters import DeclaredParameters
+from .plan_process import InlineSolver, ProcessSolver
 from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
@@ -67,10 +68,11 @@ class PlannerState(enum.Enum):
 
 @dataclass(frozen=True)
 class Outcome:
-    """What one planning job produced: a plan, or the reason there is none."""
+    """What one planning job produced: a plan and its reference table, or why there is none."""
 
     plan: object = None
     error: str = ''
+    table: object = None
 
 
 class PlannerNode(Node):
@@ -85,6 +87,10 @@ class PlannerNode(Node):
         self.latest_state = None
         self.latest_state_ns = None
         self.status = {'state': PlannerState.IDLE.value}
+        # Goals and plan queries run on workers of their own (a query never
+        # preempts a goal), each with its own solver.
+        solver = ProcessSolver if self.params['planner.separate_process'] else InlineSolver
+        self.solvers = {'goal': solver(), 'query': solver()}
         self.worker = PlanWorker()
         self.query_worker = PlanWorker()
         self.reference_pub = self.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
@@ -99,9 +105,11 @@ class PlannerNode(Node):
         self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status)
 
     def destroy_node(self):
-        """Stop the workers before the node goes."""
+        """Stop the workers and their solvers before the node goes."""
         self.worker.stop()
         self.query_worker.stop()
+        for solver in self.solvers.values():
+            solver.close()
         return super().destroy_node()
 
     def _on_parameters_set(self, parameters):
@@ -126,7 +134,7 @@ class PlannerNode(Node):
         except ValueError as exc:
             self._report(PlannerState.REFUSED, reason=str(exc))
             return
-        self._submit(self.worker, start, goal,
+        self._submit(self.worker, self.solvers['goal'], start, goal,
                      f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', self._publish_reference)
 
     def _on_get_plan(self, request, response):
@@ -144,7 +152,8 @@ class PlannerNode(Node):
             box['outcome'] = outcome
             finished.set()
 
-        self._submit(self.query_worker, start, goal, 'plan service', deliver)
+        self._submit(self.query_worker, self.solvers['query'], start, goal, 'plan service',
+                     deliver)
         finished.wait(SERVICE_WAIT_S)
         outcome = box.get('outcome')
         response.plan = self._path_of(outcome) if outcome and outcome.plan else self._empty_path()
@@ -158,15 +167,13 @@ class PlannerNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _submit(self, worker, start, goal, label, done):
+    def _submit(self, worker, solver, start, goal, label, done):
         """Queue a planning job; a newer job on the same worker preempts an older one."""
-        planner = self.planner
+        config = self.planner.config
 
         def run(cancel):
-            try:
-                return Outcome(plan=planner.plan(start, goal, cancel=cancel))
-            except ValueError as exc:
-                return Outcome(error=str(exc))
+            solved = solver.solve(config, start, goal, cancel)
+            return Outcome(plan=solved.plan, error=solved.error, table=solved.table)
 
         def finish(outcome):
             if outcome is None and not worker.busy:
@@ -197,7 +204,7 @@ class PlannerNode(Node):
     def _publish_reference(self, outcome):
         if outcome is None or outcome.plan is None or not outcome.plan.result.feasible:
             return
-        message = reference_message(outcome.plan.table(), 0, FRAME_ID)
+        message = reference_message(outcome.table, 0, FRAME_ID)
         start_ns = self._now_ns() + int(self.params['planner.start_delay_s'] * NS_PER_S)
         message.header.stamp = time_msg(start_ns)
         self.reference_pub.publish(message)
@@ -205,7 +212,7 @@ class PlannerNode(Node):
     def _path_of(self, outcome):
         if not outcome.plan.result.feasible:
             return self._empty_path()
-        return path_message(outcome.plan.table(), self._now_ns(), FRAME_ID)
+        return path_message(outcome.table, self._now_ns(), FRAME_ID)
 
     def _empty_path(self):
         path = Path()

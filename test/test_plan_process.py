@@ -1,0 +1,114 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Tests of the planner node's solvers, without ROS.
+
+A child process plans what the core plans, cancels, reports bad input, and
+survives a killed child.
+"""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.flatness import Pose2D
+from xr_planner_ros.core.planner import Planner
+from xr_planner_ros.nodes.plan_process import InlineSolver, ProcessSolver
+from xr_planner_ros.resources import default_config_path
+
+# A scan of the whole T range takes long enough to be cancelled while it runs.
+SLOW_METHOD = 'scan'
+CANCEL_AFTER_S = 0.05
+CANCEL_WITHIN_S = 2.0
+
+
+@pytest.fixture(scope='module')
+def config():
+    """Return the packaged configuration."""
+    return load_planner_config(str(default_config_path()))
+
+
+@pytest.fixture(scope='module')
+def solver():
+    """Return a process solver shared by the tests of this module, closed at the end."""
+    process_solver = ProcessSolver()
+    yield process_solver
+    process_solver.close()
+
+
+def test_the_child_plans_what_the_core_plans(config, solver):
+    """Same T, same evaluations, and the reference table of the plan."""
+    solved = solver.solve(config, config.start, config.goal, threading.Event())
+    expected = Planner(config).plan(config.start, config.goal)
+    assert solved.error == ''
+    assert solved.plan.result.T == expected.result.T
+    assert solved.plan.result.evaluations == expected.result.evaluations
+    np.testing.assert_array_equal(solved.table.q, expected.table().q)
+    inline = InlineSolver().solve(config, config.start, config.goal, threading.Event())
+    assert inline.plan.result.T == expected.result.T
+
+
+def test_bad_input_is_an_error_and_the_child_keeps_serving(config, solver):
+    """Start equal to goal is refused with the core's message; the next job plans."""
+    solved = solver.solve(config, config.start, config.start, threading.Event())
+    assert solved.plan is None and 'start equals goal' in solved.error
+    assert solver.solve(config, config.start, config.goal, threading.Event()).plan is not None
+
+
+def test_a_cancel_reaches_the_child(config, solver):
+    """A cancel set while the child scans ends the job with status cancelled."""
+    from dataclasses import replace
+    slow = replace(config, optimizer=replace(config.optimizer, method=SLOW_METHOD))
+    cancel = threading.Event()
+    timer = threading.Timer(CANCEL_AFTER_S, cancel.set)
+    timer.start()
+    started = time.monotonic()
+    solved = solver.solve(slow, slow.start, Pose2D(2.5, 2.5, 3.0), cancel)
+    assert time.monotonic() - started < CANCEL_WITHIN_S
+    assert solved.plan.result.status.value == 'cancelled'
+    assert solver.solve(config, config.start, config.goal, threading.Event()).plan.result.feasible
+
+
+def test_a_killed_child_fails_its_job_and_is_replaced(config):
+    """Kill the child: a clear error, then a new child plans the next goal."""
+    process_solver = ProcessSolver()
+    try:
+        process_solver._process.kill()
+        process_solver._process.join()
+        first = process_solver.solve(config, config.start, config.goal, threading.Event())
+        second = process_solver.solve(config, config.start, config.goal, threading.Event())
+    finally:
+        process_solver.close()
+    assert second.plan is not None and second.plan.result.feasible
+    assert first.plan is not None or 'planning process ended' in first.error
+
+
+def test_a_child_killed_mid_job_fails_that_job_clearly(config):
+    """Kill the child while it scans: that job fails with the reason, the next one plans."""
+    from dataclasses import replace
+    slow = replace(config, optimizer=replace(config.optimizer, method=SLOW_METHOD))
+    process_solver = ProcessSolver()
+    try:
+        threading.Timer(CANCEL_AFTER_S, process_solver._process.kill).start()
+        failed = process_solver.solve(slow, slow.start, Pose2D(2.5, 2.5, 3.0),
+                                      threading.Event())
+        after = process_solver.solve(config, config.start, config.goal, threading.Event())
+    finally:
+        process_solver.close()
+    assert failed.plan is None and 'planning process ended' in failed.error
+    assert after.plan.result.feasible
