@@ -303,3 +303,11 @@ def test_local_fraction_keeps_an_odd_count_with_a_sample_on_each_instant(
         n_uniform, n_local = checker._sample_counts()
     assert n_uniform == planner.config.sampling.n_uniform
     assert n_local == expected
+
+
+def test_repeated_samples_count_as_one_hump():
+    """Samples repeated at one instant (local ones clipped to s = 1) do not hide a second hump."""
+    from xr_planner_ros.core.constraints import _highest_local_maxima
+    values = np.array([[0.1, 0.96, 0.2, 0.3, 0.97, 0.97, 0.97]])
+    humps = _highest_local_maxima(values, 3)[0]
+    assert set(humps) == {1, 6}

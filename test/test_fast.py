@@ -243,6 +243,18 @@ def test_fast_mode_with_gravity_searches_T_as_a_coordinate():
     assert isinstance(planner.checker(plan.task), ConstraintChecker)
 
 
+@pytest.mark.parametrize('seed', [7, 13, 17])
+def test_fast_mode_under_gravity_plans_with_the_default_swarm(seed):
+    """Seeds where every shortlisted candidate once failed the exact check now plan."""
+    config = load_planner_config()
+    params = PPRParameters(**{**config.robot.__dict__, 'g0': 0.5})
+    planner = Planner(replace(config, robot=params, mode=PlannerMode.FAST))
+    plan = planner.plan(config.start, config.goal, winding='any',
+                        rng=np.random.default_rng(seed))
+    assert plan.result.feasible, plan.result.message
+    assert min(plan.result.margins.values()) >= config.fast.safety_margin - 1e-9
+
+
 def test_fast_mode_refuses_a_given_T_or_another_method(fast_planner):
     """A given T or a paper-mode method in fast mode is a clear error."""
     config = fast_planner.config

@@ -119,3 +119,35 @@ def test_rising_roots_of_constant_and_rootless_rows_are_empty():
     assert found(result[0]).size == 0
     assert found(result[1]).size == 0
     np.testing.assert_allclose(found(result[2]), [0.5], atol=ROOT_TOL)
+
+
+def test_a_root_on_a_boundary_between_subintervals_is_found_once():
+    """Rising roots placed exactly on inner cell edges: each is reported exactly once."""
+    rng = np.random.default_rng(SEED)
+    start, stop = 1e-6, 1.0 - 1e-6
+    edges = start + np.arange(1, ROOT_SUBINTERVALS) * (stop - start) / ROOT_SUBINTERVALS
+    for edge in rng.choice(edges, CASES):
+        others = rng.uniform(-1.0, 2.0, 8)
+        others = others[np.abs(others - edge) > 0.05]
+        coeffs = from_roots(np.concatenate([[edge], others]), rng.uniform(0.1, 10.0))
+        if P.polyval(edge + 1e-4, coeffs) < 0.0:
+            coeffs = -coeffs
+        roots = found(rising_roots(np.pad(coeffs, (0, 10 - coeffs.size))[None], start, stop)[0])
+        assert np.sum(np.abs(roots - edge) < ROOT_TOL) == 1, (edge, roots)
+
+
+def test_a_mid_motion_minimum_of_a_symmetric_task_is_found_for_every_T():
+    """A task symmetric about mid-motion has its minimum of |rho| on a cell edge (s = 1/2)."""
+    from xr_planner_ros.core.flatness import FlatTrajectoryBatch, Pose2D, RestToRestTask
+    from xr_planner_ros.core.model import PassiveLink
+    task = RestToRestTask(Pose2D(0.5, 1.0, np.pi / 2), Pose2D(1.5, 1.0, np.pi / 2),
+                          xi_s=-0.1, xi_g=-0.1)
+    batch = FlatTrajectoryBatch(PassiveLink(K=0.3, g0=9.81), task, np.linspace(0.5, 30.0, 500))
+    poly = batch.regularity_polynomial()
+    slope = P.polyval(0.5, (poly[:, 1:] * np.arange(1, poly.shape[1])).T)
+    curvature = np.array([P.polyval(0.5, P.polyder(row, 2)) for row in poly])
+    expected = (np.abs(slope) < 1e-9 * np.abs(poly).max(axis=1)) & (curvature > 0.0)
+    minima = batch.near_singular_instants()
+    at_middle = np.sum(np.abs(minima - 0.5) < 1e-7, axis=1)
+    assert expected.sum() > 0
+    np.testing.assert_array_equal(at_middle[expected], 1)

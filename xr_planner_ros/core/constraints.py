@@ -87,25 +87,32 @@ class Precision:
     interpolate: bool = True
 
 
-# Final results: every peak refined, so reported margins are exact.
-FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3, humps=3)
+# Final results: every peak refined, so reported margins are exact. Up to
+# HUMPS local maxima of a constraint are refined (those within
+# RIVAL_HUMP_FRACTION of its highest): a minimum-time plan often holds
+# several humps at the limit at once.
+HUMPS = 8
+FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3, humps=HUMPS)
 # Feasibility boundaries: the same verdict as FINAL_PRECISION (peaks below
 # 0.9 of the limit cannot exceed it, and a sampled violation is a violation),
 # at a fraction of the cost.
-BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, humps=3)
-# Global searches rank candidates on a third of the even samples and 9 of
-# the 21 around each near-singular instant, unrefined: every value is a
-# sampled one, so what they find infeasible is; what they return is
-# confirmed at BOUNDARY_PRECISION before it is used. (One round of
-# refinement changed neither the plans nor their reliability, at 7 % of
-# the time.)
+BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, humps=HUMPS)
+# The paper-mode swarm and the scan rank candidates on a third of the even
+# samples and 9 of the 21 around each near-singular instant, unrefined:
+# every value is a sampled one, so what they find infeasible is; what they
+# return is confirmed at the final verdict before it is used. (For the PSO
+# one round of refinement changed neither the plans nor their reliability
+# over 100 seeds, at 7 % of the time; optimisers that lean on values more,
+# DE and fast mode's penalised swarm, use REFINED_SEARCH_PRECISION.)
 GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=0,
                                     uniform_fraction=1.0 / 3.0, local_fraction=0.43,
                                     interpolate=False)
 # Differential evolution compares its whole population by value (it stops
-# when their spread vanishes), so it ranks on every local sample and one
-# round of refinement: with the coarser search precision it stopped on the
-# wrong-winding plateau for one seed in 40 (still sampled values only).
+# when their spread vanishes) and fast mode's penalised swarm crowds toward
+# the limits, so they rank on every local sample and one round of
+# refinement (still sampled values only): with GLOBAL_SEARCH_PRECISION DE
+# stopped on the wrong-winding plateau for one seed in 40, and fast mode
+# under gravity found no plan for 5 seeds in 18.
 REFINED_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=1,
                                      uniform_fraction=1.0 / 3.0, interpolate=False)
 MIN_UNIFORM_SAMPLES = 16
@@ -468,13 +475,15 @@ def _highest_local_maxima(values, count):
     """
     Find the ``count`` highest local maxima of every row; indices ``(R, count)``.
 
-    Rows with fewer maxima repeat their highest one.
+    Rows with fewer maxima repeat their highest one. A run of equal values
+    (samples repeated at the same instant, e.g. local samples clipped to
+    ``s = 1``) is one maximum, at its last sample.
     """
     if count == 1:
         return np.argmax(values, axis=1)[:, None]
     is_max = np.ones(values.shape, bool)
     is_max[:, 1:] &= values[:, 1:] >= values[:, :-1]
-    is_max[:, :-1] &= values[:, :-1] >= values[:, 1:]
+    is_max[:, :-1] &= values[:, :-1] > values[:, 1:]
     ranked = np.argsort(np.where(is_max, -values, np.inf), axis=1, kind='stable')[:, :count]
     first = ranked[:, :1]
     taken = np.take_along_axis(is_max, ranked, axis=1)

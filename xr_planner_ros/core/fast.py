@@ -44,7 +44,7 @@ import time
 
 import numpy as np
 
-from .constraints import FINAL_PRECISION, GLOBAL_SEARCH_PRECISION, PlanCancelled, Precision
+from .constraints import FINAL_PRECISION, PlanCancelled, Precision, REFINED_SEARCH_PRECISION
 from .optimize import cancelled_result, PlanResult, PSOSettings, Status
 from .swarm import particle_swarm
 
@@ -66,8 +66,10 @@ UNSCALED_STRETCHES = (1.0, 1.001, 1.01, 1.05)
 POLISH_FIRST_STEP = 0.05
 POLISH_LAST_STEP = 1e-4
 POLISH_SHRINK = 0.5
-# The swarm's best personal bests re-evaluated at full precision.
-CONFIRM_CANDIDATES = 8
+# The swarm's best personal bests re-evaluated at full precision (all of a
+# default swarm: under gravity the best 8 all failed for one seed in 18,
+# their sampled force peaks 2 % low; one batch of 48 costs a few ms).
+CONFIRM_CANDIDATES = 48
 # Random particles are replaced by these seeds: the paper's boundary values
 # and the straight path at a few fractions of the T range.
 SEED_T_FRACTIONS = (1.0, 0.5, 0.25)
@@ -333,6 +335,11 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
 
 
 METHOD_NAME = 'pso+compass'
+# The penalised search (gravity, or eta != 0) ranks on every local sample
+# and one refinement round: with the paper-mode swarm's coarser ranking its
+# personal bests crowded into the sliver the coarse samples under-estimate
+# (for 5 of 18 seeds with g0 = 0.5 none of the 8 then confirmed passed).
+PENALISED_SEARCH_PRECISION = REFINED_SEARCH_PRECISION
 # The time-scaled search ranks on sampled peaks (a third of the even samples,
 # no refinement: within ~2 % of the true peaks); the T of the chosen shape
 # then follows from a full-precision check.
@@ -377,7 +384,7 @@ def _search(checker, space, settings, fast, rng):
     judged exactly as the final check will judge it.
     """
     checker.precision = (SCALED_SEARCH_PRECISION if space.time_scaled
-                         else GLOBAL_SEARCH_PRECISION)
+                         else PENALISED_SEARCH_PRECISION)
     objective = _objective(checker, space, settings, fast)
     seeds = space.seeds(checker.task.xi_s, checker.task.xi_g, settings.T_min, settings.T_max)
     swarm = particle_swarm(objective, space.lower, space.upper, fast.swarm, rng, seeds)

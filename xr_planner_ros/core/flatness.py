@@ -230,7 +230,8 @@ class StateSamples:
         CP outputs and time derivatives 0..4, ``(5, 2, B, N)``.
     q, qd, qdd : numpy.ndarray
         ``(x, y, theta)`` and derivatives, ``(3, B, N)``; theta is on the
-        continuous branch that starts at the start angle.
+        continuous branch that starts at the start angle (NaN when the
+        state was evaluated without following it).
     direction : numpy.ndarray
         ``(cos theta, sin theta)``, ``(2, B, N)``.
     rho : numpy.ndarray
@@ -337,7 +338,7 @@ class TimeExpansion:
         """Coefficients of the time derivatives 0..4, ``(B, 2 * 5, N_COEFFS)``, order-major."""
         scale = T[:, None, None] ** self.derivative_exponents
         out = np.einsum('bkj,kjan->bjan', scale, self.derivatives)
-        return out.reshape(T.size, -1, N_COEFFS)
+        return out.reshape(T.size, 2 * (MAX_ORDER + 1), N_COEFFS)
 
     def regularity_polynomial(self, T):
         """Coefficients in ``s`` of ``|rho|^2`` of every row, ``(B, 2 DEGREE - 3)``."""

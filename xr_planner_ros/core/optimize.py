@@ -87,7 +87,8 @@ class PlannerMode(enum.Enum):
 
 
 # Check precision of each method's search (whatever a search returns is
-# confirmed at the final verdict: see _confirmed_best and _confirm_edges).
+# confirmed at the final verdict: see _confirm_and_polish, _confirmed_best
+# and _confirm_edges).
 SEARCH_PRECISIONS = {Method.PSO: GLOBAL_SEARCH_PRECISION,
                      Method.EVOLUTIONARY: REFINED_SEARCH_PRECISION,
                      Method.SQP: LOCAL_SEARCH_PRECISION,
@@ -557,7 +558,7 @@ def _bracket_fractions(crossing, smooth, points, nearest):
     count = SECANT_POINTS if smooth.all() else points
     secant = np.sort(np.clip(crossing[:, None] + _secant_offsets(count, nearest),
                              SECANT_EDGE, 1.0 - SECANT_EDGE), axis=1)
-    if count == SECANT_POINTS:
+    if smooth.all():
         return secant
     uniform = np.broadcast_to(np.linspace(0.0, 1.0, points + 2)[1:-1], secant.shape)
     return np.where(smooth[:, None], secant, uniform)
@@ -697,8 +698,7 @@ def _confirm_and_polish(checker, settings, T_all, ok_all, excess_all, log):
     with checker.at_precision(BOUNDARY_PRECISION):
         report = checker.check(np.concatenate([probes, runner_ups]))
     ok, excess = _probe_verdicts(report)
-    if report.feasible[0]:
-        ok[0] = True
+    if ok[0]:
         brackets.excess_good = excess[:1]
         count = probes.size
         brackets.advance(probes[None], ok[None, :count], excess[None, :count])

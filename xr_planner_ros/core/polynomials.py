@@ -115,6 +115,11 @@ def bernstein_on_subintervals(n_coeffs, count, start=0.0, stop=1.0):
                            for k in range(n_coeffs)] for i in range(n_coeffs)])
         blocks.append(shift @ to_bernstein)
     matrix = np.concatenate(blocks, axis=1)
+    # Neighbouring cells share their common end value (computed two ways it
+    # can differ in the last bit, and a root there would fall in neither
+    # cell or in both).
+    for cell in range(1, count):
+        matrix[:, cell * n_coeffs - 1] = matrix[:, cell * n_coeffs]
     matrix.setflags(write=False)
     return matrix
 
@@ -185,8 +190,10 @@ def rising_roots(coeffs, start=0.0, stop=1.0):
     subinterval has two or more sign changes (roots closer than a
     subinterval) are bracketed around their companion-matrix eigenvalues.
     Keep roots that are known (a rest end, where the value is zero up to
-    rounding) just outside ``[start, stop]``: a root at an end itself may or
-    may not be reported, depending on rounding.
+    rounding) just outside ``[start, stop]``: a root at ``start`` or ``stop``
+    itself may or may not be reported, depending on rounding; one on a
+    boundary between two subintervals is reported once (they share that
+    value).
 
     Parameters
     ----------
@@ -293,7 +300,8 @@ def batched_real_roots(coeffs):
     Real roots of low-to-high polynomials, one per row, NaN-padded.
 
     Uses the eigenvalues of the companion matrices of the whole batch in one
-    call, then a Newton step to polish (the roots only place samples).
+    call, then a Newton step to polish (:func:`rising_roots` brackets them
+    and polishes them further).
     """
     batch, n = coeffs.shape
     degree = n - 1
