@@ -111,12 +111,15 @@ def outcome(T, wall_s, timer, evaluations):
             'calls': timer.calls, 'evaluations': int(evaluations)}
 
 
-def run_ours(planner, winding, seed):
-    """Our default PSO plan (through ``minimum_time``), its checks timed."""
+def run_ours(planner, winding, seed, stall_iterations=None):
+    """Our PSO plan (through ``minimum_time``; default stall rule unless given), timed."""
     config = planner.config
     checker = planner.checker(planner.task(config.start, config.goal), winding)
     timer = time_checks(checker)
     settings = replace(config.optimizer, method=Method.PSO)
+    if stall_iterations is not None:
+        settings = replace(settings, pso=replace(settings.pso,
+                                                 stall_iterations=stall_iterations))
     result = minimum_time(checker, settings, rng=np.random.default_rng(seed))
     T = result.T if result.feasible else float('nan')
     return outcome(T, result.wall_time_s, timer, result.evaluations)
@@ -231,6 +234,24 @@ def interleaved_walls(runners, seeds, repeats):
     return walls
 
 
+def our_stall_for_target(planner, winding, T_opt, args):
+    """
+    Smallest stall rule with which our PSO reaches the peers' success target.
+
+    Our budget knob, as the iteration count is theirs: the swarm stops after
+    this many iterations without progress. Returns ``(stall, summary)``;
+    the default when nothing smaller reaches the target.
+    """
+    default = planner.config.optimizer.pso.stall_iterations
+    for stall in range(1, default):
+        runs = [run_ours(planner, winding, s, stall) for s in range(args.seeds)]
+        summary = summarise(runs, T_opt, args.tol)
+        if summary['success_rate'] >= args.target:
+            return stall, summary
+    runs = [run_ours(planner, winding, s) for s in range(args.seeds)]
+    return default, summarise(runs, T_opt, args.tol)
+
+
 def compare(planner, peers, winding, args):
     """Ours and every peer in one winding mode: rows of (a) and (b)."""
     config = planner.config
@@ -254,14 +275,22 @@ def compare(planner, peers, winding, args):
             tried=[{'iterations': n, 'evaluations': s['evaluations'],
                     'success_rate': s['success_rate']} for n, s in sorted(tried.items())],
             **last))
-    runners = {'ours (pso)': functools.partial(run_ours, planner, winding)}
-    for peer, row in zip(peers, needed[1:]):
+    stall, at_target = our_stall_for_target(planner, winding, T_opt, args)
+    target_name = f'ours, stall {stall}'
+    needed.insert(1, dict(method=target_name, winding=winding, reached=True,
+                          iterations=stall, **at_target))
+    runners = {'ours (pso)': functools.partial(run_ours, planner, winding),
+               target_name: functools.partial(run_ours, planner, winding,
+                                              stall_iterations=stall)}
+    for peer, row in zip(peers, needed[2:]):
         runners[peer.name] = functools.partial(peer.run, planner, winding, row['iterations'])
     walls = interleaved_walls(runners, args.seeds, args.repeats)
     ours_ms = 1e3 * float(np.median(walls['ours (pso)']))
+    target_ms = 1e3 * float(np.median(walls[target_name]))
     for row in needed:
         row['interleaved_ms'] = 1e3 * float(np.median(walls[row['method']]))
         row['speedup'] = row['interleaved_ms'] / ours_ms
+        row['speedup_at_target'] = row['interleaved_ms'] / target_ms
     return {'winding': winding, 'T_optimum': float(T_opt), 'budget': budget,
             'equal_budget': equal, 'to_reach': needed}
 
@@ -301,9 +330,11 @@ def print_table(payload):
     print(f"\n(b) budget to reach |T - T*| <= {tol:g} s in >= {100 * payload['target']:.0f} % "
           f"of seeds (cap {payload['max_evals']} evaluations)\n"
           f"{'winding':8} {'method':11} {'evals':>6} {'ok':>6} {'wall ms':>8} {'obj ms':>7} "
-          f"{'ovh ms':>7} {'timed ms':>9} {'speed-up':>9}  evaluations tried (success)\n"
+          f"{'ovh ms':>7} {'timed ms':>9} {'speed-up':>9} {'same target':>11}  "
+          "evaluations tried (success)\n"
           f"(timed ms: median over seeds of the fastest of {payload['repeats']} interleaved "
-          "runs; speed-up from it)")
+          "runs; speed-up from it, against our default and against ours with the smallest "
+          "stall rule that reaches the same success target)")
     for block in payload['results']:
         for r in block['to_reach']:
             speedup = f"{r['speedup']:.2f}x" if r['reached'] else f">={r['speedup']:.2f}x"
@@ -313,7 +344,8 @@ def print_table(payload):
             print(f"{r['winding']:8} {r['method']:11} {r['evaluations']:6d} "
                   f"{r['successes']:>3}/{r['runs']:<2} {r['wall_median_ms']:8.1f} "
                   f"{r['objective_median_ms']:7.1f} {r['overhead_median_ms']:7.1f} "
-                  f"{r['interleaved_ms']:9.1f} {speedup:>9}  {tried}{note}")
+                  f"{r['interleaved_ms']:9.1f} {speedup:>9} "
+                  f"{r['speedup_at_target']:10.2f}x  {tried}{note}")
 
 
 def _error(value):

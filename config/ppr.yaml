@@ -47,7 +47,7 @@
         cognitive: 1.5
         social: 1.5
         tolerance: 1.0e-4
-        stall_iterations: 8
+        stall_iterations: 7
       scan:
         step: 0.02
         resolution: 1.0e-6

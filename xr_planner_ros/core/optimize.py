@@ -115,7 +115,7 @@ class PSOSettings:
     cognitive: float = 1.5
     social: float = 1.5
     tolerance: float = 1e-4
-    stall_iterations: int = 8
+    stall_iterations: int = 7
 
 
 @dataclass(frozen=True)
@@ -631,10 +631,11 @@ def _pso(checker, settings, rng, log):
         return _penalised(report, settings.T_max)
 
     def same_interval(old, new):
-        """Whether no infeasible T was seen between two feasible bests."""
+        """Whether both bests are feasible and no infeasible T was seen between them."""
         T_all, ok_all, _ = seen.arrays()
         between = (T_all > new[0]) & (T_all < old[0])
-        return bool(old[0] <= settings.T_max and np.all(ok_all[between]))
+        old_feasible = np.any(ok_all[T_all == old[0]])
+        return bool(old_feasible and np.all(ok_all[between]))
 
     # The objective is T itself or above T_max: never below T.
     swarm = particle_swarm(objective, [settings.T_min], [settings.T_max], settings.pso, rng,

@@ -169,7 +169,7 @@ PLANNER_PARAMS = (
     ParamSpec('optimizer.pso.social', 1.5, 'acceleration towards the global best', 0.0, 4.0),
     ParamSpec('optimizer.pso.tolerance', 1e-4,
               'improvement of the best T below which an iteration stalls [s]', 0.0, BIG),
-    ParamSpec('optimizer.pso.stall_iterations', 8, 'stalled iterations before stopping',
+    ParamSpec('optimizer.pso.stall_iterations', 7, 'stalled iterations before stopping',
               1, 100000),
     ParamSpec('optimizer.scan.step', 0.02, 'grid step of the dense scan [s]', 1e-5, BIG),
     ParamSpec('optimizer.scan.resolution', 1e-6, 'boundary resolution of the scan [s]',
