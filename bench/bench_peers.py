@@ -277,8 +277,9 @@ def compare(planner, peers, winding, args):
             **last))
     stall, at_target = our_stall_for_target(planner, winding, T_opt, args)
     target_name = f'ours, stall {stall}'
-    needed.insert(1, dict(method=target_name, winding=winding, reached=True,
-                          iterations=stall, **at_target))
+    needed.insert(1, dict(method=target_name, winding=winding,
+                          reached=at_target['success_rate'] >= args.target, iterations=stall,
+                          **at_target))
     runners = {'ours (pso)': functools.partial(run_ours, planner, winding),
                target_name: functools.partial(run_ours, planner, winding,
                                               stall_iterations=stall)}
@@ -315,13 +316,13 @@ def print_table(payload):
     tol, seeds = payload['tol_s'], payload['seeds']
     print(f'tol {tol:g} s, {seeds} seeds; T* from scan')
     print(f"\n(a) equal budget (peers: our PSO's median evaluations)\n"
-          f"{'winding':8} {'method':11} {'evals':>6} {'med |dT| s':>11} {'max |dT| s':>11} "
+          f"{'winding':8} {'method':13} {'evals':>6} {'med |dT| s':>11} {'max |dT| s':>11} "
           f"{'ok':>6} {'wall ms':>8} {'p90 ms':>7} {'obj ms':>7} {'ovh ms':>7} {'ovh %':>6} "
           f"{'ovh/call us':>11}")
     for block in payload['results']:
         print(f"{block['winding']:8} T* = {block['T_optimum']:.6f} s")
         for r in block['equal_budget']:
-            print(f"{r['winding']:8} {r['method']:11} {r['evaluations']:6d} "
+            print(f"{r['winding']:8} {r['method']:13} {r['evaluations']:6d} "
                   f"{_error(r['error_median_s']):>11} {_error(r['error_max_s']):>11} "
                   f"{r['successes']:>3}/{r['runs']:<2} {r['wall_median_ms']:8.1f} "
                   f"{r['wall_p90_ms']:7.1f} {r['objective_median_ms']:7.1f} "
@@ -329,7 +330,7 @@ def print_table(payload):
                   f"{r['overhead_per_call_us']:11.0f}")
     print(f"\n(b) budget to reach |T - T*| <= {tol:g} s in >= {100 * payload['target']:.0f} % "
           f"of seeds (cap {payload['max_evals']} evaluations)\n"
-          f"{'winding':8} {'method':11} {'evals':>6} {'ok':>6} {'wall ms':>8} {'obj ms':>7} "
+          f"{'winding':8} {'method':13} {'evals':>6} {'ok':>6} {'wall ms':>8} {'obj ms':>7} "
           f"{'ovh ms':>7} {'timed ms':>9} {'speed-up':>9} {'same target':>11}  "
           "evaluations tried (success)\n"
           f"(timed ms: median over seeds of the fastest of {payload['repeats']} interleaved "
@@ -337,15 +338,17 @@ def print_table(payload):
           "stall rule that reaches the same success target)")
     for block in payload['results']:
         for r in block['to_reach']:
-            speedup = f"{r['speedup']:.2f}x" if r['reached'] else f">={r['speedup']:.2f}x"
+            mark = '' if r['reached'] else '>='
+            speedup = f"{mark}{r['speedup']:.2f}x"
+            at_target = f"{mark}{r['speedup_at_target']:.2f}x"
             tried = ' '.join(f"{t['evaluations']}({100 * t['success_rate']:.0f}%)"
                              for t in r.get('tried', []))
             note = '' if r['reached'] else f"  not reached within {payload['max_evals']}"
-            print(f"{r['winding']:8} {r['method']:11} {r['evaluations']:6d} "
+            print(f"{r['winding']:8} {r['method']:13} {r['evaluations']:6d} "
                   f"{r['successes']:>3}/{r['runs']:<2} {r['wall_median_ms']:8.1f} "
                   f"{r['objective_median_ms']:7.1f} {r['overhead_median_ms']:7.1f} "
                   f"{r['interleaved_ms']:9.1f} {speedup:>9} "
-                  f"{r['speedup_at_target']:10.2f}x  {tried}{note}")
+                  f"{at_target:>11}  {tried}{note}")
 
 
 def _error(value):

@@ -35,6 +35,8 @@ from xr_planner_ros.resources import default_config_path
 SLOW_METHOD = 'scan'
 CANCEL_AFTER_S = 0.05
 CANCEL_WITHIN_S = 2.0
+# A child whose parent died stops at its next check, then finds no parent.
+ORPHAN_EXIT_S = 5.0
 
 
 @pytest.fixture(scope='module')
@@ -84,18 +86,91 @@ def test_a_cancel_reaches_the_child(config, solver):
     assert solver.solve(config, config.start, config.goal, threading.Event()).plan.result.feasible
 
 
-def test_a_killed_child_fails_its_job_and_is_replaced(config):
-    """Kill the child: a clear error, then a new child plans the next goal."""
+def test_a_child_killed_while_idle_is_replaced_before_the_next_job(config):
+    """Kill an idle child: the next job starts a new one and plans."""
     process_solver = ProcessSolver()
     try:
         process_solver._process.kill()
         process_solver._process.join()
-        first = process_solver.solve(config, config.start, config.goal, threading.Event())
-        second = process_solver.solve(config, config.start, config.goal, threading.Event())
+        solved = process_solver.solve(config, config.start, config.goal, threading.Event())
     finally:
         process_solver.close()
-    assert second.plan is not None and second.plan.result.feasible
-    assert first.plan is not None or 'planning process ended' in first.error
+    assert solved.error == '' and solved.plan.result.feasible
+
+
+def test_a_lazy_solver_starts_its_child_at_the_first_job(config):
+    """start_now=False: no child until a job comes; then it plans; close ends it."""
+    process_solver = ProcessSolver(start_now=False)
+    assert process_solver._process is None
+    solved = process_solver.solve(config, config.start, config.goal, threading.Event())
+    child = process_solver._process
+    process_solver.close()
+    assert solved.plan.result.feasible
+    assert not child.is_alive()
+
+
+def test_close_during_a_job_ends_the_child_promptly(config):
+    """Closing while the child scans cancels it; the child is gone within the timeout."""
+    from dataclasses import replace
+    from xr_planner_ros.nodes.plan_process import STOP_TIMEOUT_S
+    slow = replace(config, optimizer=replace(config.optimizer, method=SLOW_METHOD))
+    process_solver = ProcessSolver()
+    job = threading.Thread(target=process_solver.solve,
+                           args=(slow, slow.start, Pose2D(2.5, 2.5, 3.0), threading.Event()))
+    job.start()
+    time.sleep(CANCEL_AFTER_S)
+    started = time.monotonic()
+    process_solver.close()
+    job.join(timeout=STOP_TIMEOUT_S)
+    assert time.monotonic() - started < STOP_TIMEOUT_S
+    assert not job.is_alive() and not process_solver._process.is_alive()
+
+
+ORPHAN_SCRIPT = """
+import sys, threading
+from dataclasses import replace
+from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.flatness import Pose2D
+from xr_planner_ros.nodes.plan_process import ProcessSolver
+if __name__ == '__main__':
+    config = load_planner_config()
+    slow = replace(config, optimizer=replace(config.optimizer, method='scan',
+                                             scan=replace(config.optimizer.scan, step=1e-4)))
+    solver = ProcessSolver()
+    print(solver._process.pid, flush=True)
+    solver.solve(slow, slow.start, Pose2D(2.5, 2.5, 3.0), threading.Event())
+"""
+
+
+def test_a_child_stops_when_its_parent_dies_mid_job(tmp_path):
+    """SIGKILL the parent during a long scan: the child notices and exits."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    script = tmp_path / 'orphan.py'
+    script.write_text(ORPHAN_SCRIPT)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    child_pid = int(parent.stdout.readline())
+    time.sleep(1.0)
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + ORPHAN_EXIT_S
+    while time.monotonic() < deadline and _alive(child_pid):
+        time.sleep(0.05)
+    alive = _alive(child_pid)
+    if alive:
+        os.kill(child_pid, signal.SIGKILL)
+    assert not alive
+
+
+def _alive(pid):
+    """Whether a process exists and is not a zombie."""
+    try:
+        with open(f'/proc/{pid}/stat') as stat:
+            return stat.read().split(')')[-1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False
 
 
 def test_a_child_killed_mid_job_fails_that_job_clearly(config):

@@ -22,10 +22,13 @@ Python), which made a 12 ms plan take 150 ms in the node. A
 node's DDS threads must not be forked) that builds the plan and its
 reference table; the node only converts and publishes. Cancelling sets an
 event the child's constraint checks test, so a cancel takes effect at the
-child's next check. A child that dies is replaced at the next job, and the
-job it was running fails with a clear error.
+child's next check; the child also stops a job when its parent has gone.
+A child that dies is replaced at the next job, and the job it was running
+fails with a clear error.
 
-This module does not import rclpy, so that the child does not either.
+This module does not import rclpy. Under ``spawn`` the child imports the
+node's main module again (rclpy with it, when that is the node's script),
+but never initialises ROS.
 """
 
 from dataclasses import dataclass
@@ -75,39 +78,62 @@ class ProcessSolver:
     Plans in a child process, one job at a time.
 
     :meth:`solve` is called from one thread at a time (a plan worker).
+
+    Parameters
+    ----------
+    start_now : bool
+        Start the child at once (its imports take about a second), or at
+        the first job.
+
     """
 
-    def __init__(self):
+    def __init__(self, start_now=True):
         self._context = multiprocessing.get_context('spawn')
         self._cancel = self._context.Event()
         self._lock = threading.Lock()
         self._process = None
         self._connection = None
-        self._start()
+        if start_now:
+            self._start()
 
     def _start(self):
+        """Start a child; Ctrl-C stays blocked until it ignores it (no import tracebacks)."""
         parent, child = self._context.Pipe()
         self._process = self._context.Process(target=_serve, args=(child, self._cancel),
                                               name='xr_planner_solver', daemon=True)
-        self._process.start()
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self._process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         child.close()
         self._connection = parent
 
     def solve(self, config, start, goal, cancel):
         """Return the :class:`Solved` of one job, computed in the child."""
         with self._lock:
-            if not self._process.is_alive():
+            if self._process is None or not self._process.is_alive():
                 self._start()
             self._cancel.clear()
             try:
-                self._connection.send((config, start, goal))
+                self._send((config, start, goal))
                 return self._wait(cancel)
-            except (EOFError, OSError, BrokenPipeError) as exc:
-                code = self._process.exitcode
+            except (EOFError, OSError) as exc:
                 self._connection.close()
                 self._process.join(timeout=STOP_TIMEOUT_S)
                 return Solved(error=f'the planning process ended ({type(exc).__name__}, '
-                                    f'exit code {code}); a new one serves the next goal')
+                                    f'exit code {self._process.exitcode}); a new one serves '
+                                    'the next goal')
+
+    def _send(self, job):
+        """Send a job; a child found dead (it died while idle) is replaced once."""
+        try:
+            self._connection.send(job)
+        except OSError:
+            self._connection.close()
+            self._process.join(timeout=STOP_TIMEOUT_S)
+            self._start()
+            self._connection.send(job)
 
     def _wait(self, cancel):
         """Wait for the child's answer, passing a cancel request on."""
@@ -119,24 +145,49 @@ class ProcessSolver:
         return self._connection.recv()
 
     def close(self):
-        """Stop the child (it ends by itself when the node's process ends, too)."""
-        with self._lock:
-            self._cancel.set()
+        """Stop the child, killing it if it does not leave in time."""
+        self._cancel.set()
+        if not self._lock.acquire(timeout=STOP_TIMEOUT_S):
+            # A job is running and its child does not answer: end it; the
+            # waiting job then fails and lets the lock go.
+            if self._process is not None:
+                self._process.kill()
+            self._lock.acquire()
+        try:
+            if self._process is None:
+                return
             try:
                 self._connection.send(None)
-            except (OSError, BrokenPipeError):
+            except OSError:
                 pass
             self._process.join(timeout=STOP_TIMEOUT_S)
             if self._process.is_alive():
-                self._process.terminate()
+                self._process.kill()
                 self._process.join(timeout=STOP_TIMEOUT_S)
             self._connection.close()
+        finally:
+            self._lock.release()
+
+
+class _CancelOrOrphaned:
+    """A cancel request that is also set once the parent process has gone."""
+
+    def __init__(self, cancel):
+        self._cancel = cancel
+        self._parent = multiprocessing.parent_process()
+
+    def is_set(self):
+        """Whether the job should stop."""
+        return self._cancel.is_set() or (self._parent is not None
+                                         and not self._parent.is_alive())
 
 
 def _serve(connection, cancel):
     """Child process: answer jobs until told to stop or the node goes."""
     # Ctrl-C reaches the whole process group; the node decides when this ends.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    stop = _CancelOrOrphaned(cancel)
     while True:
         try:
             job = connection.recv()
@@ -145,7 +196,10 @@ def _serve(connection, cancel):
         if job is None:
             return
         try:
-            answer = solve(*job, cancel)
+            answer = solve(*job, stop)
         except Exception as exc:  # noqa: B902 - report any failure, keep serving
             answer = Solved(error=f'planning failed: {type(exc).__name__}: {exc}')
-        connection.send(answer)
+        try:
+            connection.send(answer)
+        except OSError:
+            return

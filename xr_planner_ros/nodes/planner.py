@@ -89,8 +89,11 @@ class PlannerNode(Node):
         self.status = {'state': PlannerState.IDLE.value}
         # Goals and plan queries run on workers of their own (a query never
         # preempts a goal), each with its own solver.
-        solver = ProcessSolver if self.params['planner.separate_process'] else InlineSolver
-        self.solvers = {'goal': solver(), 'query': solver()}
+        # The query child starts at the first GetPlan (most runs never ask).
+        if self.params['planner.separate_process']:
+            self.solvers = {'goal': ProcessSolver(), 'query': ProcessSolver(start_now=False)}
+        else:
+            self.solvers = {'goal': InlineSolver(), 'query': InlineSolver()}
         self.worker = PlanWorker()
         self.query_worker = PlanWorker()
         self.reference_pub = self.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
