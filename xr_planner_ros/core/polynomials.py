@@ -75,7 +75,7 @@ ROOT_CELL_POINTS = 15
 # Safeguarded Newton on a bracket: stop once every step is below ROOT_XTOL
 # (rounding makes the last steps wander by ~1e-12; the roots place samples,
 # and at a minimum of |rho|^2 an error of 1e-10 changes it by ~1e-20),
-# after at most ROOT_MAX_STEPS (bisection alone needs ~30 from 1/32).
+# after at most ROOT_MAX_STEPS (bisection alone needs ~25 from a 1/512 step).
 ROOT_XTOL = 1e-10
 ROOT_MAX_STEPS = 60
 # Eigenvalue roots: imaginary parts below this (relative) count as real.
@@ -243,7 +243,8 @@ def _bernstein_brackets(coeffs, start, stop):
     at_low, at_high = values[picks, step - 1], values[picks, step]
     width = (stop - start) / count / (values.shape[1] - 1)
     low = start + (cells * (values.shape[1] - 1) + step - 1) * width
-    guess = low + width * at_low / (at_low - at_high)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        guess = low + width * at_low / (at_low - at_high)
     return RootBrackets(rows, low, low + width, guess), np.flatnonzero(ambiguous)
 
 
