@@ -31,11 +31,11 @@ import math
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
-from test_nodes_harness import (assert_ros_isolated, clock_started, GOAL_ANGLE_TOL_RAD,
-                                GOAL_POSITION_TOL_M, goal_message, HOLD_TIME_S,
-                                LOCKSTEP_PARAMETERS, make_node, make_probe, NS_PER_S,
-                                PAPER_GOAL, pose_error, stamp_ns, StatusLog, TopicLog,
-                                unique_namespace, wait_until)
+from test_nodes_harness import (assert_ros_isolated, clock_started, first_state_at_or_after,
+                                GOAL_ANGLE_TOL_RAD, GOAL_POSITION_TOL_M, goal_message,
+                                LOCKSTEP_PARAMETERS, make_node, make_probe, PAPER_GOAL,
+                                pose_error, StatusLog, TopicLog, unique_namespace,
+                                wait_past_hold, wait_until)
 from trajectory_msgs.msg import JointTrajectory
 
 from xr_planner_ros.demo_run import tracking_errors
@@ -74,11 +74,6 @@ def start_node(ros_context, spinning, factory, namespace, name, mass_scale, mode
                               lockstep_overrides(name, mass_scale, mode)))
 
 
-def first_state_at_or_after(states, stamp):
-    """Return the first ``JointState`` stamped at or after ``stamp`` [ns]."""
-    return next(msg for msg in states.messages if stamp_ns(msg) >= stamp)
-
-
 @pytest.mark.parametrize('mode', ['paper', 'fast'])
 @pytest.mark.parametrize('mass_scale', [1.0, MASS_MISMATCH], ids=['nominal', 'mass+1%'])
 def test_lockstep_loop_reaches_the_paper_goal(ros_isolation, ros_context, spinning, mass_scale,
@@ -107,9 +102,7 @@ def test_lockstep_loop_reaches_the_paper_goal(ros_isolation, ros_context, spinni
     start_node(ros_context, spinning, ControllerNode, namespace, 'controller', mass_scale,
                mode)
     T = received.reference.duration
-    end_ns = received.start_ns + int(round((T + HOLD_TIME_S) * NS_PER_S))
-    wait_until(lambda: stamp_ns(states.last) >= end_ns, RUN_TIMEOUT_S,
-               'simulated time to reach T + 2 s')
+    end_ns = wait_past_hold(states, received, RUN_TIMEOUT_S)
     seen_at_end = len(controller_status.entries)
 
     final = state_from_joint_state(first_state_at_or_after(states, end_ns))

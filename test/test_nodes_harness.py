@@ -225,6 +225,20 @@ def stamp_ns(msg):
     return to_ns(msg.header.stamp)
 
 
+def wait_past_hold(states, received, timeout_s):
+    """Wait until the states' simulated time reaches the reference's T + hold; return it [ns]."""
+    T = received.reference.duration
+    end_ns = received.start_ns + int(round((T + HOLD_TIME_S) * NS_PER_S))
+    wait_until(lambda: stamp_ns(states.last) >= end_ns, timeout_s,
+               'simulated time to reach T + 2 s')
+    return end_ns
+
+
+def first_state_at_or_after(states, stamp):
+    """Return the first ``JointState`` stamped at or after ``stamp`` [ns]."""
+    return next(msg for msg in states.messages if stamp_ns(msg) >= stamp)
+
+
 def console_script(name):
     """
     Command of an installed entry point, or ``python -m`` of its module.

@@ -26,11 +26,11 @@ import math
 
 import pytest
 from sensor_msgs.msg import JointState
-from test_nodes_harness import (assert_ros_isolated, GOAL_ANGLE_TOL_RAD, GOAL_POSITION_TOL_M,
-                                goal_message, HOLD_TIME_S, interrupt, LOCKSTEP_PARAMETERS,
-                                make_probe, node_process_command, NS_PER_S, PAPER_GOAL,
+from test_nodes_harness import (assert_ros_isolated, first_state_at_or_after,
+                                GOAL_ANGLE_TOL_RAD, GOAL_POSITION_TOL_M, goal_message, interrupt,
+                                LOCKSTEP_PARAMETERS, make_probe, node_process_command, PAPER_GOAL,
                                 pose_error, seconds, stamp_ns, start_process, StatusLog, TopicLog,
-                                unique_namespace, wait_until, write_override_file)
+                                unique_namespace, wait_past_hold, wait_until, write_override_file)
 from trajectory_msgs.msg import JointTrajectory
 
 from xr_planner_ros.nodes.conversions import reference_from_message, state_from_joint_state
@@ -136,12 +136,9 @@ def test_processes_reach_the_published_goal(processes, namespace, ros_context, s
     lead_s = seconds(received.start_ns - stamp_ns(states.last))
     print(f'reference arrived {lead_s:.3f} s of simulated time before its start')
     T = received.reference.duration
-    end_ns = received.start_ns + int(round((T + HOLD_TIME_S) * NS_PER_S))
-    wait_until(lambda: stamp_ns(states.last) >= end_ns, RUN_TIMEOUT_S,
-               'simulated time to reach T + 2 s')
+    end_ns = wait_past_hold(states, received, RUN_TIMEOUT_S)
     seen_at_end = len(controller_status.entries)
-    final = state_from_joint_state(next(msg for msg in states.messages
-                                        if stamp_ns(msg) >= end_ns))
+    final = state_from_joint_state(first_state_at_or_after(states, end_ns))
     position_error, angle_error = pose_error(final, PAPER_GOAL)
     print(f'processes: T={T:.6f} s, final error {position_error:.3e} m, '
           f'{math.degrees(angle_error):.3e} deg')
