@@ -15,6 +15,7 @@
 """The Jazzy ``main`` pattern, shared by every node of the package."""
 
 import sys
+import traceback
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -22,6 +23,10 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 
 EXIT_BAD_CONFIGURATION = 2
+# The executor function in whose frames a failed take of a message shows.
+TAKE_FRAME = '_take_subscription'
+# Dropped messages are logged at most this often [s].
+DROPPED_LOG_PERIOD_S = 5.0
 
 
 def spin_node(label, factory, args=None, threads=1):
@@ -54,7 +59,7 @@ def spin_node(label, factory, args=None, threads=1):
         executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 \
             else SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        spin_dropping_bad_takes(executor, node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
@@ -68,6 +73,33 @@ def spin_node(label, factory, args=None, threads=1):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def spin_dropping_bad_takes(executor, node, context_ok=rclpy.ok):
+    """
+    Spin ``executor`` until shutdown, dropping messages rclpy fails to take.
+
+    Under load rclpy's ``take_message`` now and then raises ``RuntimeError``
+    ("Unable to convert call argument '0' to Python object", ros2/rclpy#848,
+    ros/joint_state_publisher#117) for a message it could not convert; the
+    executor re-raises it from ``spin``, which ended the node with exit code
+    1. Such a message is dropped with a warning and spinning goes on; any
+    other error still ends the node.
+    """
+    while context_ok():
+        try:
+            executor.spin()
+            return
+        except RuntimeError as exc:
+            if not context_ok() or not failed_take(exc):
+                raise
+            node.get_logger().warn(f'dropped a message rclpy could not take: {exc}',
+                                   throttle_duration_sec=DROPPED_LOG_PERIOD_S)
+
+
+def failed_take(exc):
+    """Whether an exception was raised while the executor took a subscription's message."""
+    return any(frame.name == TAKE_FRAME for frame in traceback.extract_tb(exc.__traceback__))
 
 
 def _create(label, factory):
