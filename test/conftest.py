@@ -15,7 +15,8 @@
 """
 Shared pytest fixtures: ROS kept on loopback in a domain of its own, helper processes.
 
-Every test session gets ``ROS_DOMAIN_ID = 100 + pid % 100`` and
+Every test session gets ``ROS_DOMAIN_ID = 100 + pid % 100`` (or the value of
+``XR_TEST_ROS_DOMAIN_ID``, for runs side by side that must not collide) and
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` before any rclpy context exists,
 and subprocesses inherit both, so no DDS traffic leaves the machine and
 parallel sessions do not see each other.
@@ -41,7 +42,10 @@ EXECUTOR_STOP_TIMEOUT_S = 10.0
 
 
 def session_domain_id() -> int:
-    """ROS domain of this test session, derived from the pid."""
+    """ROS domain of this test session: ``XR_TEST_ROS_DOMAIN_ID``, or derived from the pid."""
+    chosen = os.environ.get('XR_TEST_ROS_DOMAIN_ID')
+    if chosen:
+        return int(chosen)
     return ROS_DOMAIN_BASE + os.getpid() % ROS_DOMAIN_SPAN
 
 
