@@ -16,7 +16,7 @@
 Our PSO against pyswarms' GlobalBestPSO and SciPy's differential evolution.
 
 All three minimise the same objective on the paper's task, ``T`` if feasible
-else ``T_max + 1 + violation`` (``optimize._penalised``), computed by the same
+else ``T_max + 1 + violation`` (``paper_mode._penalised``), computed by the same
 ``ConstraintChecker`` over the same ``[T_min, T_max]``. The peers check at
 the precision of our final verdict (``--peer-precision boundary``): they
 have no confirmation step, and the coarser ranking precision our swarm uses
@@ -60,7 +60,8 @@ from _common import (default_planner, median_p90_ms, output, time_checks, TimedC
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from xr_planner_ros.core.optimize import _penalised, Method, minimum_time
+from xr_planner_ros.core.paper_mode import _penalised, minimum_time
+from xr_planner_ros.core.result import Method
 
 WINDINGS = ('exact', 'any')
 

@@ -410,17 +410,19 @@ def test_swarm_lower_bound_skips_particles_without_changing_the_run():
 def test_confirmation_finds_the_boundary_when_the_search_was_too_lenient(
         planner, task, scans, lowest_offset, runner_up_offsets):
     """A search's lowest 'feasible' T may fail the final verdict: the boundary is still found."""
-    from xr_planner_ros.core import optimize
+    from xr_planner_ros.core import paper_mode
+    from xr_planner_ros.core.boundary import bisection_excess
+    from xr_planner_ros.core.constraints import GLOBAL_SEARCH_PRECISION
     boundary = scans[Winding.EXACT].T
     checker = planner.checker(task, Winding.EXACT)
     T_all = boundary + np.array([-0.05, lowest_offset] + runner_up_offsets)
     ok_all = np.array([False, True, True, True])
-    with checker.at_precision(optimize.GLOBAL_SEARCH_PRECISION):
-        excess = optimize._bisection_excess(checker.check(T_all))
-    log = optimize._SearchLog()
+    with checker.at_precision(GLOBAL_SEARCH_PRECISION):
+        excess = bisection_excess(checker.check(T_all))
     settings = planner.config.optimizer
-    found = optimize._confirm_and_polish(checker, settings, T_all, ok_all, excess, log)
+    outcome = paper_mode._confirm_and_polish(checker, settings, T_all, ok_all, excess)
+    found = outcome.T
     assert found == pytest.approx(boundary, abs=2 * settings.boundary_resolution)
     assert found >= boundary - settings.boundary_resolution
     assert checker.check([found]).feasible[0]
-    assert log.final_report.T[0] == found and log.final_report.feasible[0]
+    assert outcome.final_report.T[0] == found and outcome.final_report.feasible[0]

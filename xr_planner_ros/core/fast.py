@@ -45,7 +45,8 @@ import time
 import numpy as np
 
 from .constraints import FINAL_PRECISION, PlanCancelled, Precision, REFINED_SEARCH_PRECISION
-from .optimize import cancelled_result, PlanResult, PSOSettings, Status
+from .result import cancelled_result, PlanResult, Status
+from .search_settings import PSOSettings
 from .swarm import particle_swarm
 
 # Reference motion time of the time-scaled search [s].
@@ -477,16 +478,15 @@ def _fast_result(checker, space, found, settings, started, start_evals):
     feasible = bool(report.feasible[0]) and found.candidate is not None
     T = float(candidate.T[0])
     status = Status.CONVERGED if feasible else Status.INFEASIBLE
-    binding = report.binding(0)
-    turns = int(report.turns[0])
-    return PlanResult(
-        T=T if feasible else float('nan'), feasible=feasible, status=status,
-        method=METHOD_NAME, winding=checker.winding.value, iterations=found.iterations,
+
+    def describe(binding, turns):
+        return _message(status, T, binding, turns, checker, found)
+
+    return PlanResult.checked(
+        report, T=T if feasible else float('nan'), feasible=feasible, status=status,
+        method=METHOD_NAME, checker=checker, describe=describe, iterations=found.iterations,
         evaluations=checker.evaluations - start_evals,
-        wall_time_s=time.perf_counter() - started, binding_constraint=binding,
-        margins=report.margins(0), turns=turns,
-        message=_message(status, T, binding, turns, checker, found), mode='fast',
-        safety_margin=checker.safety_margin,
+        wall_time_s=time.perf_counter() - started, mode='fast',
         xi_s=float(candidate.xi_s[0]) if feasible else None,
         xi_g=float(candidate.xi_g[0]) if feasible else None,
         shape=candidate.shape[0].tolist() if feasible else [])

@@ -270,9 +270,6 @@ class RangeViolation:
 def _rejected(violation, settings, checker, mode):
     """Return an infeasible result for a task rejected before any search."""
     method = FAST_METHOD if mode is PlannerMode.FAST else Method(settings.method).value
-    return PlanResult(T=float('nan'), feasible=False, status=Status.INFEASIBLE,
-                      method=method, winding=checker.winding.value,
-                      iterations=0, evaluations=0, wall_time_s=0.0,
-                      binding_constraint=violation.constraint, margins={}, turns=0,
-                      message=f'infeasible: {violation.message}', mode=mode.value,
-                      safety_margin=checker.safety_margin)
+    return PlanResult.not_planned(status=Status.INFEASIBLE, method=method, checker=checker,
+                                  mode=mode.value, message=f'infeasible: {violation.message}',
+                                  binding=violation.constraint)
