@@ -166,10 +166,14 @@ class DecisionSpace:
         ``rho = xi + offset`` at the ends, so that the common sign (which
         regularity needs) is that of ``rho``; the bounds ``xi_min, xi_max``
         apply to ``|rho|`` at the ends (``= |xi|`` without gravity).
+    start_xi : float, optional
+        The start's ``xi`` when it is given (a moving start): its coordinate
+        is pinned there and the common sign is that of its ``rho``.
 
     """
 
-    def __init__(self, settings, T_min, T_max, time_scaled, rho_offsets=(0.0, 0.0)):
+    def __init__(self, settings, T_min, T_max, time_scaled, rho_offsets=(0.0, 0.0),
+                 start_xi=None):
         self.settings = settings
         self.time_scaled = time_scaled
         self.rho_offsets = np.asarray(rho_offsets, dtype=float)
@@ -184,6 +188,13 @@ class DecisionSpace:
         else:
             lower, upper = [T_min, log_lo, log_lo], [T_max, log_hi, log_hi]
         self.xi_start = len(lower) - 2
+        self.start_xi = start_xi
+        if start_xi is not None:
+            if time_scaled:
+                raise ValueError('a moving start is never time-scaled')
+            rho_start = start_xi + self.rho_offsets[0]
+            self.has_sign, self.fixed_sign = False, float(np.sign(rho_start))
+            lower[self.xi_start] = upper[self.xi_start] = float(np.log10(abs(rho_start)))
         lower += [-1.0] if self.has_sign else []
         upper += [1.0] if self.has_sign else []
         self.sign_index = len(lower) - 1 if self.has_sign else None
@@ -208,6 +219,8 @@ class DecisionSpace:
         if self.time_scaled:
             rho = rho / T_REFERENCE ** 2
         xi = rho - self.rho_offsets[:, None]
+        if self.start_xi is not None:
+            xi[0] = self.start_xi
         shape = x[:, self.shape_start:].reshape(len(x), 2, self.n_shape).transpose(0, 2, 1)
         return Candidates(T=T, xi_s=xi[0], xi_g=xi[1], shape=shape)
 
@@ -321,9 +334,12 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
     started = time.perf_counter()
     start_evals = checker.evaluations
     task = checker.task
-    time_scaled = checker.robot.link.g0 == 0.0 and task.eta_s == 0.0 and task.eta_g == 0.0
+    # A moving start is not a time-scaling of a shape, and its xi is given.
+    time_scaled = (checker.robot.link.g0 == 0.0 and task.eta_s == 0.0 and task.eta_g == 0.0
+                   and task.starts_at_rest)
     space = DecisionSpace(fast, settings.T_min, settings.T_max, time_scaled,
-                          rho_offsets=_gravity_offsets(checker.robot.link, task))
+                          rho_offsets=_gravity_offsets(checker.robot.link, task),
+                          start_xi=None if task.starts_at_rest else task.xi_s)
     try:
         checker.cancel = cancel
         found = _search(checker, space, settings, fast, rng)

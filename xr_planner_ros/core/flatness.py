@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Rest-to-rest flat-output trajectories (centre-of-percussion outputs).
+Flat-output trajectories to rest at a goal (centre-of-percussion outputs).
 
 The flat output is the position of the passive link's centre of percussion,
 ``Y = (x + K cos theta, y + K sin theta)``. Each component is a degree-7
@@ -80,7 +80,12 @@ class Pose2D:
 @dataclass(frozen=True)
 class RestToRestTask:
     """
-    A rest-to-rest task with the compensator state at both ends.
+    A task ending at rest at the goal, with the compensator state at both ends.
+
+    The start is at rest unless ``start_rates`` says otherwise: a plan can
+    start from a moving state whose flat outputs are known (the pose, its
+    rates and the compensator state ``xi_s, eta_s`` fix the CP's position
+    and its derivatives up to order 3).
 
     Attributes
     ----------
@@ -90,6 +95,8 @@ class RestToRestTask:
         CP acceleration along the link at start and goal [m/s^2].
     eta_s, eta_g : float
         Its rate at start and goal [m/s^3].
+    start_rates : tuple of float
+        ``(x', y', theta')`` at the start [m/s, m/s, rad/s]; zero at rest.
 
     """
 
@@ -99,12 +106,23 @@ class RestToRestTask:
     xi_g: float = -0.1
     eta_s: float = 0.0
     eta_g: float = 0.0
+    start_rates: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        """Reject non-finite compensator values."""
+        """Reject non-finite compensator values and start rates."""
         for name in ('xi_s', 'xi_g', 'eta_s', 'eta_g'):
             if not math.isfinite(float(getattr(self, name))):
                 raise ValueError(f'boundary.{name} must be finite')
+        rates = tuple(float(value) for value in self.start_rates)
+        if len(rates) != 3 or not all(math.isfinite(value) for value in rates):
+            raise ValueError('start rates must be three finite numbers (x_dot, y_dot, '
+                             f'theta_dot), got {self.start_rates!r}')
+        object.__setattr__(self, 'start_rates', rates)
+
+    @property
+    def starts_at_rest(self):
+        """Whether the start has zero velocity."""
+        return not any(self.start_rates)
 
 
 BOUNDARY_INVERSE = hermite_inverse(4)
@@ -149,20 +167,27 @@ def shape_basis(n_shape):
     return basis
 
 
-def boundary_rows(link, pose, xi, eta):
+def boundary_rows(link, pose, xi, eta, rates=(0.0, 0.0, 0.0)):
     """
-    Flat-output value and derivatives 1..3 at rest, for a batch of xi values.
+    Flat-output value and derivatives 1..3 at an end, for a batch of xi values.
+
+    With ``rho = xi + g0 sin(theta)``, ``(c, s)`` the link direction and
+    ``w = theta'``: ``Y = (x + K c, y + K s)``, ``Y' = (x' - K s w, y' + K c w)``,
+    ``Y'' = rho (c, s) - (0, g0)``, and the jerk is
+    ``(eta + g0 c w) (c, s) + rho w (-s, c)``.
 
     Parameters
     ----------
     link : PassiveLink
         The passive link.
     pose : Pose2D
-        Rest pose.
+        Pose at the end.
     xi : numpy.ndarray
         CP acceleration along the link, ``(B,)``.
     eta : float
         Its rate.
+    rates : tuple of float
+        ``(x', y', theta')`` there; zero at rest.
 
     Returns
     -------
@@ -177,6 +202,11 @@ def boundary_rows(link, pose, xi, eta):
     rows[:, 2, 0] = rho * c
     rows[:, 2, 1] = rho * s - link.g0
     rows[:, 3] = [eta * c, eta * s]
+    if any(rates):
+        x_d, y_d, theta_d = rates
+        rows[:, 1] = [x_d - link.K * s * theta_d, y_d + link.K * c * theta_d]
+        rows[:, 3, 0] += link.g0 * c * theta_d * c - rho * theta_d * s
+        rows[:, 3, 1] += link.g0 * c * theta_d * s + rho * theta_d * c
     return rows
 
 
@@ -298,7 +328,8 @@ class TimeExpansion:
     """
 
     def __init__(self, link, task):
-        start = boundary_rows(link, task.start, np.array([task.xi_s]), task.eta_s)[0]
+        start = boundary_rows(link, task.start, np.array([task.xi_s]), task.eta_s,
+                              task.start_rates)[0]
         goal = boundary_rows(link, task.goal, np.array([task.xi_g]), task.eta_g)[0]
         orders = MAX_ORDER + 1
         self.powers_of_T = np.arange(4)
@@ -419,7 +450,7 @@ class FlatTrajectoryBatch:
     def _coefficients(self):
         """Coefficients in ``s`` for every row, shape ``(B, n, 2)``."""
         task = self.task
-        start = boundary_rows(self.link, task.start, self.xi_s, task.eta_s)
+        start = boundary_rows(self.link, task.start, self.xi_s, task.eta_s, task.start_rates)
         goal = boundary_rows(self.link, task.goal, self.xi_g, task.eta_g)
         scale = (self.T[:, None] ** np.arange(4)[None, :])[..., None]
         base = np.einsum('ij,bja->bia', BOUNDARY_INVERSE,

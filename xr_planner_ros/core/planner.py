@@ -140,11 +140,31 @@ class Planner:
         self.config = config
         self.robot = PPRRobot(config.robot)
 
-    def task(self, start, goal):
-        """Build the rest-to-rest task between two poses."""
+    def task(self, start, goal, moving=None):
+        """
+        Build the task from a start to rest at the goal.
+
+        Parameters
+        ----------
+        start, goal : Pose2D
+            Start and goal poses.
+        moving : MovingStart, optional
+            Rates and compensator state of a start in motion; without it
+            the start is at rest with the configured ``boundary.xi_s``,
+            ``boundary.eta_s``.
+
+        Returns
+        -------
+        RestToRestTask
+            The task.
+
+        """
         b = self.config.boundary
-        return RestToRestTask(start=start, goal=goal, xi_s=b['xi_s'], xi_g=b['xi_g'],
-                              eta_s=b['eta_s'], eta_g=b['eta_g'])
+        if moving is None:
+            return RestToRestTask(start=start, goal=goal, xi_s=b['xi_s'], xi_g=b['xi_g'],
+                                  eta_s=b['eta_s'], eta_g=b['eta_g'])
+        return RestToRestTask(start=start, goal=goal, xi_s=moving.xi, xi_g=b['xi_g'],
+                              eta_s=moving.eta, eta_g=b['eta_g'], start_rates=moving.rates)
 
     def checker(self, task, winding=None, mode=None):
         """Constraint checker of a task, with the safety margin of the mode."""
@@ -156,7 +176,7 @@ class Planner:
                                  safety_margin=margin)
 
     def plan(self, start, goal, method=None, winding=None, T=None, rng=None, cancel=None,
-             mode=None):
+             mode=None, moving=None):
         """
         Plan a minimum-time motion, or check a given T.
 
@@ -177,6 +197,10 @@ class Planner:
         mode : PlannerMode or str, optional
             Overrides the configured mode. Fast mode has one method (its
             swarm and polish) and cannot evaluate a given T.
+        moving : MovingStart, optional
+            The start's rates and compensator state when it is in motion
+            (the plan then continues its flat outputs up to order 3, and
+            a start with ``|rho| < limits.rho_min`` is refused).
 
         Returns
         -------
@@ -190,16 +214,18 @@ class Planner:
             rho = 0 at an end, a non-positive T).
 
         """
-        if _same_pose(start, goal):
+        if moving is None and _same_pose(start, goal):
             raise ValueError('start equals goal: there is no motion to plan')
         mode = PlannerMode(mode or self.config.mode)
-        task = self.task(start, goal)
+        task = self.task(start, goal, moving)
         checker = self.checker(task, winding, mode)
         settings = self.config.optimizer
         if method is not None:
             settings = replace(settings, method=Method(method))
         _check_mode_arguments(mode, method, T)
         outside = self._outside_joint_range(start, goal, checker.safety_margin)
+        if outside is None and moving is not None:
+            outside = self._irregular_start(task)
         rng = np.random.default_rng(self.config.seed) if rng is None else rng
         if outside is not None:
             result = _rejected(outside, settings, checker, mode)
@@ -212,6 +238,17 @@ class Planner:
         if result.xi_s is not None:
             task = replace(task, xi_s=result.xi_s, xi_g=result.xi_g)
         return Plan(result=result, task=task, robot=self.robot)
+
+    def _irregular_start(self, task):
+        """Return the :class:`RangeViolation` of a start too near the singularity, or None."""
+        rho = task.xi_s + self.robot.link.g0 * math.sin(task.start.theta)
+        rho_min = self.config.limits.rho_min
+        if abs(rho) >= rho_min and rho != 0.0:
+            return None
+        return RangeViolation(constraint='rho',
+                              message=f'the start has |rho| = {abs(rho):.3g} m/s^2, below '
+                                      f'limits.rho_min = {rho_min:g} m/s^2: the link angle '
+                                      'is not determined by the flat outputs there')
 
     def _outside_joint_range(self, start, goal, margin=0.0):
         """
@@ -257,6 +294,26 @@ def _same_pose(a, b):
     dtheta = math.remainder(a.theta - b.theta, 2.0 * math.pi)
     return (abs(a.x - b.x) <= SAME_POSE_TOL and abs(a.y - b.y) <= SAME_POSE_TOL
             and abs(dtheta) <= SAME_POSE_TOL)
+
+
+@dataclass(frozen=True)
+class MovingStart:
+    """
+    What a plan from a moving state needs beyond the start pose.
+
+    Attributes
+    ----------
+    rates : tuple of float
+        ``(x', y', theta')`` [m/s, m/s, rad/s].
+    xi, eta : float
+        Compensator state: the CP's acceleration along the link [m/s^2]
+        and its rate [m/s^3].
+
+    """
+
+    rates: tuple
+    xi: float
+    eta: float
 
 
 @dataclass(frozen=True)
