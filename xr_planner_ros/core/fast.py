@@ -67,9 +67,10 @@ UNSCALED_STRETCHES = (1.0, 1.001, 1.01, 1.05)
 POLISH_FIRST_STEP = 0.05
 POLISH_LAST_STEP = 1e-4
 POLISH_SHRINK = 0.5
-# The swarm's best personal bests re-evaluated at full precision (all of a
-# default swarm: under gravity the best 8 all failed for one seed in 18,
-# their sampled force peaks 2 % low; one batch of 48 costs a few ms).
+# The swarm's best personal bests re-evaluated at full precision: all of a
+# default swarm, because the search ranks on sampled peaks, which sit a few
+# per cent below the true ones, so the best few can all fail together (the
+# tallies are in docs/fast_mode.md).
 CONFIRM_CANDIDATES = 48
 # Random particles are replaced by these seeds: the paper's boundary values
 # and the straight path at a few fractions of the T range.
@@ -352,14 +353,13 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
 
 
 METHOD_NAME = 'pso+compass'
-# The penalised search (gravity, or eta != 0) ranks on every local sample
-# and one refinement round: with the paper-mode swarm's coarser ranking its
-# personal bests crowded into the sliver the coarse samples under-estimate
-# (for 5 of 18 seeds with g0 = 0.5 none of the 8 then confirmed passed).
+# The penalised search (gravity, eta != 0, or a moving start) ranks on every
+# local sample and one refinement round: a coarser ranking lets its personal
+# bests crowd into the sliver of T that coarse samples under-estimate.
 PENALISED_SEARCH_PRECISION = REFINED_SEARCH_PRECISION
 # The time-scaled search ranks on sampled peaks (a third of the even samples,
-# no refinement: within ~2 % of the true peaks); the T of the chosen shape
-# then follows from a full-precision check.
+# no refinement); the T of the chosen shape then follows from a
+# full-precision check.
 SCALED_SEARCH_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=0,
                                     uniform_fraction=1.0 / 3.0)
 
