@@ -25,6 +25,7 @@
       acceleration: 20.0           # |x''|, |y''| [m/s^2]
       force: 60.0                  # |f1|, |f2| [N]
       rho_min: 0.001               # |rho| lower bound [m/s^2]
+    frame_id: base_link            # frame of x, y (root link of urdf/ppr.urdf)
 
 /**/planner:
   ros__parameters:
@@ -113,3 +114,9 @@
       command_timeout_s: 0.1
       force_limit: 120.0                # actuator saturation [N]
       max_step_s: 0.05
+
+/**/visualizer:
+  ros__parameters:
+    visualizer:
+      rate_hz: 20.0                     # most marker updates per second of joint_states time
+      executed_path_length: 2000        # poses kept in executed paths (0: none)

@@ -16,7 +16,7 @@
 Planner, controller and simulated plant in one namespace.
 
 ``ros2 launch xr_planner_ros closed_loop.launch.py [namespace:=/arm1]
-[lockstep:=true] [params_file:=...]``; then publish a goal, e.g.
+[lockstep:=true] [params_file:=...] [visualizer:=false]``; then publish a goal, e.g.
 ``ros2 topic pub --once /arm1/goal geometry_msgs/msg/Pose2D
 "{x: 1.5, y: 2.0, theta: 0.7854}"``.
 """
@@ -32,6 +32,8 @@ from launch_ros.actions import Node
 import yaml
 
 NODES = ('plant', 'controller', 'planner')
+# Markers and paths for RViz; needs no clock or lockstep override (it uses message stamps).
+VISUALIZER = 'visualizer'
 # Simulated time runs faster than real time in lockstep: give the reference
 # time to reach the controller before it starts.
 LOCKSTEP_START_DELAY_S = 3.0
@@ -64,8 +66,11 @@ def launch_nodes(context):
     namespace = LaunchConfiguration('namespace').perform(context)
     lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
     overrides = lockstep_overrides(lockstep)
+    names = NODES
+    if LaunchConfiguration('visualizer').perform(context).lower() in ('true', '1'):
+        names += (VISUALIZER,)
     return [Node(package='xr_planner_ros', executable=name, name=name, namespace=namespace,
-                 parameters=[params_file, overrides], output='screen') for name in NODES]
+                 parameters=[params_file, overrides], output='screen') for name in names]
 
 
 def generate_launch_description():
@@ -80,5 +85,7 @@ def generate_launch_description():
                               description='namespace of the three nodes'),
         DeclareLaunchArgument('lockstep', default_value='true',
                               description='deterministic lockstep on simulated time'),
+        DeclareLaunchArgument('visualizer', default_value='true',
+                              description='also start the visualizer (robot_markers, paths)'),
         OpaqueFunction(function=launch_nodes),
     ])

@@ -15,10 +15,12 @@
 """Print the Markdown table of every declared parameter (for the README)."""
 
 from xr_planner_ros.core.params import (CONTROLLER_PARAMS, PLANNER_NODE_PARAMS,
-                                        PLANNER_PARAMS, PLANT_PARAMS, SHARED_PARAMS)
+                                        PLANNER_PARAMS, PLANT_PARAMS, SHARED_PARAMS,
+                                        VISUALIZER_PARAMS)
 
 SECTIONS = (('/** (all nodes)', SHARED_PARAMS), ('planner', PLANNER_PARAMS + PLANNER_NODE_PARAMS),
-            ('controller', CONTROLLER_PARAMS), ('plant', PLANT_PARAMS))
+            ('controller', CONTROLLER_PARAMS), ('plant', PLANT_PARAMS),
+            ('visualizer', VISUALIZER_PARAMS))
 
 
 def value_range(spec):

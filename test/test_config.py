@@ -35,7 +35,7 @@ from xr_planner_ros.core.optimize import Method
 from xr_planner_ros.core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS,
                                         PLANNER_NODE_PARAMS, PLANNER_PARAMS, PLANT_PARAMS,
                                         SHARED_PARAMS,
-                                        spec_table)
+                                        spec_table, VISUALIZER_PARAMS)
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 PARAMETER_FILE = PACKAGE_ROOT / 'config' / 'ppr.yaml'
@@ -46,9 +46,10 @@ NODE_SECTIONS = {
     PLANNER_NODE: PLANNER_PARAMS + PLANNER_NODE_PARAMS,
     '/**/controller': CONTROLLER_PARAMS,
     '/**/plant': PLANT_PARAMS,
+    '/**/visualizer': VISUALIZER_PARAMS,
 }
 EVERY_SPEC = SHARED_PARAMS + PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS \
-    + PLANT_PARAMS
+    + PLANT_PARAMS + VISUALIZER_PARAMS
 ROS_PARAMETERS = 'ros__parameters'
 PAPER_START = (0.5, 1.0, 0.0)
 PAPER_GOAL = (1.5, 2.0, math.pi / 4.0)

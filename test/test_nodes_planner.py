@@ -78,6 +78,8 @@ SIM_START_NS = 1_000_000_000
 SIM_STEP_NS = 5_000_000
 CLOCK_PERIOD_S = 0.005
 HANDLED_STATES = ('planned', 'refused', 'failed')
+# The planner's frame: parameter frame_id of config/ppr.yaml, the URDF's root link.
+PLANNER_FRAME = 'base_link'
 SLOW_SCAN = {'optimizer.method': 'scan', 'optimizer.scan.step': SLOW_SCAN_STEP_S}
 
 
@@ -202,7 +204,7 @@ def test_plan_service_returns_the_path_from_start_to_goal(start_planner, core_pl
     path = request_plan(rig, pose_stamped(PAPER_START), pose_stamped(PAPER_GOAL))
 
     assert len(path.poses) > 2
-    assert path.header.frame_id == 'world'
+    assert path.header.frame_id == PLANNER_FRAME
     assert_pose(path_pose(path.poses[0]), PAPER_START, 'first pose is the start')
     assert_pose(path_pose(path.poses[-1]), PAPER_GOAL, 'last pose is the goal')
     stamps = np.array([stamp_ns(pose) for pose in path.poses])

@@ -274,7 +274,24 @@ PLANT_PARAMS = (
               1e-4, 10.0),
 )
 
-SHARED_PARAMS = ROBOT_PARAMS + BOUNDARY_PARAMS + LIMIT_PARAMS
+# The frame of the positions x, y: the URDF's root link (urdf/ppr.urdf), which
+# is also the root of robot_state_publisher's TF tree.
+FRAME_PARAMS = (
+    ParamSpec('frame_id', 'base_link',
+              'frame of x, y: goals, reference, paths and markers (the URDF root link)',
+              read_only=True),
+)
+
+VISUALIZER_PARAMS = (
+    ParamSpec('visualizer.rate_hz', 20.0,
+              'most robot_markers and executed paths per second of joint_states time [Hz]',
+              0.1, 1000.0, read_only=True),
+    ParamSpec('visualizer.executed_path_length', 2000,
+              'poses kept in executed_path and executed_cp_path (0: not published)',
+              0, 1000000, read_only=True),
+)
+
+SHARED_PARAMS = ROBOT_PARAMS + BOUNDARY_PARAMS + LIMIT_PARAMS + FRAME_PARAMS
 ALL_PLANNER_PARAMS = SHARED_PARAMS + PLANNER_PARAMS
 
 

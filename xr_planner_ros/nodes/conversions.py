@@ -19,20 +19,28 @@ import math
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import Pose2D as Pose2DMsg, PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.flatness import Pose2D
 from ..core.reference import EXTENDED_NAMES, SampledReference
+from ..core.visual import PlanarPath, Shape
 
 NS_PER_S = 1_000_000_000
 STATE_JOINTS = ('x', 'y', 'theta')
 LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
           'error': DiagnosticStatus.ERROR, 'stale': DiagnosticStatus.STALE}
+# A goal's quaternion may differ from unit norm by this much, and its z axis
+# may tilt from the plane's normal by this angle [rad] (hand-typed four-digit
+# quaternions stay well inside; a 3-D orientation does not).
+QUATERNION_NORM_TOLERANCE = 1e-3
+QUATERNION_TILT_TOLERANCE_RAD = 1e-3
+MARKER_TYPES = {Shape.BOX: Marker.CUBE, Shape.SPHERE: Marker.SPHERE}
 
 
 def to_ns(stamp):
@@ -75,6 +83,61 @@ def pose_from_pose_stamped(msg):
     if not math.isfinite(norm) or norm < 1e-9:
         raise ValueError('pose orientation is not a valid quaternion')
     return Pose2D(float(p.x), float(p.y), yaw_from_quaternion(q))
+
+
+def planar_yaw(q, norm_tolerance=QUATERNION_NORM_TOLERANCE,
+               tilt_tolerance_rad=QUATERNION_TILT_TOLERANCE_RAD):
+    """
+    Yaw [rad] of a unit quaternion that rotates about z only.
+
+    Raises
+    ------
+    ValueError
+        If a component is not finite, the norm is not 1 within
+        ``norm_tolerance``, or the rotation tilts z by more than
+        ``tilt_tolerance_rad`` (not a planar orientation); the message says which.
+
+    """
+    values = (q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f'orientation has non-finite components {values}')
+    norm = math.sqrt(sum(v * v for v in values))
+    if abs(norm - 1.0) > norm_tolerance:
+        raise ValueError(f'orientation is not a unit quaternion: norm {norm:.6g} '
+                         f'(allowed 1 +- {norm_tolerance:g})')
+    # The rotated z axis leans from z by 2 asin(|(x, y)| / norm).
+    tilt = 2.0 * math.asin(min(1.0, math.hypot(q.x, q.y) / norm))
+    if tilt > tilt_tolerance_rad:
+        raise ValueError(f'orientation is not planar: it tilts the z axis by '
+                         f'{math.degrees(tilt):.4g} deg (allowed {tilt_tolerance_rad:g} rad); '
+                         'a goal may only rotate about z')
+    return yaw_from_quaternion(q)
+
+
+def goal_from_pose_stamped(msg, frame_id):
+    """
+    Core goal pose from a ``geometry_msgs/PoseStamped`` (RViz's 2D Goal Pose, nav2).
+
+    An empty ``header.frame_id`` means ``frame_id``; ``position.z`` is ignored.
+
+    Raises
+    ------
+    ValueError
+        If the frame is another one, the orientation is not a planar unit
+        quaternion (:func:`planar_yaw`), or a coordinate is not finite.
+
+    """
+    frame = msg.header.frame_id
+    if frame and frame != frame_id:
+        raise ValueError(f"goal_pose is in frame '{frame}', the planner plans in "
+                         f"'{frame_id}' (parameter frame_id)")
+    p = msg.pose.position
+    return Pose2D(float(p.x), float(p.y), planar_yaw(msg.pose.orientation))
+
+
+def pose2d_message(pose):
+    """``geometry_msgs/Pose2D`` of a core pose."""
+    return Pose2DMsg(x=float(pose.x), y=float(pose.y), theta=float(pose.theta))
 
 
 def reference_message(table, start_ns, frame_id):
@@ -144,17 +207,50 @@ def reference_from_message(msg):
 
 def path_message(table, start_ns, frame_id):
     """``nav_msgs/Path`` of the axis position and link yaw, stamped with plan times."""
+    stamps = [start_ns + int(round(t * NS_PER_S)) for t in table.t]
+    path = PlanarPath(stamps_ns=np.array(stamps, dtype=np.int64), xy=table.q[:, :2],
+                      yaw=table.q[:, 2])
+    return planar_path_message(path, frame_id, start_ns)
+
+
+def planar_path_message(path, frame_id, stamp_ns):
+    """``nav_msgs/Path`` of a :class:`~xr_planner_ros.core.visual.PlanarPath`."""
     msg = Path()
-    msg.header.stamp = time_msg(start_ns)
+    msg.header.stamp = time_msg(stamp_ns)
     msg.header.frame_id = frame_id
-    for t, (x, y, theta) in zip(table.t, table.q):
+    for stamp, (x, y), theta in zip(path.stamps_ns, path.xy, path.yaw):
         pose = PoseStamped()
-        pose.header.stamp = time_msg(start_ns + int(round(t * NS_PER_S)))
+        pose.header.stamp = time_msg(stamp)
         pose.header.frame_id = frame_id
         pose.pose.position.x, pose.pose.position.y = float(x), float(y)
         pose.pose.orientation.z = math.sin(theta / 2.0)
         pose.pose.orientation.w = math.cos(theta / 2.0)
         msg.poses.append(pose)
+    return msg
+
+
+def marker_array_message(parts, frame_id, stamp_ns):
+    """
+    ``visualization_msgs/MarkerArray`` of robot parts, one marker each.
+
+    Each part is its own namespace (``ns`` = the part's name, ``id`` 0), so
+    that a display can hide one, and a new array replaces the last.
+    """
+    stamp = time_msg(stamp_ns)
+    msg = MarkerArray()
+    for part in parts:
+        marker = Marker(ns=part.name, id=0, type=MARKER_TYPES[part.shape],
+                        action=Marker.ADD)
+        marker.header.stamp = stamp
+        marker.header.frame_id = frame_id
+        x, y, z = part.position
+        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = x, y, z
+        marker.pose.orientation.z = math.sin(part.yaw / 2.0)
+        marker.pose.orientation.w = math.cos(part.yaw / 2.0)
+        marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in part.size)
+        marker.color.r, marker.color.g, marker.color.b, marker.color.a = \
+            (float(v) for v in part.colour)
+        msg.markers.append(marker)
     return msg
 
 
@@ -206,6 +302,39 @@ def state_from_joint_state(msg):
         if not np.all(np.isfinite(effort)):
             effort = None     # "not measured": the observer then uses the last command
     return MeasuredState(stamp_ns=to_ns(msg.header.stamp), q=q, qd=qd, effort=effort)
+
+
+@dataclass(frozen=True)
+class JointPositions:
+    """Joint positions taken from a ``JointState`` by name, with its header."""
+
+    stamp_ns: int
+    frame_id: str
+    q: np.ndarray
+
+
+def joint_positions(msg, names):
+    """
+    Positions of the joints ``names`` of a ``JointState``, in that order.
+
+    Velocities and efforts are not needed (e.g. joint_state_publisher's GUI).
+
+    Raises
+    ------
+    ValueError
+        If a joint or its position is missing or not finite.
+
+    """
+    have = list(msg.name)
+    missing = [name for name in names if name not in have]
+    if missing:
+        raise ValueError(f'joint_states must name {tuple(names)}, got {have}')
+    if len(msg.position) != len(have):
+        raise ValueError('joint_states need a position for every joint')
+    q = np.array([msg.position[have.index(name)] for name in names], dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f'joint_states positions are not finite: {q.tolist()}')
+    return JointPositions(stamp_ns=to_ns(msg.header.stamp), frame_id=msg.header.frame_id, q=q)
 
 
 def command_message(forces, joints):

@@ -15,9 +15,11 @@
 """
 Planner node: goals in, latched minimum-time references out.
 
-Topics (relative): subscribes ``goal`` (geometry_msgs/Pose2D) and
-``joint_states``; publishes ``reference`` (trajectory_msgs/JointTrajectory,
-latched) and ``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
+Topics (relative): subscribes ``goal_pose`` (geometry_msgs/PoseStamped, as
+RViz's 2D Goal Pose tool and nav2 send it; frame ``frame_id`` or empty),
+``goal`` (geometry_msgs/Pose2D, the older form) and ``joint_states``;
+publishes ``reference`` (trajectory_msgs/JointTrajectory, latched) and
+``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
 query that does not execute) and ``cancel`` (std_srvs/Trigger).
 """
 
@@ -26,7 +28,7 @@ import enum
 import threading
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Pose2D as Pose2DMsg
+from geometry_msgs.msg import Pose2D as Pose2DMsg, PoseStamped
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
@@ -36,9 +38,9 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from .conversions import (diagnostic_array, path_message, pose_from_pose2d,
-                          pose_from_pose_stamped, reference_message, state_from_joint_state,
-                          time_msg)
+from .conversions import (diagnostic_array, goal_from_pose_stamped, path_message,
+                          pose2d_message, pose_from_pose2d, pose_from_pose_stamped,
+                          reference_message, state_from_joint_state, time_msg)
 from .parameters import DeclaredParameters
 from .plan_process import InlineSolver, ProcessSolver
 from .plan_worker import PlanRequest, PlanWorker
@@ -50,7 +52,6 @@ from ..core.planner import Planner
 from ..core.optimize import Status
 
 NS_PER_S = 1_000_000_000
-FRAME_ID = 'world'
 SERVICE_WAIT_S = 600.0
 PLANNER_THREADS = 3
 
@@ -101,6 +102,7 @@ class PlannerNode(Node):
                                                      DIAGNOSTICS_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
         self.create_subscription(Pose2DMsg, 'goal', self._on_goal, GOAL_QOS)
+        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal_pose, GOAL_QOS)
         self.create_service(GetPlan, 'plan', self._on_get_plan,
                             callback_group=ReentrantCallbackGroup())
         self.create_service(Trigger, 'cancel', self._on_cancel,
@@ -139,6 +141,14 @@ class PlannerNode(Node):
             return
         self._submit(self.worker, self.solvers['goal'], start, goal,
                      f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', self._publish_reference)
+
+    def _on_goal_pose(self, msg):
+        try:
+            goal = goal_from_pose_stamped(msg, self.params['frame_id'])
+        except ValueError as exc:
+            self._report(PlannerState.REFUSED, reason=f'goal_pose: {exc}')
+            return
+        self._on_goal(pose2d_message(goal))
 
     def _on_get_plan(self, request, response):
         try:
@@ -207,7 +217,7 @@ class PlannerNode(Node):
     def _publish_reference(self, outcome):
         if outcome is None or outcome.plan is None or not outcome.plan.result.feasible:
             return
-        message = reference_message(outcome.table, 0, FRAME_ID)
+        message = reference_message(outcome.table, 0, self.params['frame_id'])
         start_ns = self._now_ns() + int(self.params['planner.start_delay_s'] * NS_PER_S)
         message.header.stamp = time_msg(start_ns)
         self.reference_pub.publish(message)
@@ -215,12 +225,12 @@ class PlannerNode(Node):
     def _path_of(self, outcome):
         if not outcome.plan.result.feasible:
             return self._empty_path()
-        return path_message(outcome.table, self._now_ns(), FRAME_ID)
+        return path_message(outcome.table, self._now_ns(), self.params['frame_id'])
 
     def _empty_path(self):
         path = Path()
         path.header.stamp = self.get_clock().now().to_msg()
-        path.header.frame_id = FRAME_ID
+        path.header.frame_id = self.params['frame_id']
         return path
 
     def _start_pose(self):
