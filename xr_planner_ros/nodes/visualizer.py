@@ -42,6 +42,7 @@ from ..core.params import FRAME_PARAMS, ROBOT_PARAMS, VISUALIZER_PARAMS
 from ..core.reference import EXTENDED_NAMES
 from ..core.visual import planned_paths, RateGate, RobotGeometry, Trace
 
+NODE_NAME = 'visualizer'
 WARN_PERIOD_S = 5.0
 
 
@@ -49,7 +50,7 @@ class VisualizerNode(Node):
     """Thin adapter from joint states and references to markers and paths."""
 
     def __init__(self, **kwargs):
-        super().__init__('visualizer', **kwargs)
+        super().__init__(NODE_NAME, **kwargs)
         self.params = DeclaredParameters(self, ROBOT_PARAMS + FRAME_PARAMS + VISUALIZER_PARAMS)
         robot = PPRRobot(robot_parameters(self.params.values))
         self.joint_names = robot.joint_names
@@ -111,7 +112,7 @@ class VisualizerNode(Node):
 
 def main(args=None):
     """Entry point: ``ros2 run xr_planner_ros visualizer``."""
-    exit_with(spin_node('visualizer', VisualizerNode, args=args))
+    exit_with(spin_node(NODE_NAME, VisualizerNode, args=args))
 
 
 if __name__ == '__main__':
