@@ -22,8 +22,7 @@ demo first), turns them into the messages the ``visualizer`` node publishes
 ``executed_cp_path``, ``robot_markers``) with the same functions, and draws
 those messages with matplotlib:
 
-    .venv/bin/python scripts/render_markers.py --run /tmp/xr_run \\
-        --out docs/figures/markers.png
+    .venv/bin/python scripts/render_markers.py --run /tmp/xr_run --out markers.png
 """
 
 import argparse
@@ -45,8 +44,7 @@ from xr_planner_ros.core.params import FRAME_PARAMS, ROBOT_PARAMS, VISUALIZER_PA
 from xr_planner_ros.core.reference import EXTENDED_NAMES
 from xr_planner_ros.core.visual import planned_paths, RateGate, RobotGeometry, Trace
 from xr_planner_ros.nodes.conversions import (joint_positions, marker_array_message,
-                                              planar_path_message, reference_from_message,
-                                              to_ns)
+                                              planar_path_message, reference_from_message)
 from xr_planner_ros.nodes.visualizer import NODE_NAME
 from xr_planner_ros.resources import default_config_path
 

@@ -22,15 +22,18 @@ and a probe in a namespace of its own. The probe sends goals on
 
 from dataclasses import dataclass
 import math
+import os
+import subprocess
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import Path
 import pytest
 from sensor_msgs.msg import JointState
-from test_nodes_harness import (assert_ros_isolated, make_node, make_probe, PAPER_GOAL,
-                                PAPER_START, rest_state_message, stamp_ns, StatusLog, TopicLog,
-                                unique_namespace, wait_until)
+from test_nodes_harness import (assert_ros_isolated, interrupt, make_node, make_probe,
+                                node_process_command, PAPER_GOAL, PAPER_START,
+                                rest_state_message, start_process, stamp_ns, StatusLog,
+                                TopicLog, unique_namespace, wait_until, write_override_file)
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -53,6 +56,8 @@ INLINE = {'planner.separate_process': False}
 STATE_STEP_NS = 1_000_000_000
 FIRST_STATE_NS = 7_000_000_000
 MARKER_NAMESPACES = ['x_carriage', 'y_carriage', 'passive_link', 'cp']
+PROCESS_TIMEOUT_S = 30.0
+EXIT_BAD_CONFIGURATION = 2
 
 
 @dataclass
@@ -241,3 +246,39 @@ def test_executed_path_collects_the_drawn_states(start_rig):
     assert path.header.frame_id == FRAME and to_ns(path.header.stamp) == stamps[-1]
     assert [stamp_ns(pose) for pose in path.poses] == stamps
     assert [pose.pose.position.x for pose in path.poses] == pytest.approx([0.5, 0.6, 0.7])
+
+
+def test_visualizer_process_draws_and_exits_0_on_ctrl_c(ros_isolation, ros_context, spinning,
+                                                        tmp_path):
+    """``visualizer`` entry point: markers for a state, exit code 0 on SIGINT."""
+    assert_ros_isolated(ros_isolation)
+    namespace = unique_namespace('visualizer_process')
+    probe = spinning(make_probe(ros_context, namespace))
+    state_pub = probe.create_publisher(JointState, 'joint_states', STATE_QOS)
+    markers = TopicLog(probe, MarkerArray, 'robot_markers', VISUALIZATION_QOS)
+    process = start_process(node_process_command('visualizer', namespace),
+                            tmp_path / 'visualizer.log')
+    try:
+        wait_until(lambda: state_pub.get_subscription_count() or process.poll() is not None,
+                   PROCESS_TIMEOUT_S, 'the visualizer process to subscribe to joint_states')
+        assert process.poll() is None, (tmp_path / 'visualizer.log').read_text()
+        state_pub.publish(rest_state_message(PAPER_START, FIRST_STATE_NS))
+        markers.wait_for_count(1, PROCESS_TIMEOUT_S)
+        assert markers.last.markers[0].header.frame_id == FRAME
+    finally:
+        code = interrupt(process)
+    assert code == 0, (tmp_path / 'visualizer.log').read_text()
+
+
+def test_visualizer_with_an_invalid_rate_exits_with_code_2(ros_isolation, tmp_path):
+    """visualizer.rate_hz = 0: exit code 2 and the parameter named on stderr."""
+    assert_ros_isolated(ros_isolation)
+    override_file = write_override_file(tmp_path / 'invalid.yaml',
+                                        {'visualizer': {'visualizer.rate_hz': 0.0}})
+    command = node_process_command('visualizer', unique_namespace('visualizer_bad'),
+                                   override_file)
+    done = subprocess.run(command, capture_output=True, text=True, env=dict(os.environ),
+                          timeout=PROCESS_TIMEOUT_S)
+    assert done.returncode == EXIT_BAD_CONFIGURATION, done.stderr
+    assert 'visualizer: invalid parameters' in done.stderr
+    assert 'visualizer.rate_hz' in done.stderr
