@@ -34,10 +34,10 @@ import setuptools
 
 PACKAGE = 'xr_planner_ros'
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
-EXECUTABLES = ('planner', 'controller', 'plant', 'xr-plan', 'demo', 'record', 'replay',
-               'report')
+EXECUTABLES = ('planner', 'controller', 'plant', 'visualizer', 'xr-plan', 'demo', 'record',
+               'replay', 'report')
 REQUIRED_DEPENDENCIES = ('rclpy', 'std_msgs', 'geometry_msgs', 'sensor_msgs',
-                         'trajectory_msgs', 'diagnostic_msgs')
+                         'trajectory_msgs', 'diagnostic_msgs', 'visualization_msgs')
 DEPENDENCY_TAGS = ('depend', 'exec_depend', 'build_depend')
 SCRIPT_DIR = f'$base/lib/{PACKAGE}'
 EXCLUDED_TOP_LEVEL = ('.venv', 'build', 'install', 'log', '.git')
