@@ -34,7 +34,7 @@ from test_nodes_harness import (assert_ros_isolated, interrupt, make_node, make_
                                 node_process_command, PAPER_GOAL, PAPER_START,
                                 rest_state_message, start_process, stamp_ns, StatusLog,
                                 TopicLog, unique_namespace, wait_until, write_override_file)
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
 from xr_planner_ros.core.visual import cp_positions
@@ -282,3 +282,26 @@ def test_visualizer_with_an_invalid_rate_exits_with_code_2(ros_isolation, tmp_pa
     assert done.returncode == EXIT_BAD_CONFIGURATION, done.stderr
     assert 'visualizer: invalid parameters' in done.stderr
     assert 'visualizer.rate_hz' in done.stderr
+
+
+def test_bad_reference_is_ignored_and_the_next_drawn(start_rig):
+    """A one-point reference draws no path; the planner's next reference is drawn."""
+    rig = start_rig('bad_reference')
+    bad_pub = rig.probe.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
+    wait_until(lambda: bad_pub.get_subscription_count() >= 2, STARTUP_TIMEOUT_S,
+               'the visualizer to subscribe to reference')
+    bad = JointTrajectory(joint_names=['x', 'y', 'theta', 'xi'])
+    bad.points.append(reference_point())
+    bad_pub.publish(bad)
+    rig.references.wait_for_count(1, MESSAGE_TIMEOUT_S)
+
+    rig.send_goal_pose(PAPER_GOAL)
+    planned_cp = rig.wait_planned()
+    assert len(rig.planned.messages) == 1, 'the bad reference must not give a path'
+    assert len(planned_cp.poses) == len(rig.references.last.points)
+
+
+def reference_point():
+    """One trajectory point at rest at the paper's start."""
+    return JointTrajectoryPoint(positions=[*PAPER_START, 0.0], velocities=[0.0] * 4,
+                                accelerations=[0.0] * 4)
