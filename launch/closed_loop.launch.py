@@ -16,7 +16,7 @@
 Planner, controller and simulated plant in one namespace.
 
 ``ros2 launch xr_planner_ros closed_loop.launch.py [namespace:=/arm1]
-[lockstep:=true] [params_file:=...]``; then publish a goal, e.g.
+[lockstep:=true] [params_file:=...] [loopback_only:=true]``; then publish a goal, e.g.
 ``ros2 topic pub --once /arm1/goal geometry_msgs/msg/Pose2D
 "{x: 1.5, y: 2.0, theta: 0.7854}"``.
 """
@@ -26,9 +26,11 @@ import tempfile
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.actions import (DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable,
+                            UnsetEnvironmentVariable)
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from xr_planner_ros.network import network_settings
 import yaml
 
 NODES = ('plant', 'controller', 'planner')
@@ -68,17 +70,33 @@ def launch_nodes(context):
                  parameters=[params_file, overrides], output='screen') for name in NODES]
 
 
+def network_environment(context):
+    """
+    Environment of the nodes: every DDS socket on 127.0.0.1 unless ``loopback_only:=false``.
+
+    With ``false``, ``ROS_AUTOMATIC_DISCOVERY_RANGE`` of the environment
+    (LOCALHOST when unset); see docs/network.md.
+    """
+    enabled = LaunchConfiguration('loopback_only').perform(context).lower() in ('true', '1')
+    settings = network_settings(dict(context.environment), enabled)
+    return ([UnsetEnvironmentVariable(name) for name in settings.remove]
+            + [SetEnvironmentVariable(name, value) for name, value in settings.assign.items()])
+
+
 def generate_launch_description():
     """Describe the three nodes sharing one parameter file and namespace."""
     default_params = os.path.join(get_package_share_directory('xr_planner_ros'), 'config',
                                   'ppr.yaml')
     return LaunchDescription([
-        SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'),
         DeclareLaunchArgument('params_file', default_value=default_params,
                               description='ROS parameter file'),
         DeclareLaunchArgument('namespace', default_value='',
                               description='namespace of the three nodes'),
         DeclareLaunchArgument('lockstep', default_value='true',
                               description='deterministic lockstep on simulated time'),
+        DeclareLaunchArgument('loopback_only', default_value='true',
+                              description='bind every DDS socket to 127.0.0.1 (Fast DDS '
+                              'profile); false: discovery range of the environment'),
+        OpaqueFunction(function=network_environment),
         OpaqueFunction(function=launch_nodes),
     ])

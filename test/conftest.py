@@ -17,9 +17,11 @@ Shared pytest fixtures: ROS kept on loopback in a domain of its own, helper proc
 
 Every test session gets ``ROS_DOMAIN_ID = 100 + pid % 100`` (or the value of
 ``XR_TEST_ROS_DOMAIN_ID``, for runs side by side that must not collide) and
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` before any rclpy context exists,
-and subprocesses inherit both, so no DDS traffic leaves the machine and
-parallel sessions do not see each other.
+the package's loopback-only Fast DDS profile (every socket on 127.0.0.1, with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``; ``XR_PLANNER_LOOPBACK_PROFILE=0``
+gives ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` instead) before any rclpy
+context exists, and subprocesses inherit them, so no DDS traffic leaves the
+machine and parallel sessions do not see each other.
 """
 
 import os
@@ -51,9 +53,14 @@ def session_domain_id() -> int:
 
 @pytest.fixture(scope='session', autouse=True)
 def ros_isolation():
-    """Set the ROS domain and loopback-only discovery for the session (restored after)."""
+    """Set the ROS domain and loopback-only DDS for the session (restored after)."""
+    from xr_planner_ros.network import network_settings
     settings = {'ROS_DOMAIN_ID': str(session_domain_id()), **LOOPBACK_ONLY}
-    saved = {key: os.environ.get(key) for key in settings}
+    network = network_settings(dict(os.environ, **settings))
+    settings.update(network.assign)
+    saved = {key: os.environ.get(key) for key in (*settings, *network.remove)}
+    for key in network.remove:
+        os.environ.pop(key, None)
     os.environ.update(settings)
     yield settings
     for key, value in saved.items():

@@ -19,13 +19,14 @@ Starts the planner, controller and plant as separate processes with the
 configuration file, publishes the goal, waits until the motion and the
 settling time are over, and prints T, the final error and loop statistics
 (``--json`` for a JSON summary). Exits non-zero on failure. ROS traffic is
-kept on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+kept on loopback, and every DDS socket is bound to 127.0.0.1 (the package's
+Fast DDS profile; ``--no-loopback-profile`` or ``XR_PLANNER_LOOPBACK_PROFILE=0``
+turn the profile off, see docs/network.md).
 """
 
 import argparse
 import json
 import math
-import os
 import sys
 
 from .demo_run import DemoOptions, run_demo
@@ -67,6 +68,9 @@ def build_parser():
                         help='do not record the run to a bag')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap',
                         help='bag storage (default mcap)')
+    parser.add_argument('--no-loopback-profile', dest='loopback_profile', action='store_false',
+                        help='do not apply the loopback-only Fast DDS profile: discovery '
+                        'range from ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST when unset)')
     parser.add_argument('--json', action='store_true', help='print a JSON summary')
     return parser
 
@@ -80,7 +84,8 @@ def options_from(args):
                        lockstep=args.lockstep, rate_hz=args.rate, mass_scale=args.mass_scale,
                        settle_s=args.settle, timeout_s=args.timeout,
                        namespace=args.namespace, out_dir=args.out,
-                       overrides=tuple(args.set), record=args.record, storage=args.storage)
+                       overrides=tuple(args.set), record=args.record, storage=args.storage,
+                       loopback_profile=args.loopback_profile)
 
 
 def summary_text(summary):
@@ -121,7 +126,6 @@ def _json_ready(value):
 def main(argv=None):
     """Entry point of ``xr-demo`` (also ``ros2 run xr_planner_ros demo``)."""
     args = build_parser().parse_args(argv)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     summary = run_demo(options_from(args))
     ok = succeeded(summary, args)
     summary['success'] = ok

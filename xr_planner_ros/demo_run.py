@@ -18,6 +18,8 @@ The closed-loop demo's orchestration: processes, goal, monitoring, summary.
 Each node runs in its own process (``python -m xr_planner_ros.nodes.<name>``
 with the parameter file); an in-process monitor node publishes the goal and
 measures the run from ``reference``, ``joint_states`` and ``/diagnostics``.
+The monitor and the nodes run with :func:`~xr_planner_ros.network.network_settings`:
+by default the loopback-only Fast DDS profile.
 """
 
 from dataclasses import dataclass
@@ -42,6 +44,7 @@ import yaml
 from .core.config import load_planner_config, parse_override
 from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, PLANNER_NODE_PARAMS,
                           PLANT_PARAMS, spec_table)
+from .network import network_settings
 from .nodes.conversions import reference_from_message, state_from_joint_state
 from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 
@@ -85,6 +88,10 @@ class DemoOptions:
         Record the run to a bag (``<out_dir>/bag``).
     storage : str
         Bag storage: ``mcap`` or ``sqlite3``.
+    loopback_profile : bool
+        Bind every DDS socket to loopback (the package's Fast DDS profile);
+        off: the environment's ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (LOCALHOST
+        when unset).
 
     """
 
@@ -100,6 +107,7 @@ class DemoOptions:
     overrides: tuple = ()
     record: bool = True
     storage: str = 'mcap'
+    loopback_profile: bool = True
 
 
 class DemoMonitor:
@@ -210,7 +218,8 @@ def node_command(name, options, override_file):
 
 def start_processes(options, log_dir):
     """Start the three node processes, logs in ``log_dir``."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    env = network_settings(os.environ, options.loopback_profile).environment(os.environ)
+    env['PYTHONUNBUFFERED'] = '1'
     override_file = write_override_file(options, log_dir)
     processes = {}
     for name in NODES:
@@ -258,11 +267,14 @@ def run_demo(options):
     goal = options.goal or (config.goal.x, config.goal.y, config.goal.theta)
     log_dir = Path(options.out_dir or _fresh_dir())
     log_dir.mkdir(parents=True, exist_ok=True)
+    network = network_settings(os.environ, options.loopback_profile)
+    network.apply(os.environ)
     rclpy.init()
     monitor = DemoMonitor(options.namespace, options.lockstep)
     recorder = _start_recorder(monitor, log_dir, options)
     processes = start_processes(options, log_dir)
-    summary = {'logs': str(log_dir), 'mode': 'lockstep' if options.lockstep else 'wall time'}
+    summary = {'logs': str(log_dir), 'mode': 'lockstep' if options.lockstep else 'wall time',
+               'network': network.confinement.value}
     try:
         summary.update(_drive(monitor, processes, goal, options))
     except (TimeoutError, RuntimeError, ValueError) as exc:

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Locate the package's installed data files (config, launch)."""
+"""Locate the package's installed data files (config, launch, Fast DDS profile)."""
 
 from pathlib import Path
 import sys
@@ -41,3 +41,16 @@ def share_directory():
 def default_config_path():
     """Path of ``config/ppr.yaml``."""
     return share_directory() / 'config' / 'ppr.yaml'
+
+
+def loopback_profile_path():
+    """
+    Path of ``config/fastdds/loopback.xml``, the loopback-only Fast DDS profile.
+
+    The installed copy when there is one, else the source tree's.
+    """
+    relative = Path('config') / 'fastdds' / 'loopback.xml'
+    installed = share_directory() / relative
+    if installed.is_file():
+        return installed
+    return Path(__file__).resolve().parents[1] / relative

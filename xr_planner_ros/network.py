@@ -1,0 +1,163 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The network environment of the package's ROS processes: sockets on loopback only.
+
+With the loopback profile (the default), a process gets
+``FASTRTPS_DEFAULT_PROFILES_FILE`` and ``FASTDDS_DEFAULT_PROFILES_FILE`` set
+to ``config/fastdds/loopback.xml`` and
+``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``, so that rmw_fastrtps leaves
+the transports of the profile alone (under ``LOCALHOST`` it adds a UDPv4
+transport of its own, whose send sockets are bound to ``0.0.0.0`` and to
+every interface). Where the profile cannot apply (another RMW, a Fast DDS
+profile of the user's, a missing file) or when it is switched off, the
+process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` as before: traffic
+on loopback, sockets on every interface. See docs/network.md.
+
+This module does not import rclpy: it only computes environment variables.
+"""
+
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+
+from .resources import loopback_profile_path
+
+DISCOVERY_RANGE_VAR = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+# Deprecated since Iron; when set to 1, rcl forces LOCALHOST over any range.
+LOCALHOST_ONLY_VAR = 'ROS_LOCALHOST_ONLY'
+RMW_VAR = 'RMW_IMPLEMENTATION'
+SWITCH_VAR = 'XR_PLANNER_LOOPBACK_PROFILE'
+SWITCH_OFF_VALUES = ('0', 'false', 'off', 'no')
+FASTDDS_RMWS = ('rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp')
+LOCALHOST = 'LOCALHOST'
+SYSTEM_DEFAULT = 'SYSTEM_DEFAULT'
+
+
+class Confinement(Enum):
+    """How a process's ROS traffic is kept on the machine."""
+
+    PROFILE = 'loopback profile'
+    """Fast DDS profile: every socket bound to 127.0.0.1."""
+
+    LOCALHOST = 'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST'
+    """rmw discovery range: traffic on loopback, sockets on every interface."""
+
+    USER = 'the user\'s ROS_AUTOMATIC_DISCOVERY_RANGE'
+    """Profile switched off: the range of the environment (LOCALHOST if unset)."""
+
+
+@dataclass(frozen=True)
+class NetworkSettings:
+    """
+    Environment changes for a ROS process, and why.
+
+    Attributes
+    ----------
+    confinement : Confinement
+        What keeps the traffic on the machine.
+    assign : dict
+        Variables to set.
+    remove : tuple of str
+        Variables to remove.
+    reason : str
+        Why the profile is not applied (empty when it is).
+
+    """
+
+    confinement: Confinement
+    assign: dict = field(default_factory=dict)
+    remove: tuple = ()
+    reason: str = ''
+
+    def apply(self, environ):
+        """Change the mapping ``environ`` (e.g. ``os.environ``) in place; return it."""
+        for name in self.remove:
+            environ.pop(name, None)
+        environ.update(self.assign)
+        return environ
+
+    def environment(self, base):
+        """Return a copy of ``base`` with the changes."""
+        return self.apply(dict(base))
+
+
+def profile_switched_on(environ):
+    """Whether ``XR_PLANNER_LOOPBACK_PROFILE`` leaves the profile on (the default)."""
+    return environ.get(SWITCH_VAR, '').strip().lower() not in SWITCH_OFF_VALUES
+
+
+def is_loopback_profile(path, profile=None):
+    """Whether the file at ``path`` is the package's loopback profile (same content)."""
+    profile = Path(profile or loopback_profile_path())
+    try:
+        return Path(path).read_bytes() == profile.read_bytes()
+    except OSError:
+        return False
+
+
+def network_settings(environ, loopback_profile=True, profile=None):
+    """
+    Return the :class:`NetworkSettings` of a ROS process started from ``environ``.
+
+    Parameters
+    ----------
+    environ : mapping
+        The environment the process would inherit.
+    loopback_profile : bool
+        Apply the loopback profile (also off when ``XR_PLANNER_LOOPBACK_PROFILE``
+        is ``0``, ``false``, ``off`` or ``no``).
+    profile : path, optional
+        Profile file; default :func:`~xr_planner_ros.resources.loopback_profile_path`.
+
+    """
+    profile = Path(profile or loopback_profile_path())
+    ours = tuple(name for name in PROFILE_VARS
+                 if environ.get(name) and is_loopback_profile(environ[name], profile))
+    if not (loopback_profile and profile_switched_on(environ)):
+        return NetworkSettings(Confinement.USER,
+                               assign={DISCOVERY_RANGE_VAR: environ.get(DISCOVERY_RANGE_VAR)
+                                       or LOCALHOST},
+                               remove=ours, reason='switched off')
+    reason = _why_not_applicable(environ, profile, ours)
+    if reason:
+        return NetworkSettings(Confinement.LOCALHOST, assign={DISCOVERY_RANGE_VAR: LOCALHOST},
+                               reason=reason)
+    assign = {name: str(profile.resolve()) for name in PROFILE_VARS}
+    assign[DISCOVERY_RANGE_VAR] = SYSTEM_DEFAULT
+    return NetworkSettings(Confinement.PROFILE, assign=assign, remove=(LOCALHOST_ONLY_VAR,))
+
+
+def is_confined(environ, profile=None):
+    """Whether ``environ`` keeps ROS traffic on the machine (either confinement)."""
+    if environ.get(DISCOVERY_RANGE_VAR) == LOCALHOST:
+        return True
+    return (environ.get(DISCOVERY_RANGE_VAR) == SYSTEM_DEFAULT
+            and all(is_loopback_profile(environ.get(name, ''), profile)
+                    for name in PROFILE_VARS))
+
+
+def _why_not_applicable(environ, profile, ours):
+    """Reason the profile cannot apply to a process of ``environ``, or ''."""
+    rmw = environ.get(RMW_VAR, '')
+    if rmw and rmw not in FASTDDS_RMWS:
+        return f'{RMW_VAR}={rmw} is not Fast DDS'
+    foreign = [name for name in PROFILE_VARS if environ.get(name) and name not in ours]
+    if foreign:
+        return f'{foreign[0]} names a profile of your own'
+    if not profile.is_file():
+        return f'{profile} not found'
+    return ''
