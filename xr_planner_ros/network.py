@@ -129,8 +129,7 @@ def network_settings(environ, loopback_profile=True, profile=None):
                  if environ.get(name) and is_loopback_profile(environ[name], profile))
     if not (loopback_profile and profile_switched_on(environ)):
         return NetworkSettings(Confinement.USER,
-                               assign={DISCOVERY_RANGE_VAR: environ.get(DISCOVERY_RANGE_VAR)
-                                       or LOCALHOST},
+                               assign={DISCOVERY_RANGE_VAR: _own_range(environ, ours)},
                                remove=ours, reason='switched off')
     reason = _why_not_applicable(environ, profile, ours)
     if reason:
@@ -148,6 +147,20 @@ def is_confined(environ, profile=None):
     return (environ.get(DISCOVERY_RANGE_VAR) == SYSTEM_DEFAULT
             and all(is_loopback_profile(environ.get(name, ''), profile)
                     for name in PROFILE_VARS))
+
+
+def _own_range(environ, ours):
+    """
+    Return the environment's discovery range, LOCALHOST when unset.
+
+    SYSTEM_DEFAULT that came with the loopback profile (a parent process's
+    settings) is LOCALHOST too: without the profile it would mean Fast DDS's
+    defaults, multicast on every interface.
+    """
+    value = environ.get(DISCOVERY_RANGE_VAR)
+    if not value or (ours and value == SYSTEM_DEFAULT):
+        return LOCALHOST
+    return value
 
 
 def _why_not_applicable(environ, profile, ours):

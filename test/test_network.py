@@ -1,0 +1,297 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Every DDS socket of the package's processes is bound to loopback.
+
+The settings of :mod:`xr_planner_ros.network` are checked in milliseconds.
+Then, reading ``/proc`` (Linux only): a bare rclpy node under
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone binds sockets outside
+127.0.0.0/8 (the defect), the same node with the loopback profile does not,
+nodes with and without the profile still talk to each other, and during a
+whole ``xr-demo`` run no socket of the demo or of the processes it starts is
+bound outside 127.0.0.0/8 (or ``::1``). There is no exception to that rule
+with the profile; the sockets the profile removes are listed in
+docs/network.md.
+"""
+
+import os
+from pathlib import Path
+import selectors
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ElementTree
+
+from proc_sockets import process_sockets, tree_sockets
+import pytest
+from test_demo import demo_command
+from test_nodes_harness import assert_ros_isolated
+
+from xr_planner_ros.network import (Confinement, DISCOVERY_RANGE_VAR, is_confined,
+                                    LOCALHOST, LOCALHOST_ONLY_VAR, network_settings,
+                                    PROFILE_VARS, SWITCH_VAR, SYSTEM_DEFAULT)
+from xr_planner_ros.resources import loopback_profile_path
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+FASTDDS_NS = {'dds': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+LOOPBACK = '127.0.0.1'
+needs_proc = pytest.mark.skipif(not Path('/proc/self/net/udp').exists(),
+                                reason='reads sockets from /proc (Linux)')
+
+STARTUP_TIMEOUT_S = 60.0
+MESSAGE_TIMEOUT_S = 60.0
+DEMO_TIMEOUT_S = 240.0
+STOP_TIMEOUT_S = 10.0
+SCAN_PERIOD_S = 0.2
+DEMO_PROCESSES = 4     # xr-demo (monitor and recorder) and its three node processes
+TOPIC = 'xr_network_check'
+# A node that talks (or listens) on TOPIC; prints 'ready' once its node exists
+# and 'received' when a listener got a message; ends on SIGINT.
+CHILD = f'''
+import sys
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node(sys.argv[1])
+got = []
+if sys.argv[2] == 'talker':
+    pub = node.create_publisher(String, '{TOPIC}', 10)
+    node.create_timer(0.1, lambda: pub.publish(String(data='hello')))
+else:
+    node.create_subscription(String, '{TOPIC}', got.append, 10)
+print('ready', flush=True)
+try:
+    while rclpy.ok():
+        rclpy.spin_once(node, timeout_sec=0.1)
+        if got:
+            print('received', flush=True)
+            got.clear()
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+'''
+
+
+# --- settings ------------------------------------------------------------------------
+
+def test_profile_is_found_and_binds_only_loopback():
+    """The shipped XML: default participant profile, UDPv4 allowed on 127.0.0.1 only."""
+    path = loopback_profile_path()
+    assert path.is_file()
+    root = ElementTree.parse(path).getroot()
+    participant = root.find('dds:profiles/dds:participant', FASTDDS_NS)
+    assert participant.get('is_default_profile') == 'true'
+    rtps = participant.find('dds:rtps', FASTDDS_NS)
+    assert rtps.findtext('dds:useBuiltinTransports', namespaces=FASTDDS_NS) == 'false'
+    allowed = [interface.get('name') for interface in root.iterfind(
+        './/dds:transport_descriptor/dds:interfaces/dds:allowlist/dds:interface', FASTDDS_NS)]
+    assert allowed == [LOOPBACK]
+    addresses = [element.text for element in rtps.iterfind('.//dds:udpv4/dds:address',
+                                                           FASTDDS_NS)]
+    assert addresses and set(addresses) == {LOOPBACK}
+    assert rtps.find('.//dds:metatrafficMulticastLocatorList', FASTDDS_NS) is None
+
+
+def test_setup_installs_the_profile():
+    """setup.py puts config/fastdds/*.xml into share/xr_planner_ros/config/fastdds."""
+    text = (PACKAGE_ROOT / 'setup.py').read_text(encoding='utf-8')
+    assert "'/config/fastdds', glob('config/fastdds/*.xml')" in text
+
+
+def test_profile_settings_replace_localhost():
+    """Default: both profile variables, SYSTEM_DEFAULT, and no ROS_LOCALHOST_ONLY."""
+    environ = {DISCOVERY_RANGE_VAR: LOCALHOST, LOCALHOST_ONLY_VAR: '1'}
+    settings = network_settings(environ)
+    assert settings.confinement is Confinement.PROFILE
+    child = settings.environment(environ)
+    assert child[DISCOVERY_RANGE_VAR] == SYSTEM_DEFAULT
+    assert all(Path(child[name]) == loopback_profile_path().resolve() for name in PROFILE_VARS)
+    assert LOCALHOST_ONLY_VAR not in child
+    assert network_settings(child).environment(child) == child
+    assert is_confined(child)
+
+
+@pytest.mark.parametrize('environ, reason', [
+    ({'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}, 'not Fast DDS'),
+    ({PROFILE_VARS[0]: '/somewhere/my_profile.xml'}, 'profile of your own'),
+])
+def test_localhost_where_the_profile_cannot_apply(environ, reason):
+    """Another RMW, or a profile of the user's: LOCALHOST as before, with the reason."""
+    settings = network_settings(environ)
+    assert settings.confinement is Confinement.LOCALHOST
+    assert settings.assign == {DISCOVERY_RANGE_VAR: LOCALHOST}
+    assert reason in settings.reason
+
+
+def test_localhost_when_the_profile_is_missing(tmp_path):
+    """A broken install (no XML): LOCALHOST, never SYSTEM_DEFAULT without the profile."""
+    settings = network_settings({}, profile=tmp_path / 'missing.xml')
+    assert settings.confinement is Confinement.LOCALHOST
+    assert 'not found' in settings.reason
+
+
+@pytest.mark.parametrize('switch', [{SWITCH_VAR: '0'}, {SWITCH_VAR: 'off'}, None])
+def test_switched_off_keeps_the_users_range(switch):
+    """Off (argument or variable): the environment's range, LOCALHOST when unset."""
+    enabled = switch is not None
+    switch = switch or {}
+    assert network_settings(switch, enabled).assign == {DISCOVERY_RANGE_VAR: LOCALHOST}
+    subnet = dict(switch, **{DISCOVERY_RANGE_VAR: 'SUBNET'})
+    assert network_settings(subnet, enabled).assign == {DISCOVERY_RANGE_VAR: 'SUBNET'}
+    assert not is_confined(network_settings(subnet, enabled).environment(subnet))
+
+
+def test_switched_off_below_a_profile_parent_falls_back_to_localhost():
+    """A child with the profile off, of a parent with it on, gets LOCALHOST, not bare Fast DDS."""
+    parent = network_settings({}).environment({})
+    child = network_settings(parent, loopback_profile=False).environment(parent)
+    assert child[DISCOVERY_RANGE_VAR] == LOCALHOST
+    assert not any(name in child for name in PROFILE_VARS)
+
+
+def test_session_runs_with_the_profile(ros_isolation):
+    """The test session itself (and every subprocess) has the profile unless switched off."""
+    assert_ros_isolated(ros_isolation)
+    if network_settings(os.environ).confinement is Confinement.PROFILE:
+        assert os.environ[DISCOVERY_RANGE_VAR] == SYSTEM_DEFAULT
+
+
+# --- sockets of real processes ---------------------------------------------------------
+
+def start_child(name, role, environ):
+    """Start a CHILD node process in ``environ``; return it once it printed 'ready'."""
+    process = subprocess.Popen([sys.executable, '-c', CHILD, name, role], env=environ,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = process.stdout.readline()
+    assert line.strip() == 'ready', process.stderr.read() if process.poll() is not None else line
+    return process
+
+
+def stop(process):
+    """SIGINT, then kill; wait for the process."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    for stream in (process.stdout, process.stderr):
+        stream.close()
+
+
+def sockets_after_talking(process, timeout_s=STARTUP_TIMEOUT_S):
+    """Sockets of a talker child once its set has not grown for one second."""
+    deadline = time.monotonic() + timeout_s
+    seen, stable_since = set(), time.monotonic()
+    while time.monotonic() < deadline:
+        now = set(process_sockets(process.pid))
+        if not now <= seen:
+            seen |= now
+            stable_since = time.monotonic()
+        elif seen and time.monotonic() - stable_since > 1.0:
+            return seen
+        time.sleep(SCAN_PERIOD_S)
+    return seen
+
+
+@pytest.fixture
+def environments(ros_isolation):
+    """Environments of a child with the profile and with plain LOCALHOST."""
+    assert_ros_isolated(ros_isolation)
+    with_profile = network_settings(os.environ)
+    if with_profile.confinement is not Confinement.PROFILE:
+        pytest.skip(f'loopback profile not applied: {with_profile.reason}')
+    without = network_settings(os.environ, loopback_profile=False).environment(os.environ)
+    assert without[DISCOVERY_RANGE_VAR] == LOCALHOST
+    return {'profile': with_profile.environment(os.environ), 'localhost': without}
+
+
+@needs_proc
+def test_localhost_alone_binds_sockets_outside_loopback(environments):
+    """The defect: LOCALHOST confines the traffic, not the sockets (0.0.0.0, eth0)."""
+    talker = start_child('xr_network_localhost', 'talker', environments['localhost'])
+    try:
+        sockets = sockets_after_talking(talker)
+    finally:
+        stop(talker)
+    assert any(not found.loopback for found in sockets), sorted(sockets)
+
+
+@needs_proc
+def test_profile_binds_every_socket_to_loopback(environments):
+    """With the profile, every UDP/TCP socket of a bare node is in 127.0.0.0/8."""
+    talker = start_child('xr_network_profile', 'talker', environments['profile'])
+    try:
+        sockets = sockets_after_talking(talker)
+    finally:
+        stop(talker)
+    assert sockets, 'no socket found: the /proc scan is broken'
+    outside = sorted(str(found) for found in sockets if not found.loopback)
+    assert not outside, f'bound outside loopback: {outside}'
+
+
+@pytest.mark.parametrize('talker_env, listener_env', [('profile', 'localhost'),
+                                                      ('localhost', 'profile')])
+def test_profile_and_localhost_nodes_talk(environments, talker_env, listener_env):
+    """Nodes with the profile and nodes (e.g. a user's ros2 CLI) without it discover each other."""
+    talker = start_child(f'xr_network_talker_{talker_env}', 'talker', environments[talker_env])
+    listener = start_child(f'xr_network_listener_{listener_env}', 'listener',
+                           environments[listener_env])
+    try:
+        line = _read_line_within(listener, MESSAGE_TIMEOUT_S)
+    finally:
+        stop(listener)
+        stop(talker)
+    assert line == 'received'
+
+
+def _read_line_within(process, timeout_s):
+    """Next stdout line of ``process`` (stripped), or '' after ``timeout_s``."""
+    selector = selectors.DefaultSelector()
+    selector.register(process.stdout, selectors.EVENT_READ)
+    ready = selector.select(timeout=timeout_s)
+    selector.close()
+    return process.stdout.readline().strip() if ready else ''
+
+
+@needs_proc
+def test_demo_binds_only_loopback(environments, tmp_path):
+    """
+    Scan ``xr-demo`` and its node processes all along a run: nothing outside 127.0.0.0/8.
+
+    The demo must succeed, and the scan must have seen sockets in the demo
+    and in its three node processes, or it proves nothing.
+    """
+    demo = subprocess.Popen(demo_command() + ['--json', '--out', str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=environments['profile'], start_new_session=True)
+    seen = set()
+    deadline = time.monotonic() + DEMO_TIMEOUT_S
+    try:
+        while demo.poll() is None and time.monotonic() < deadline:
+            seen.update(tree_sockets(demo.pid))
+            time.sleep(SCAN_PERIOD_S)
+    finally:
+        if demo.poll() is None:
+            demo.send_signal(signal.SIGINT)
+        stdout, stderr = demo.communicate(timeout=STOP_TIMEOUT_S * 3)
+    assert demo.returncode == 0, stderr[-2000:]
+    assert '"network": "loopback profile"' in stdout
+    owners = {found.pid for found in seen}
+    assert len(owners) >= DEMO_PROCESSES, f'sockets seen in {len(owners)} processes only'
+    outside = sorted(f'pid {found.pid}: {found}' for found in seen if not found.loopback)
+    assert not outside, f'bound outside loopback: {outside}'
