@@ -42,7 +42,7 @@ from test_nodes_harness import assert_ros_isolated
 
 from xr_planner_ros.network import (Confinement, DISCOVERY_RANGE_VAR, is_confined,
                                     LOCALHOST, LOCALHOST_ONLY_VAR, network_settings,
-                                    PROFILE_VARS, SWITCH_VAR, SYSTEM_DEFAULT)
+                                    PROFILE_VARS, shell_lines, SWITCH_VAR, SYSTEM_DEFAULT)
 from xr_planner_ros.resources import loopback_profile_path
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
@@ -160,6 +160,15 @@ def test_switched_off_below_a_profile_parent_falls_back_to_localhost():
     child = network_settings(parent, loopback_profile=False).environment(parent)
     assert child[DISCOVERY_RANGE_VAR] == LOCALHOST
     assert not any(name in child for name in PROFILE_VARS)
+
+
+def test_shell_lines_reproduce_the_settings():
+    """``python -m xr_planner_ros.network`` lines: unset, then export each variable."""
+    settings = network_settings({LOCALHOST_ONLY_VAR: '1'})
+    lines = shell_lines(settings)
+    assert lines[0] == f'unset {LOCALHOST_ONLY_VAR}'
+    assert f"export {DISCOVERY_RANGE_VAR}='{SYSTEM_DEFAULT}'" in lines
+    assert len(lines) == 1 + len(settings.assign)
 
 
 def test_session_runs_with_the_profile(ros_isolation):
@@ -295,3 +304,33 @@ def test_demo_binds_only_loopback(environments, tmp_path):
     assert len(owners) >= DEMO_PROCESSES, f'sockets seen in {len(owners)} processes only'
     outside = sorted(f'pid {found.pid}: {found}' for found in seen if not found.loopback)
     assert not outside, f'bound outside loopback: {outside}'
+
+
+@pytest.mark.parametrize('loopback_only, user_range, expected', [
+    ('true', 'SUBNET', SYSTEM_DEFAULT), ('false', 'SUBNET', 'SUBNET'),
+    ('false', None, LOCALHOST)])
+def test_launch_argument_sets_the_environment(monkeypatch, loopback_only, user_range,
+                                              expected):
+    """``loopback_only:=true`` (default) gives the profile; ``false`` the user's range."""
+    launch = pytest.importorskip('launch')
+    pytest.importorskip('launch_ros')
+    from importlib.util import module_from_spec, spec_from_file_location
+    spec = spec_from_file_location('closed_loop_launch',
+                                   PACKAGE_ROOT / 'launch' / 'closed_loop.launch.py')
+    module = module_from_spec(spec)
+    spec.loader.exec_module(module)
+    # Launch changes os.environ itself: monkeypatch restores these after the test.
+    for name in (*PROFILE_VARS, LOCALHOST_ONLY_VAR):
+        monkeypatch.delenv(name, raising=False)
+    if user_range is None:
+        monkeypatch.delenv(DISCOVERY_RANGE_VAR)
+    else:
+        monkeypatch.setenv(DISCOVERY_RANGE_VAR, user_range)
+    context = launch.LaunchContext()
+    context.launch_configurations['loopback_only'] = loopback_only
+    for action in module.network_environment(context):
+        action.visit(context)
+    assert os.environ[DISCOVERY_RANGE_VAR] == expected
+    applied = all(os.environ.get(name) for name in PROFILE_VARS)
+    assert applied == (expected == SYSTEM_DEFAULT)
+    assert is_confined(os.environ) == (expected != 'SUBNET')

@@ -27,11 +27,14 @@ process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` as before: traffic
 on loopback, sockets on every interface. See docs/network.md.
 
 This module does not import rclpy: it only computes environment variables.
+``python -m xr_planner_ros.network`` prints them as shell commands.
 """
 
 from dataclasses import dataclass, field
 from enum import Enum
+import os
 from pathlib import Path
+import sys
 
 from .resources import loopback_profile_path
 
@@ -174,3 +177,29 @@ def _why_not_applicable(environ, profile, ours):
     if not profile.is_file():
         return f'{profile} not found'
     return ''
+
+
+def shell_lines(settings):
+    """POSIX shell lines that make the current shell's environment match ``settings``."""
+    lines = [f'unset {name}' for name in settings.remove]
+    lines += [f"export {name}='{value}'" for name, value in settings.assign.items()]
+    return lines
+
+
+def main(argv=None):
+    """
+    Print the shell commands of the loopback profile for this environment.
+
+    ``eval "$(python -m xr_planner_ros.network)"`` gives a shell (and the
+    ``ros2 run`` nodes started from it) the same settings as ``xr-demo``.
+    """
+    del argv
+    settings = network_settings(os.environ)
+    if settings.reason:
+        print(f'# loopback profile not applied: {settings.reason}', file=sys.stderr)
+    print('\n'.join(shell_lines(settings)))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
