@@ -17,11 +17,11 @@ Shared pytest fixtures: ROS kept on loopback in a domain of its own, helper proc
 
 Every test session gets ``ROS_DOMAIN_ID = 100 + pid % 100`` (or the value of
 ``XR_TEST_ROS_DOMAIN_ID``, for runs side by side that must not collide) and
-the package's loopback-only Fast DDS profile (every socket on 127.0.0.1, with
-``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``; ``XR_PLANNER_LOOPBACK_PROFILE=0``
-gives ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` instead) before any rclpy
-context exists, and subprocesses inherit them, so no DDS traffic leaves the
-machine and parallel sessions do not see each other.
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` with the package's loopback Fast DDS
+profile (receiving sockets on 127.0.0.1; ``XR_PLANNER_LOOPBACK_PROFILE=0``
+leaves the profile out) before any rclpy context exists, and subprocesses
+inherit them, so no DDS traffic leaves the machine and parallel sessions do
+not see each other.
 """
 
 import os

@@ -18,12 +18,14 @@ Every DDS socket of the package's processes is bound to loopback.
 The settings of :mod:`xr_planner_ros.network` are checked in milliseconds.
 Then, reading ``/proc`` (Linux only): a bare rclpy node under
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone binds sockets outside
-127.0.0.0/8 (the defect), the same node with the loopback profile does not,
-nodes with and without the profile still talk to each other, and during a
-whole ``xr-demo`` run no socket of the demo or of the processes it starts is
-bound outside 127.0.0.0/8 (or ``::1``). There is no exception to that rule
-with the profile; the sockets the profile removes are listed in
-docs/network.md.
+127.0.0.0/8 (the defect); the same node with the loopback profile (and
+LOCALHOST, as every process that starts ROS here keeps) binds every socket
+that receives to 127.0.0.0/8; nodes with and without the profile still talk
+to each other; and during a whole ``xr-demo`` run the same holds for the demo
+and every process it starts. The one documented exception: the send sockets
+of the UDPv4 transport rmw_fastrtps adds under LOCALHOST (UDP, an ephemeral
+port, on 0.0.0.0 and on each interface address), which Fast DDS never reads
+(docs/network.md).
 """
 
 import os
@@ -42,7 +44,8 @@ from test_nodes_harness import assert_ros_isolated
 
 from xr_planner_ros.network import (Confinement, DISCOVERY_RANGE_VAR, is_confined,
                                     LOCALHOST, LOCALHOST_ONLY_VAR, network_settings,
-                                    PROFILE_VARS, shell_lines, SWITCH_VAR, SYSTEM_DEFAULT)
+                                    PROFILE_VARS, shell_lines, SWITCH_STRICT_VALUE,
+                                    SWITCH_VAR, SYSTEM_DEFAULT)
 from xr_planner_ros.resources import loopback_profile_path
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
@@ -57,6 +60,7 @@ DEMO_TIMEOUT_S = 240.0
 STOP_TIMEOUT_S = 10.0
 SCAN_PERIOD_S = 0.2
 DEMO_PROCESSES = 4     # xr-demo (monitor and recorder) and its three node processes
+EPHEMERAL_PORTS = Path('/proc/sys/net/ipv4/ip_local_port_range')
 TOPIC = 'xr_network_check'
 # A node that talks (or listens) on TOPIC; prints 'ready' once its node exists
 # and 'received' when a listener got a message; ends on SIGINT.
@@ -111,14 +115,26 @@ def test_setup_installs_the_profile():
     assert "'/config/fastdds', glob('config/fastdds/*.xml')" in text
 
 
-def test_profile_settings_replace_localhost():
-    """Default: both profile variables, SYSTEM_DEFAULT, and no ROS_LOCALHOST_ONLY."""
-    environ = {DISCOVERY_RANGE_VAR: LOCALHOST, LOCALHOST_ONLY_VAR: '1'}
+def test_profile_settings_keep_localhost():
+    """Default: both profile variables beside LOCALHOST (the rule for every ROS process)."""
+    environ = {LOCALHOST_ONLY_VAR: '1'}
     settings = network_settings(environ)
     assert settings.confinement is Confinement.PROFILE
     child = settings.environment(environ)
-    assert child[DISCOVERY_RANGE_VAR] == SYSTEM_DEFAULT
+    assert child[DISCOVERY_RANGE_VAR] == LOCALHOST
     assert all(Path(child[name]) == loopback_profile_path().resolve() for name in PROFILE_VARS)
+    assert child[LOCALHOST_ONLY_VAR] == '1'
+    assert network_settings(child).environment(child) == child
+    assert is_confined(child)
+
+
+def test_strict_profile_settings_replace_localhost():
+    """Opt-in strict mode: SYSTEM_DEFAULT, so that the profile alone decides."""
+    environ = {SWITCH_VAR: SWITCH_STRICT_VALUE, LOCALHOST_ONLY_VAR: '1'}
+    settings = network_settings(environ)
+    assert settings.confinement is Confinement.STRICT
+    child = settings.environment(environ)
+    assert child[DISCOVERY_RANGE_VAR] == SYSTEM_DEFAULT
     assert LOCALHOST_ONLY_VAR not in child
     assert network_settings(child).environment(child) == child
     assert is_confined(child)
@@ -164,7 +180,7 @@ def test_switched_off_below_a_profile_parent_falls_back_to_localhost():
 
 def test_shell_lines_reproduce_the_settings():
     """``python -m xr_planner_ros.network`` lines: unset, then export each variable."""
-    settings = network_settings({LOCALHOST_ONLY_VAR: '1'})
+    settings = network_settings({SWITCH_VAR: SWITCH_STRICT_VALUE, LOCALHOST_ONLY_VAR: '1'})
     lines = shell_lines(settings)
     assert lines[0] == f'unset {LOCALHOST_ONLY_VAR}'
     assert f"export {DISCOVERY_RANGE_VAR}='{SYSTEM_DEFAULT}'" in lines
@@ -174,8 +190,7 @@ def test_shell_lines_reproduce_the_settings():
 def test_session_runs_with_the_profile(ros_isolation):
     """The test session itself (and every subprocess) has the profile unless switched off."""
     assert_ros_isolated(ros_isolation)
-    if network_settings(os.environ).confinement is Confinement.PROFILE:
-        assert os.environ[DISCOVERY_RANGE_VAR] == SYSTEM_DEFAULT
+    assert os.environ[DISCOVERY_RANGE_VAR] == LOCALHOST
 
 
 # --- sockets of real processes ---------------------------------------------------------
@@ -200,6 +215,26 @@ def stop(process):
             process.wait()
     for stream in (process.stdout, process.stderr):
         stream.close()
+
+
+def send_only_exception(found):
+    """
+    Whether a socket outside loopback is one of rmw_fastrtps's own send sockets.
+
+    Under LOCALHOST the rmw adds a UDPv4 transport without an allowlist; its
+    receive ports are taken by the profile's transport on 127.0.0.1, and what
+    stays are its send sockets: UDP, an ephemeral port, on 0.0.0.0 or on an
+    interface address. DDS ports (7400 + 250 domain + ..., and 7000-7399 of
+    ros_discovery_info's unique flow) are below the ephemeral range.
+    """
+    low, high = (int(value) for value in EPHEMERAL_PORTS.read_text().split())
+    return found.table.startswith('udp') and low <= found.port <= high
+
+
+def outside_loopback(sockets):
+    """Sockets bound outside 127.0.0.0/8 and ``::1`` that are not the send-only exception."""
+    return sorted(f'pid {found.pid}: {found}' for found in sockets
+                  if not found.loopback and not send_only_exception(found))
 
 
 def sockets_after_talking(process, timeout_s=STARTUP_TIMEOUT_S):
@@ -241,15 +276,16 @@ def test_localhost_alone_binds_sockets_outside_loopback(environments):
 
 
 @needs_proc
-def test_profile_binds_every_socket_to_loopback(environments):
-    """With the profile, every UDP/TCP socket of a bare node is in 127.0.0.0/8."""
+def test_profile_binds_every_receiving_socket_to_loopback(environments):
+    """With the profile, every socket of a bare node is in 127.0.0.0/8 but the rmw's send ones."""
     talker = start_child('xr_network_profile', 'talker', environments['profile'])
     try:
         sockets = sockets_after_talking(talker)
     finally:
         stop(talker)
     assert sockets, 'no socket found: the /proc scan is broken'
-    outside = sorted(str(found) for found in sockets if not found.loopback)
+    assert any(found.loopback for found in sockets)
+    outside = outside_loopback(sockets)
     assert not outside, f'bound outside loopback: {outside}'
 
 
@@ -280,7 +316,7 @@ def _read_line_within(process, timeout_s):
 @needs_proc
 def test_demo_binds_only_loopback(environments, tmp_path):
     """
-    Scan ``xr-demo`` and its node processes all along a run: nothing outside 127.0.0.0/8.
+    Scan ``xr-demo`` and its node processes all along a run: only the rmw's send sockets out.
 
     The demo must succeed, and the scan must have seen sockets in the demo
     and in its three node processes, or it proves nothing.
@@ -302,15 +338,15 @@ def test_demo_binds_only_loopback(environments, tmp_path):
     assert '"network": "loopback profile"' in stdout
     owners = {found.pid for found in seen}
     assert len(owners) >= DEMO_PROCESSES, f'sockets seen in {len(owners)} processes only'
-    outside = sorted(f'pid {found.pid}: {found}' for found in seen if not found.loopback)
+    outside = outside_loopback(seen)
     assert not outside, f'bound outside loopback: {outside}'
 
 
-@pytest.mark.parametrize('loopback_only, user_range, expected', [
-    ('true', 'SUBNET', SYSTEM_DEFAULT), ('false', 'SUBNET', 'SUBNET'),
-    ('false', None, LOCALHOST)])
+@pytest.mark.parametrize('loopback_only, user_range, expected, profile', [
+    ('true', 'SUBNET', LOCALHOST, True), ('false', 'SUBNET', 'SUBNET', False),
+    ('false', None, LOCALHOST, False)])
 def test_launch_argument_sets_the_environment(monkeypatch, loopback_only, user_range,
-                                              expected):
+                                              expected, profile):
     """``loopback_only:=true`` (default) gives the profile; ``false`` the user's range."""
     launch = pytest.importorskip('launch')
     pytest.importorskip('launch_ros')
@@ -332,5 +368,5 @@ def test_launch_argument_sets_the_environment(monkeypatch, loopback_only, user_r
         action.visit(context)
     assert os.environ[DISCOVERY_RANGE_VAR] == expected
     applied = all(os.environ.get(name) for name in PROFILE_VARS)
-    assert applied == (expected == SYSTEM_DEFAULT)
+    assert applied == profile
     assert is_confined(os.environ) == (expected != 'SUBNET')

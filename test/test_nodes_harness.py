@@ -68,6 +68,7 @@ LOCKSTEP_PARAMETERS = {
 
 def assert_ros_isolated(settings):
     """Fail unless ROS traffic is confined to loopback and the session's own domain."""
+    assert os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'
     assert is_confined(os.environ)
     assert os.environ.get('ROS_DOMAIN_ID') == settings['ROS_DOMAIN_ID']
     assert os.environ['ROS_DOMAIN_ID'] not in ('', '0')

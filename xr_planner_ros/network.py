@@ -17,14 +17,19 @@ The network environment of the package's ROS processes: sockets on loopback only
 
 With the loopback profile (the default), a process gets
 ``FASTRTPS_DEFAULT_PROFILES_FILE`` and ``FASTDDS_DEFAULT_PROFILES_FILE`` set
-to ``config/fastdds/loopback.xml`` and
-``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``, so that rmw_fastrtps leaves
-the transports of the profile alone (under ``LOCALHOST`` it adds a UDPv4
-transport of its own, whose send sockets are bound to ``0.0.0.0`` and to
-every interface). Where the profile cannot apply (another RMW, a Fast DDS
-profile of the user's, a missing file) or when it is switched off, the
-process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` as before: traffic
-on loopback, sockets on every interface. See docs/network.md.
+to ``config/fastdds/loopback.xml`` and keeps
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (the project's rule for every
+process that starts ROS): every socket that receives is bound to 127.0.0.1,
+and only the send sockets of the UDPv4 transport that rmw_fastrtps adds of
+its own under ``LOCALHOST`` stay on ``0.0.0.0`` and the interface addresses
+(ephemeral ports that Fast DDS never reads). ``XR_PLANNER_LOOPBACK_PROFILE=strict``
+also sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``, so that the rmw
+adds nothing and the profile alone binds every socket to 127.0.0.1; it is
+for users who want no socket outside loopback at all, and relies on the
+profile being parsed (Fast DDS falls back to its defaults, multicast on
+every interface, when it is not). Where the profile cannot apply (another
+RMW, a Fast DDS profile of the user's, a missing file) or when it is
+switched off, the process gets ``LOCALHOST`` alone. See docs/network.md.
 
 This module does not import rclpy: it only computes environment variables.
 ``python -m xr_planner_ros.network`` prints them as shell commands.
@@ -45,6 +50,7 @@ LOCALHOST_ONLY_VAR = 'ROS_LOCALHOST_ONLY'
 RMW_VAR = 'RMW_IMPLEMENTATION'
 SWITCH_VAR = 'XR_PLANNER_LOOPBACK_PROFILE'
 SWITCH_OFF_VALUES = ('0', 'false', 'off', 'no')
+SWITCH_STRICT_VALUE = 'strict'
 FASTDDS_RMWS = ('rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp')
 LOCALHOST = 'LOCALHOST'
 SYSTEM_DEFAULT = 'SYSTEM_DEFAULT'
@@ -54,7 +60,10 @@ class Confinement(Enum):
     """How a process's ROS traffic is kept on the machine."""
 
     PROFILE = 'loopback profile'
-    """Fast DDS profile: every socket bound to 127.0.0.1."""
+    """Fast DDS profile with LOCALHOST: receiving sockets on 127.0.0.1."""
+
+    STRICT = 'strict loopback profile'
+    """Fast DDS profile with SYSTEM_DEFAULT: every socket on 127.0.0.1 (opt-in)."""
 
     LOCALHOST = 'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST'
     """rmw discovery range: traffic on loopback, sockets on every interface."""
@@ -139,8 +148,11 @@ def network_settings(environ, loopback_profile=True, profile=None):
         return NetworkSettings(Confinement.LOCALHOST, assign={DISCOVERY_RANGE_VAR: LOCALHOST},
                                reason=reason)
     assign = {name: str(profile.resolve()) for name in PROFILE_VARS}
+    if environ.get(SWITCH_VAR, '').strip().lower() != SWITCH_STRICT_VALUE:
+        assign[DISCOVERY_RANGE_VAR] = LOCALHOST
+        return NetworkSettings(Confinement.PROFILE, assign=assign)
     assign[DISCOVERY_RANGE_VAR] = SYSTEM_DEFAULT
-    return NetworkSettings(Confinement.PROFILE, assign=assign, remove=(LOCALHOST_ONLY_VAR,))
+    return NetworkSettings(Confinement.STRICT, assign=assign, remove=(LOCALHOST_ONLY_VAR,))
 
 
 def is_confined(environ, profile=None):
