@@ -213,6 +213,8 @@ def test_plot_module_refuses_a_plan_without_trajectory(tmp_path):
     ('--set', 'optimizer.T_min=70'),
     ('--set', 'boundary.xi_s=0.1'),
     ('--config', '/nonexistent/ppr.yaml'),
+    ('--goal', '1.5', '2', '1e300'),
+    ('--start', '0.5', '1', '-1e17'),
 ], ids=lambda argv: ' '.join(argv))
 def test_bad_input_exits_2_with_one_error_line(capsys, argv):
     """Reject bad input with exit code 2 and a single ``xr-plan: error:`` line."""
@@ -221,6 +223,13 @@ def test_bad_input_exits_2_with_one_error_line(capsys, argv):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(ERROR_PREFIX), err
     assert not out
+
+
+def test_an_angle_beyond_a_million_turns_gives_the_reason(capsys):
+    """``--goal 1.5 2 1e300`` (was IndexError, exit 1): exit 2 and why."""
+    code, out, err = run_cli(capsys, '--goal', '1.5', '2', '1e300')
+    assert code == EXIT_BAD_INPUT and not out
+    assert 'goal theta=' in err and 'turns cannot be represented' in err
 
 
 @pytest.mark.parametrize('argv', [

@@ -70,6 +70,8 @@ STATE_PERIOD_S = 0.05
 SECOND_GOAL = (2.0, 2.0, math.pi / 4.0)
 OTHER_START = (0.4, 1.1, -0.05)
 OUTSIDE_GOAL = (3.5, 2.0, math.pi / 4.0)
+# An angle whose whole turns a double cannot represent (was IndexError in the search).
+UNREPRESENTABLE_GOAL = (1.5, 2.0, 1e300)
 TIGHT_FORCE_LIMIT_N = 1.0
 CONFIGURED_FORCE_LIMIT_N = 60.0
 NON_UNIT_QUATERNION_SCALE = 2.0
@@ -262,6 +264,25 @@ def test_plan_service_answers_an_empty_path_to_a_bad_request(start_planner, goal
     assert_pose(path_pose(path.poses[-1]), PAPER_GOAL, 'path ends at the goal')
 
 
+def test_plan_service_gives_the_reason_for_a_state_angle_beyond_a_million_turns(
+        start_planner):
+    """A GetPlan from a current state at 1e300 rad: empty Path, reason (was IndexError)."""
+    rig = start_planner('plan_unrepresentable_start')
+    state_pub = rig.probe.create_publisher(JointState, 'joint_states', STATE_QOS)
+    rig.probe.create_timer(STATE_PERIOD_S, lambda: state_pub.publish(rest_state_message(
+        UNREPRESENTABLE_GOAL, rig.probe.get_clock().now().nanoseconds)))
+    wait_until(lambda: rig.node.latest_state is not None, STARTUP_TIMEOUT_S,
+               'the planner to receive joint_states')
+
+    path = request_plan(rig, zero_quaternion_start(), pose_stamped(PAPER_GOAL))
+    assert not path.poses, 'an unrepresentable start must get an empty Path'
+    level, message, _ = rig.status.wait_for(
+        lambda level, message, values: 'turns cannot be represented' in message,
+        STARTUP_TIMEOUT_S, 'the reason')
+    assert level == DiagnosticStatus.ERROR
+    assert 'start theta=1e+300 rad' in message and 'IndexError' not in message
+
+
 def test_plan_service_takes_the_yaw_of_a_non_unit_quaternion(start_planner):
     """GetPlan: a goal quaternion that is not normalised still means its rotation."""
     rig = start_planner('plan_non_unit_quaternion')
@@ -336,7 +357,8 @@ def test_cancel_stops_a_running_plan(start_planner):
     ((math.nan, 2.0, 0.0), 'refused', DiagnosticStatus.WARN, 'must be finite'),
     (OUTSIDE_GOAL, 'failed', DiagnosticStatus.ERROR, 'outside the joint range'),
     (PAPER_START, 'failed', DiagnosticStatus.ERROR, 'start equals goal'),
-], ids=['nan', 'outside_joint_range', 'goal_equals_start'])
+    (UNREPRESENTABLE_GOAL, 'failed', DiagnosticStatus.ERROR, 'turns cannot be represented'),
+], ids=['nan', 'outside_joint_range', 'goal_equals_start', 'angle_beyond_a_million_turns'])
 def test_bad_goal_is_reported_and_the_next_goal_planned(start_planner, goal, state, level,
                                                         reason):
     """A bad goal: reason on /diagnostics, no reference; the planner answers the next goal."""

@@ -324,6 +324,39 @@ def test_nan_in_a_pose_is_rejected():
         Pose2D(1.5, math.nan, 0.0)
 
 
+@pytest.mark.parametrize('which', ['start', 'goal'])
+@pytest.mark.parametrize('theta', [1e300, -1e17, 2.0 * math.pi * 1e6 + 1.0])
+def test_an_angle_whose_turns_cannot_be_represented_is_rejected(planner, which, theta):
+    """An angle beyond a million turns: ValueError with the reason (was IndexError at 1e300)."""
+    poses = {'start': planner.config.start, 'goal': planner.config.goal}
+    poses[which] = Pose2D(poses[which].x, poses[which].y, theta)
+    with pytest.raises(ValueError, match=f'{which} theta=.* turns cannot be represented'):
+        planner.plan(poses['start'], poses['goal'])
+
+
+def test_an_angle_of_a_million_turns_is_planned_honestly(planner):
+    """At the bound the angle is still planned: infeasible for the exact winding, by turns."""
+    goal = Pose2D(1.5, 2.0, 2.0 * math.pi * 1e6)
+    result = planner.plan(planner.config.start, goal).result
+    assert result.status is Status.INFEASIBLE and result.binding_constraint == 'winding'
+
+
+def test_a_global_search_with_no_feasible_sample_is_infeasible_not_an_error(planner, task):
+    """A swarm 'found' with no feasible T seen gives NaN and the reason, never IndexError."""
+    from xr_planner_ros.core import optimize
+    checker = planner.checker(task, Winding.EXACT)
+    seen = optimize._SeenChecks()
+    seen.record(checker.check([2.0, 3.0]))
+    log = optimize._SearchLog()
+    T = optimize._best_after_polish(checker, planner.config.optimizer, 2.0, True, seen, log)
+    assert math.isnan(T)
+    assert log.note == 'no sampled T satisfied every constraint'
+    T_all, ok_all, excess = seen.arrays()
+    assert not ok_all.any()
+    assert optimize._confirm_and_polish(checker, planner.config.optimizer, T_all, ok_all,
+                                        excess, log) is None
+
+
 def test_negative_mass_is_rejected():
     """Reject a negative mass given as an override, naming it."""
     with pytest.raises(ValueError, match='robot.m3'):

@@ -648,6 +648,9 @@ def _pso(checker, settings, rng, log):
 def _best_after_polish(checker, settings, T_best, found, seen, log):
     """Confirm a global method's best T, then polish it onto the boundary below it."""
     T_all, ok_all, excess_all = seen.arrays()
+    # A best value within T_max with no feasible sample is no plan (e.g. an
+    # overflowed winding penalty): an infeasible result, never an empty pick.
+    found = bool(found and np.any(ok_all))
     if found:
         T_fast = _confirm_and_polish(checker, settings, T_all, ok_all, excess_all, log)
         if T_fast is not None:
@@ -683,6 +686,8 @@ def _confirm_and_polish(checker, settings, T_all, ok_all, excess_all, log):
     (the general path then takes over).
     """
     feasible_T = np.unique(T_all[ok_all])
+    if not feasible_T.size:
+        return None
     T_best = feasible_T[0]
     below = (~ok_all) & (T_all < T_best)
     if not below.any():

@@ -31,6 +31,11 @@ from .optimize import (evaluate_fixed, Method, minimum_time, PlannerMode, PlanRe
 EXPORT_UNIFORM = 801
 EXPORT_LOCAL = 41
 SAME_POSE_TOL = 1e-9
+# Largest |angle| of a start or goal pose: up to a million turns a double
+# still resolves the angle to 1e-9 rad (SAME_POSE_TOL); beyond, whole turns
+# cannot be represented (at 1e17 rad one ulp is 16 rad).
+MAX_TURNS = 1_000_000
+MAX_ANGLE_RAD = 2.0 * math.pi * MAX_TURNS
 
 
 @dataclass(frozen=True)
@@ -186,10 +191,13 @@ class Planner:
         Raises
         ------
         ValueError
-            For input that cannot be planned at all (start equal to goal,
-            rho = 0 at an end, a non-positive T).
+            For input that cannot be planned at all (an angle beyond
+            ``MAX_ANGLE_RAD``, start equal to goal, rho = 0 at an end, a
+            non-positive T).
 
         """
+        check_pose('start', start)
+        check_pose('goal', goal)
         if _same_pose(start, goal):
             raise ValueError('start equals goal: there is no motion to plan')
         mode = PlannerMode(mode or self.config.mode)
@@ -236,6 +244,30 @@ class Planner:
                 return RangeViolation(constraint=f'position_{name}',
                                       message=f'{label} {name}={float(value):g} m is {where}')
         return None
+
+
+def check_pose(label, pose):
+    """
+    Reject a pose the search cannot represent.
+
+    Parameters
+    ----------
+    label : str
+        ``start`` or ``goal``, for the message.
+    pose : Pose2D
+        The pose to check.
+
+    Raises
+    ------
+    ValueError
+        If the angle exceeds ``MAX_ANGLE_RAD``: its whole turns cannot be
+        represented (:class:`Pose2D` itself rejects non-finite values).
+
+    """
+    if abs(pose.theta) > MAX_ANGLE_RAD:
+        raise ValueError(f'{label} theta={pose.theta:g} rad is beyond +/-{MAX_ANGLE_RAD:.6g} rad '
+                         f'({MAX_TURNS} turns): its turns cannot be represented to '
+                         f'{SAME_POSE_TOL:g} rad')
 
 
 def _check_mode_arguments(mode, method, T):
