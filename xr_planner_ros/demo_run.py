@@ -40,8 +40,8 @@ from trajectory_msgs.msg import JointTrajectory
 import yaml
 
 from .core.config import load_planner_config, parse_override
-from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, PLANNER_NODE_PARAMS,
-                          PLANT_PARAMS, spec_table)
+from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
+                          PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
 from .nodes.conversions import reference_from_message, state_from_joint_state
 from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 
@@ -194,8 +194,10 @@ def write_override_file(options, folder):
         key, value = parse_override(text)
         spec = table.get(key)
         typed = spec.validate(value) if spec is not None else yaml.safe_load(value)
-        for section in document.values():
-            section['ros__parameters'][key] = typed
+        for node, section in zip(NODES, document.values()):
+            # A node refuses a parameter file naming what it does not declare.
+            if spec is None or key in spec_table(NODE_PARAMS[node]):
+                section['ros__parameters'][key] = typed
     path = Path(folder) / 'demo_overrides.yaml'
     path.write_text(yaml.safe_dump(document), encoding='utf-8')
     return path

@@ -276,6 +276,21 @@ PLANT_PARAMS = (
 
 SHARED_PARAMS = ROBOT_PARAMS + BOUNDARY_PARAMS + LIMIT_PARAMS
 ALL_PLANNER_PARAMS = SHARED_PARAMS + PLANNER_PARAMS
+# What each node of the package declares, by node name.
+NODE_PARAMS = {
+    'planner': ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS,
+    'controller': ROBOT_PARAMS + CONTROLLER_PARAMS,
+    'plant': ROBOT_PARAMS + PLANT_PARAMS,
+}
+EVERY_NODE_PARAMS = ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS + PLANT_PARAMS
+# Parameters every rclpy node declares itself, and the prefix of its QoS overrides.
+ROS_NODE_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+ROS_PARAMETER_PREFIXES = ('qos_overrides.',)
+
+
+def is_ros_parameter(name):
+    """Whether ``name`` is a parameter rclpy itself declares on every node."""
+    return name in ROS_NODE_PARAMETERS or name.startswith(ROS_PARAMETER_PREFIXES)
 
 
 def spec_table(specs):

@@ -20,10 +20,18 @@ using the same :class:`~xr_planner_ros.core.params.ParamSpec` checks as the
 offline command; nodes apply accepted changes in a post-set callback.
 """
 
+import contextlib
+import os
+import re
+import sys
+
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.context import Context
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-from ..core.params import spec_table
+from ..core.config import check_ros_arguments
+from ..core.params import NODE_PARAMS, spec_table
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
@@ -108,3 +116,72 @@ class DeclaredParameters:
     def __getitem__(self, name):
         """Return the current value of a parameter."""
         return self.values[name]
+
+
+def start_arguments_valid(label, args=None):
+    """
+    Check a node's ROS arguments before ``rclpy.init``; print why on stderr if not.
+
+    The parameter files (``--params-file``) must be readable ROS parameter
+    files whose sections for this node (``/**``, ``planner``,
+    ``/**/planner``...) name only parameters of the node's table in
+    :data:`~xr_planner_ros.core.params.NODE_PARAMS` (a ``/**`` section: of
+    any node of the package); ``-p`` names likewise. What rcl itself
+    cannot parse is found by parsing the arguments once in a context of
+    their own. Without this, a missing or broken file ended the node with a
+    16-line ``RCLError`` traceback and a typo passed silently.
+
+    Parameters
+    ----------
+    label : str
+        The node's name (its table in ``NODE_PARAMS``), first word of the message.
+    args : list of str, optional
+        The arguments ``rclpy.init`` gets (None: ``sys.argv``).
+
+    Returns
+    -------
+    bool
+        True when the node may start; False after one ``label: invalid
+        parameters: ...`` line on stderr.
+
+    """
+    argv = list(sys.argv if args is None else args)
+    try:
+        check_ros_arguments(argv, label, NODE_PARAMS[label])
+        _parse_as_rcl(argv)
+    except ValueError as exc:
+        print(f'{label}: invalid parameters: {exc}', file=sys.stderr, flush=True)
+        return False
+    return True
+
+
+def _parse_as_rcl(argv):
+    """Let rcl parse ``argv`` in a throwaway context; ValueError with its reason if it fails."""
+    context = Context()
+    try:
+        with _quiet_stderr():
+            context.init(argv, initialize_logging=False)
+    except _rclpy.RCLError as exc:
+        raise ValueError(rcl_reason(exc)) from None
+    finally:
+        context.try_shutdown()
+
+
+def rcl_reason(exc):
+    """One line of an ``RCLError``: its first line without rcl's source locations."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return re.sub(r', at /\S+:\d+', '', text)
+
+
+@contextlib.contextmanager
+def _quiet_stderr():
+    """Send file descriptor 2 to /dev/null (rcl logs its parse errors there itself)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, 'w', encoding='utf-8') as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)

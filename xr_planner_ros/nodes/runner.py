@@ -22,6 +22,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 
+from .parameters import start_arguments_valid
+
 EXIT_BAD_CONFIGURATION = 2
 # The executor function in whose frames a failed take of a message shows.
 TAKE_FRAME = '_take_subscription'
@@ -50,6 +52,8 @@ def spin_node(label, factory, args=None, threads=1):
         Exit code: 0, or 2 when the node rejected its parameters.
 
     """
+    if not start_arguments_valid(label, args):
+        return EXIT_BAD_CONFIGURATION
     rclpy.init(args=args)
     node = None
     try:
