@@ -48,6 +48,9 @@ EARLY_ALLOWANCE_S = 0.05
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 VOLATILE = QoSProfile(depth=1000)
+# Bytes of a JointState's CDR before its frame_id length: the encapsulation
+# header (4) and the stamp (8).
+CDR_FRAME_ID_OFFSET = 12
 
 
 class Inbox:
@@ -223,6 +226,78 @@ def test_mixed_bag_skips_only_what_cannot_be_published(tmp_path, ros_context):
     assert [(item.name, item.msgtype) for item in skipped] == [
         ('/odd', 'odd_msgs/msg/Thing'), ('/not a topic!', 'std_msgs/msg/String')]
     assert summary.published == {'/chatter': 3}
+
+
+def corrupt_bag(path, storage):
+    """
+    Write a synthetic run and flip 8 bytes mid-file, inside a joint_states message.
+
+    The bytes flipped are the frame_id length and the first name characters of
+    the middle JointState, so that message no longer decodes (as in the bag
+    that ``replay`` published with exit 0). Returns the topic counts.
+    """
+    counts = write_bag(path, RUN, storage)
+    typestore = jazzy_typestore()
+    with BagSource(path) as bag:
+        states = [message.data for message in bag.messages(['/joint_states'])]
+    target = states[len(states) // 2]
+    data_file = next(f for f in path.iterdir() if f.suffix in ('.mcap', '.db3'))
+    raw = bytearray(data_file.read_bytes())
+    start = raw.find(target)
+    assert start > 0 and raw.find(target, start + 1) < 0, 'the message must be stored once'
+    for offset in range(start + CDR_FRAME_ID_OFFSET, start + CDR_FRAME_ID_OFFSET + 8):
+        raw[offset] ^= 0xFF
+    data_file.write_bytes(bytes(raw))
+    with BagSource(path) as bag:
+        broken = 0
+        for message in bag.messages(['/joint_states']):
+            try:
+                typestore.deserialize_cdr(message.data, 'sensor_msgs/msg/JointState')
+            except Exception:  # noqa: B902 - any decoder error marks the corrupt one
+                broken += 1
+    assert broken == 1, 'the corruption must break exactly one JointState'
+    return counts
+
+
+@pytest.mark.parametrize('storage', [StorageFormat.SQLITE3, StorageFormat.MCAP])
+def test_replay_refuses_a_corrupt_bag_before_publishing(tmp_path, ros_context, spinning,
+                                                       start_tool, storage):
+    """8 bytes flipped in a JointState: exit 1, one line naming it, nothing published."""
+    path = tmp_path / 'corrupt'
+    counts = corrupt_bag(path, storage)
+    listener = spinning(Node('listener', context=ros_context))
+    inboxes = [Inbox(listener, JointState, '/joint_states'),
+               Inbox(listener, JointTrajectory, '/reference', LATCHED)]
+    process = start_tool('replay', path, '--delay', '0')
+    out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
+    assert process.returncode == 1, (out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('replay: error: corrupt data'), err
+    middle = counts['/joint_states'] // 2 + 1
+    assert f'message {middle} on /joint_states' in lines[0]
+    assert 'not a valid sensor_msgs/msg/JointState' in lines[0]
+    assert '1 of ' in lines[0] and 'nothing was published' in lines[0]
+    assert not out
+    assert not any(inbox.messages for inbox in inboxes)
+
+
+def test_player_checks_every_message_it_would_publish(tmp_path, ros_context):
+    """BagPlayer: check_messages counts a sound bag, raises on a corrupt one."""
+    sound, broken = tmp_path / 'sound', tmp_path / 'broken'
+    counts = write_bag(sound, RUN, StorageFormat.SQLITE3)
+    corrupt_bag(broken, StorageFormat.SQLITE3)
+    node = Node('player', context=ros_context)
+    try:
+        with BagPlayer(node, sound, ReplayOptions(delay_s=0.0)) as player:
+            assert player.check_messages() == sum(counts.values())
+        with BagPlayer(node, broken, ReplayOptions(topics=('/goal', '/diagnostics'),
+                                                   delay_s=0.0)) as player:
+            assert player.check_messages() == counts['/goal'] + counts['/diagnostics']
+        with BagPlayer(node, broken, ReplayOptions(delay_s=0.0)) as player:
+            with pytest.raises(BagError, match='corrupt data'):
+                player.play()
+    finally:
+        node.destroy_node()
 
 
 def test_player_refuses_an_unreadable_bag(rosbag2_fixtures, ros_context):

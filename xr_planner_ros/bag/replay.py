@@ -26,9 +26,16 @@ Command line::
     replay BAG [--topics TOPIC ...] [--rate R] [--start-offset S] [--loop]
                [--clock [HZ]] [--delay S] [--wait-for-subscribers [S]] [--ros-args ...]
 
+Every message to be replayed is decoded once before the first is published
+(a pre-pass of about 40 us per message: 0.37 s for the 8827 messages of a
+22 s synthetic run, 2 % of its playing time); a bag with a message that does not
+decode as its type (corrupt CDR) is refused, with nothing published. A
+corrupt byte inside a number cannot be seen this way: the CDR stays valid.
+
 Exit codes: 0 replayed (also when interrupted, or when every topic had to be
-skipped: the warnings say why), 1 the bag cannot be read (one-line error on
-stderr), 2 bad arguments.
+skipped: the warnings say why), 1 the bag cannot be read or holds a message
+that does not decode (one-line error on stderr, nothing published), 2 bad
+arguments.
 """
 
 import argparse
@@ -44,11 +51,12 @@ from rclpy.duration import Duration
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import InvalidQoSProfileException, QoSProfile
+from rclpy.serialization import deserialize_message
 
 from .qos import publisher_qos
 from .ros_support import (command_line, EXIT_ERROR, EXIT_OK, import_message_type,
                           parse_without_ros_args, print_error)
-from .storage import BagError, BagSource, CDR, NANOSECONDS_PER_SECOND
+from .storage import BagError, BagSource, CDR, jazzy_typestore, NANOSECONDS_PER_SECOND
 
 PROGRAM = 'replay'
 NODE_NAME = 'bag_player'
@@ -202,6 +210,7 @@ class BagPlayer:
             self._source.open()
         self._stop = threading.Event()
         self._publishers = {}
+        self._message_classes = {}
         self._skipped = []
         self._clock_publisher = None
         self._next_clock_ns = 0
@@ -249,7 +258,9 @@ class BagPlayer:
         Raises
         ------
         BagError
-            If a data file turns out to be corrupt while it is read.
+            If a data file turns out to be corrupt while it is read, or a
+            message to be replayed does not decode (see
+            :meth:`check_messages`); nothing is published then.
 
         """
         began = time.monotonic()
@@ -259,6 +270,7 @@ class BagPlayer:
             return ReplaySummary(counts, 0, False, 0.0)
         start_ns = self._source.start_time_ns + int(
             self._options.start_offset_s * NANOSECONDS_PER_SECOND)
+        self.check_messages()
         completed = (self._await_subscribers(start_ns)
                      and self._pause(self._options.delay_s, start_ns))
         passes = 0
@@ -272,6 +284,52 @@ class BagPlayer:
         if completed:
             self._wait_for_acknowledgements()
         return ReplaySummary(counts, passes, not completed, time.monotonic() - began)
+
+    def check_messages(self) -> int:
+        """
+        Decode every message that :meth:`play` would publish; return how many.
+
+        Raises
+        ------
+        BagError
+            Naming the first message that does not decode as its type (its
+            topic, index on the topic and bag time) and how many do not.
+
+        """
+        checked, bad, first = 0, 0, None
+        index = dict.fromkeys(self._publishers, 0)
+        for message in self._source.messages(self.topics, start_ns=self._skip_until()):
+            index[message.topic] += 1
+            checked += 1
+            try:
+                deserialize_message(message.data, self._message_classes[message.topic])
+            except Exception:  # noqa: B902 - rclpy raises its own error types
+                bad += 1
+                first = first or (message, index[message.topic])
+        if first is not None:
+            message, number = first
+            raise BagError(self._undecodable(message, number, bad, checked))
+        return checked
+
+    def _undecodable(self, message, number: int, bad: int, checked: int) -> str:
+        """One line on an undecodable message, with the decoder's reason."""
+        msgtype = self._source.topics[message.topic].msgtype
+        try:
+            jazzy_typestore().deserialize_cdr(message.data, msgtype)
+            reason = 'rclpy cannot deserialize it'
+        except Exception as error:  # noqa: B902 - any decoder error is the reason
+            reason = ' '.join(str(error).split()) or type(error).__name__
+        seconds = (message.timestamp_ns - self._source.start_time_ns) / NANOSECONDS_PER_SECOND
+        return (f'corrupt data in bag {self._source.path}: message {number} on '
+                f'{message.topic} (at {seconds:.6f} s) is not a valid {msgtype} ({reason}); '
+                f'{bad} of {checked} messages do not decode; nothing was published')
+
+    def _skip_until(self) -> Optional[int]:
+        """Bag time of the first message to play, or None from the start."""
+        if self._options.start_offset_s <= 0:
+            return None
+        return self._source.start_time_ns + int(
+            self._options.start_offset_s * NANOSECONDS_PER_SECOND)
 
     def _create_publishers(self) -> None:
         wanted = (None if self._options.topics is None
@@ -310,6 +368,7 @@ class BagPlayer:
         try:
             self._publishers[topic.name] = self._node.create_publisher(
                 msg_class, topic.name, adapted.profile)
+            self._message_classes[topic.name] = msg_class
         except (InvalidTopicNameException, InvalidQoSProfileException) as error:
             self._skip(topic, f'cannot publish it here: {error}')
 
