@@ -261,7 +261,7 @@ def corrupt_bag(path, storage):
 
 @pytest.mark.parametrize('storage', [StorageFormat.SQLITE3, StorageFormat.MCAP])
 def test_replay_refuses_a_corrupt_bag_before_publishing(tmp_path, ros_context, spinning,
-                                                       start_tool, storage):
+                                                        start_tool, storage):
     """8 bytes flipped in a JointState: exit 1, one line naming it, nothing published."""
     path = tmp_path / 'corrupt'
     counts = corrupt_bag(path, storage)
