@@ -18,6 +18,7 @@ import signal
 import time
 
 import pytest
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -36,15 +37,24 @@ NAMESPACE = '/robot'
 RUN = SyntheticRun(duration_s=0.6, hold_s=0.2)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
-VOLATILE = QoSProfile(depth=10)
+# Deep enough for every message a test publishes: a reliable KEEP_LAST writer
+# drops its oldest unacknowledged sample when the history is full, which lost
+# messages when the recorder stalled under load.
+VOLATILE = QoSProfile(depth=1000)
 FAST_DISCOVERY_S = 0.1
-MATCH_TIMEOUT_S = 10.0
-DELIVERY_TIMEOUT_S = 5.0
-PROCESS_TIMEOUT_S = 20.0
+MATCH_TIMEOUT_S = 60.0
+DELIVERY_TIMEOUT_S = 60.0
+PROCESS_TIMEOUT_S = 60.0
 CHATTER_MESSAGES = 100
 CHATTER_PERIOD_S = 0.005
+# After the recorder acknowledged every message, time for its executor to take
+# them from the reader before the signal (record does not drain on a signal).
 SETTLE_S = 0.5
-RECORD_DURATION_S = 3.0
+# --duration of the first attempt; doubled while the recorder matched the talker
+# too late in the run to record it (discovery took most of the duration).
+RECORD_DURATIONS_S = (3.0, 6.0, 12.0, 24.0)
+# How long the talker must have seen the recorder's subscription before it stopped.
+MIN_MATCHED_S = 1.0
 STOP_TOLERANCE_S = 0.5
 
 
@@ -167,6 +177,8 @@ def test_interrupt_leaves_a_complete_bag(tmp_path, ros_context, start_tool, wait
         for index in range(CHATTER_MESSAGES):
             chatter.publish(String(data=f'message {index}'))
             time.sleep(CHATTER_PERIOD_S)
+        assert chatter.wait_for_all_acked(Duration(seconds=DELIVERY_TIMEOUT_S)), \
+            'the recorder did not acknowledge every message'
         time.sleep(SETTLE_S)
         process.send_signal(stop_signal)
         out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
@@ -182,30 +194,56 @@ def test_interrupt_leaves_a_complete_bag(tmp_path, ros_context, start_tool, wait
     assert connection.ext.offered_qos_profiles[0].durability == QosDurability.TRANSIENT_LOCAL
 
 
+def record_for(tmp_path, start_tool, chatter, duration_s):
+    """
+    Run ``record --duration`` in the namespace while ``chatter`` publishes.
+
+    Returns ``(process, out, err, path, matched_s)``; ``matched_s`` is how long
+    before the recorder stopped the talker had seen its subscription.
+    """
+    path = tmp_path / f'timed_{duration_s:g}'
+    began = time.monotonic()
+    process = start_tool('record', '-o', path, '--duration', duration_s,
+                         '--topics', 'chatter', '--ros-args', '-r', f'__ns:={NAMESPACE}')
+    matched_at = None
+    while process.poll() is None and time.monotonic() - began < PROCESS_TIMEOUT_S:
+        chatter.publish(String(data='tick'))
+        if matched_at is None and chatter.get_subscription_count() > 0:
+            matched_at = time.monotonic()
+        time.sleep(CHATTER_PERIOD_S)
+    out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
+    matched_s = 0.0 if matched_at is None else time.monotonic() - matched_at
+    return process, out, err, path, matched_s
+
+
 def test_duration_limit_and_namespace(tmp_path, ros_context, start_tool):
-    """Run ``record --duration`` in a namespace: stops by itself, topic resolved."""
+    """
+    Run ``record --duration`` in a namespace: stops by itself, topic resolved.
+
+    The duration runs from the recorder's start, discovery included; under
+    load the recorder once matched the talker only after its 3 s and recorded
+    nothing. A run in which the talker saw the recorder's subscription for
+    less than ``MIN_MATCHED_S`` proves nothing: it is run again with twice
+    the duration.
+    """
     node = Node('talker', namespace=NAMESPACE, context=ros_context)
     try:
         chatter = node.create_publisher(String, 'chatter', VOLATILE)
-        path = tmp_path / 'timed'
-        began = time.monotonic()
-        process = start_tool('record', '-o', path, '--duration', RECORD_DURATION_S,
-                             '--topics', 'chatter',
-                             '--ros-args', '-r', f'__ns:={NAMESPACE}')
-        published_after_match = 0
-        while process.poll() is None and time.monotonic() - began < PROCESS_TIMEOUT_S:
-            chatter.publish(String(data='tick'))
-            published_after_match += chatter.get_subscription_count() > 0
-            time.sleep(CHATTER_PERIOD_S)
-        out, err = process.communicate(timeout=PROCESS_TIMEOUT_S)
+        for duration_s in RECORD_DURATIONS_S:
+            process, out, err, path, matched_s = record_for(tmp_path, start_tool, chatter,
+                                                            duration_s)
+            assert process.returncode == 0, err
+            if matched_s >= MIN_MATCHED_S:
+                break
     finally:
         node.destroy_node()
-    assert process.returncode == 0, err
+    assert matched_s >= MIN_MATCHED_S, \
+        f'the recorder never matched the talker within {RECORD_DURATIONS_S} s'
     content = read_bag(path)
     assert list(content) == [f'{NAMESPACE}/chatter']
-    assert len(content[f'{NAMESPACE}/chatter'][1]) > 0, (published_after_match, err)
+    assert len(content[f'{NAMESPACE}/chatter'][1]) > 0, (matched_s, err)
     with Reader(path) as reader:
-        assert reader.duration < (RECORD_DURATION_S + STOP_TOLERANCE_S) * NANOSECONDS_PER_SECOND
+        assert reader.duration < (duration_s + STOP_TOLERANCE_S) * NANOSECONDS_PER_SECOND
 
 
 def test_existing_output_is_refused(tmp_path, start_tool):

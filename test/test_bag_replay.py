@@ -41,8 +41,9 @@ CLOCK_HZ = 50.0
 SHORT_DELAY_S = 0.3
 CROSS_PROCESS_DELAY_S = 0.5
 SUBSCRIBER_WAIT_S = 20.0
-PROCESS_TIMEOUT_S = 30.0
-DELIVERY_TIMEOUT_S = 5.0
+PROCESS_TIMEOUT_S = 60.0
+DELIVERY_TIMEOUT_S = 30.0
+MATCH_TIMEOUT_S = 60.0
 STALL_ALLOWANCE_S = 1.0
 EARLY_ALLOWANCE_S = 0.05
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -59,7 +60,12 @@ class Inbox:
     def __init__(self, node: Node, msg_type, topic: str, qos: QoSProfile = VOLATILE):
         self.messages = []
         self.received_ns = []
-        node.create_subscription(msg_type, topic, self._on_message, qos)
+        self.subscription = node.create_subscription(msg_type, topic, self._on_message, qos)
+
+    def matched(self, player: BagPlayer, topic: str) -> bool:
+        """Whether this subscription and the player's publisher of ``topic`` match both ways."""
+        return (self.subscription.get_publisher_count() > 0
+                and topic not in player.unmatched_topics)
 
     def _on_message(self, message, info) -> None:
         self.messages.append(message)
@@ -130,6 +136,8 @@ def test_run_timing_clock_and_latched_reference(run_bag, ros_context, spinning, 
     options = ReplayOptions(rate=FAST, clock_hz=CLOCK_HZ, delay_s=SHORT_DELAY_S)
     try:
         with BagPlayer(player_node, path, options) as player:
+            # Matched before playing: the delay alone did not always cover discovery.
+            assert wait_for(lambda: states.matched(player, '/joint_states'), MATCH_TIMEOUT_S)
             summary = player.play()
             assert wait_for(lambda: len(states.messages) == counts['/joint_states'],
                             DELIVERY_TIMEOUT_S)

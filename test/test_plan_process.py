@@ -19,6 +19,7 @@ A child process plans what the core plans, cancels, reports bad input, and
 survives a killed child.
 """
 
+import os
 import threading
 import time
 
@@ -37,6 +38,11 @@ CANCEL_AFTER_S = 0.05
 CANCEL_WITHIN_S = 2.0
 # A child whose parent died stops at its next check, then finds no parent.
 ORPHAN_EXIT_S = 5.0
+# A child that has used this much CPU time on a job is computing it (its
+# imports are done by a first, short job).
+BUSY_CPU_S = 0.2
+BUSY_TIMEOUT_S = 60.0
+POLL_S = 0.01
 
 
 @pytest.fixture(scope='module')
@@ -109,16 +115,41 @@ def test_a_lazy_solver_starts_its_child_at_the_first_job(config):
     assert not child.is_alive()
 
 
+def cpu_seconds(pid):
+    """CPU time (user and system) a process has used [s]."""
+    with open(f'/proc/{pid}/stat') as stat:
+        fields = stat.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def wait_until_computing(pid):
+    """Wait until a (warmed-up) child has used ``BUSY_CPU_S`` of CPU from now on."""
+    base = cpu_seconds(pid)
+    deadline = time.monotonic() + BUSY_TIMEOUT_S
+    while cpu_seconds(pid) - base < BUSY_CPU_S:
+        assert time.monotonic() < deadline, f'the child did not start computing in ' \
+            f'{BUSY_TIMEOUT_S:g} s'
+        time.sleep(POLL_S)
+
+
+def warmed_up_solver(config):
+    """Return a new ProcessSolver whose child has planned once (its imports done)."""
+    process_solver = ProcessSolver()
+    assert process_solver.solve(config, config.start, config.goal,
+                                threading.Event()).plan.result.feasible
+    return process_solver
+
+
 def test_close_during_a_job_ends_the_child_promptly(config):
     """Closing while the child scans cancels it; the child is gone within the timeout."""
     from dataclasses import replace
     from xr_planner_ros.nodes.plan_process import STOP_TIMEOUT_S
     slow = replace(config, optimizer=replace(config.optimizer, method=SLOW_METHOD))
-    process_solver = ProcessSolver()
+    process_solver = warmed_up_solver(config)
     job = threading.Thread(target=process_solver.solve,
                            args=(slow, slow.start, Pose2D(2.5, 2.5, 3.0), threading.Event()))
     job.start()
-    time.sleep(CANCEL_AFTER_S)
+    wait_until_computing(process_solver._process.pid)
     started = time.monotonic()
     process_solver.close()
     job.join(timeout=STOP_TIMEOUT_S)
@@ -137,6 +168,7 @@ if __name__ == '__main__':
     slow = replace(config, optimizer=replace(config.optimizer, method='scan',
                                              scan=replace(config.optimizer.scan, step=1e-4)))
     solver = ProcessSolver()
+    solver.solve(config, config.start, config.goal, threading.Event())
     print(solver._process.pid, flush=True)
     solver.solve(slow, slow.start, Pose2D(2.5, 2.5, 3.0), threading.Event())
 """
@@ -144,7 +176,6 @@ if __name__ == '__main__':
 
 def test_a_child_stops_when_its_parent_dies_mid_job(tmp_path):
     """SIGKILL the parent during a long scan: the child notices and exits."""
-    import os
     import signal
     import subprocess
     import sys
@@ -152,7 +183,7 @@ def test_a_child_stops_when_its_parent_dies_mid_job(tmp_path):
     script.write_text(ORPHAN_SCRIPT)
     parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
     child_pid = int(parent.stdout.readline())
-    time.sleep(1.0)
+    wait_until_computing(child_pid)
     parent.send_signal(signal.SIGKILL)
     parent.wait()
     deadline = time.monotonic() + ORPHAN_EXIT_S
@@ -177,9 +208,16 @@ def test_a_child_killed_mid_job_fails_that_job_clearly(config):
     """Kill the child while it scans: that job fails with the reason, the next one plans."""
     from dataclasses import replace
     slow = replace(config, optimizer=replace(config.optimizer, method=SLOW_METHOD))
-    process_solver = ProcessSolver()
+    process_solver = warmed_up_solver(config)
+    child = process_solver._process
+
+    def kill_when_computing():
+        wait_until_computing(child.pid)
+        child.kill()
+
+    killer = threading.Thread(target=kill_when_computing, daemon=True)
     try:
-        threading.Timer(CANCEL_AFTER_S, process_solver._process.kill).start()
+        killer.start()
         failed = process_solver.solve(slow, slow.start, Pose2D(2.5, 2.5, 3.0),
                                       threading.Event())
         after = process_solver.solve(config, config.start, config.goal, threading.Event())

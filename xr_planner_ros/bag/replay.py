@@ -232,6 +232,11 @@ class BagPlayer:
         return tuple(self._publishers)
 
     @property
+    def unmatched_topics(self) -> tuple:
+        """Replayed topics whose publisher has no matched subscriber yet."""
+        return tuple(self._unmatched())
+
+    @property
     def skipped(self) -> tuple:
         """Topics of the bag that are not replayed, as :class:`SkippedTopic`."""
         return tuple(self._skipped)
