@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from xr_planner_ros.bag import replay
+from xr_planner_ros.bag import record, replay
 from xr_planner_ros.bag.replay import BagPlayer, ReplayOptions
 from xr_planner_ros.bag.storage import (BagError, BagSource, jazzy_typestore,
                                         NANOSECONDS_PER_SECOND, StorageFormat)
@@ -117,6 +117,18 @@ def test_unreadable_bag_is_refused(rosbag2_fixtures, start_tool, relative):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('replay: error:')
     assert ('wrong_format' if 'wrong' in relative else 'does not exist') in lines[0]
+
+
+@pytest.mark.parametrize('tool', ['record', 'replay'])
+def test_help_mentions_the_ros_arguments(tool, capsys):
+    """``record --help`` and ``replay --help`` show ``[--ros-args ...]``, as the README does."""
+    module = {'record': record, 'replay': replay}[tool]
+    with pytest.raises(SystemExit) as exit_info:
+        module.main(['--help'])
+    assert exit_info.value.code == 0
+    text = capsys.readouterr().out
+    assert text.splitlines()[0].startswith(f'usage: {tool}')
+    assert '[--ros-args ...]' in text and 'ROS arguments follow --ros-args' in text
 
 
 def test_bad_rate_is_an_argument_error():

@@ -93,6 +93,17 @@ def test_cli_text_output(run_bag, capsys):
     assert 'controller: 200.0 Hz' in text
 
 
+def test_text_output_shows_a_small_final_error_and_by_how_much_a_limit_is_exceeded(run_bag):
+    """6.4e-08 m is not printed as 0.0000 m; a 60.0035 N peak says 0.0035 N (0.0058 %)."""
+    result = dict(compute_report(run_bag[0]), final_position_error_m=6.4e-08,
+                  force_peak_n=60.0035, force_limit_n=60.0, force_limit_exceeded=True,
+                  force_samples_over_limit=2)
+    text = report.format_report(result)
+    assert 'final error: position 6.4e-08 m' in text
+    assert 'EXCEEDED by 0.0035 N (0.0058 %) in 2 samples' in text
+    assert 'within limit' in report.format_report(dict(result, force_limit_exceeded=False))
+
+
 def test_bag_without_joint_states_is_an_error(rosbag2_fixtures, capsys):
     """Report a bag without joint_states: exit 1 and a one-line error."""
     assert report.main([str(rosbag2_fixtures / 'mcap' / 'talker')]) == 1

@@ -51,8 +51,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.task import Future
 
 from .qos import offered_qos, RECORD_QUEUE_DEPTH, subscription_qos
-from .ros_support import (command_line, EXIT_ERROR, EXIT_OK, import_message_type,
-                          parse_without_ros_args, print_error)
+from .ros_support import (command_line, document_ros_args, EXIT_ERROR, EXIT_OK,
+                          import_message_type, parse_without_ros_args, print_error)
 from .background_writer import BackgroundWriter
 from .storage import BagError, default_bag_path, jazzy_typestore, StorageFormat, TYPESTORE
 
@@ -259,6 +259,10 @@ class Recorder:
             recording.message_count += 1
 
 
+ROS_ARGS_EXAMPLE = ("'--ros-args -r __ns:=/arm1' (relative topics such as joint_states then "
+                    'resolve to /arm1/joint_states)')
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Command-line parser of ``record``."""
     parser = argparse.ArgumentParser(
@@ -273,7 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--topics', nargs='+', metavar='TOPIC',
                         help='topics to record; relative names resolve against the node '
                         f'namespace (default: {" ".join(DEFAULT_TOPICS)})')
-    return parser
+    return document_ros_args(parser, ROS_ARGS_EXAMPLE)
 
 
 def _positive_float(text: str) -> float:

@@ -54,8 +54,8 @@ from rclpy.qos import InvalidQoSProfileException, QoSProfile
 from rclpy.serialization import deserialize_message
 
 from .qos import publisher_qos
-from .ros_support import (command_line, EXIT_ERROR, EXIT_OK, import_message_type,
-                          parse_without_ros_args, print_error)
+from .ros_support import (command_line, document_ros_args, EXIT_ERROR, EXIT_OK,
+                          import_message_type, parse_without_ros_args, print_error)
 from .storage import BagError, BagSource, CDR, jazzy_typestore, NANOSECONDS_PER_SECOND
 
 PROGRAM = 'replay'
@@ -468,6 +468,10 @@ class BagPlayer:
                 remaining * NANOSECONDS_PER_SECOND)))
 
 
+ROS_ARGS_EXAMPLE = ("'--ros-args -r __node:=player2' (another name for the player node) or "
+                    "'--ros-args --log-level warn'")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Command-line parser of ``replay``."""
     parser = argparse.ArgumentParser(
@@ -489,7 +493,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help='before the delay, wait up to S seconds (default '
                         f'{DEFAULT_SUBSCRIBER_WAIT_S:g}) until every replayed topic has a '
                         'subscriber')
-    return parser
+    return document_ros_args(parser, ROS_ARGS_EXAMPLE)
 
 
 def _options_from(arguments, parser: argparse.ArgumentParser) -> ReplayOptions:

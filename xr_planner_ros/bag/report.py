@@ -64,6 +64,9 @@ FORCE_COUNT = 2
 FORCE_LIMIT_RTOL = 1e-9
 """A force at the limit up to rounding (a saturated command) does not exceed it."""
 MS_PER_S = 1000.0
+# Significant digits of a value too small for its fixed decimals, and of a force excess.
+SMALL_VALUE_DIGITS = 3
+EXCESS_DIGITS = 2
 MEDIAN_PERCENT, TAIL_PERCENT = 50.0, 99.0
 
 
@@ -563,16 +566,37 @@ def compute_report(bag_path, force_limit_n: float = DEFAULT_FORCE_LIMIT_N,
 
 
 def _value(value, unit: str, digits: int = 4) -> str:
-    return 'n/a' if value is None else f'{value:.{digits}f} {unit}'
+    """
+    ``value`` with ``digits`` decimals, or significant digits when it is smaller.
+
+    A value that would show fewer than two significant digits with ``digits``
+    decimals (a final error of 6.4e-08 m printed as 0.0000 m) is printed with
+    ``SMALL_VALUE_DIGITS`` significant digits instead.
+    """
+    if value is None:
+        return 'n/a'
+    if value != 0 and abs(value) < 10.0 ** (1 - digits):
+        return f'{value:.{SMALL_VALUE_DIGITS}g} {unit}'
+    return f'{value:.{digits}f} {unit}'
+
+
+def _force_verdict(report: dict) -> str:
+    """``within limit``, or by how much and in how many samples the limit is exceeded."""
+    exceeded = report['force_limit_exceeded']
+    if exceeded is None:
+        return 'n/a'
+    if not exceeded:
+        return 'within limit'
+    excess_n = report['force_peak_n'] - report['force_limit_n']
+    percent = 100.0 * excess_n / report['force_limit_n']
+    return (f'EXCEEDED by {excess_n:.{EXCESS_DIGITS}g} N ({percent:.{EXCESS_DIGITS}g} %) '
+            f'in {report["force_samples_over_limit"]} samples')
 
 
 def format_report(report: dict) -> str:
     """Human-readable text of a report dictionary."""
     counts = ', '.join(f'{name} {count}' for name, count in report['message_counts'].items())
-    exceeded = report['force_limit_exceeded']
-    verdict = ('n/a' if exceeded is None else
-               f'EXCEEDED in {report["force_samples_over_limit"]} samples' if exceeded
-               else 'within limit')
+    verdict = _force_verdict(report)
     lines = [
         f'bag: {report["bag"]} ({report["duration_s"]:.2f} s)',
         f'messages: {counts}',

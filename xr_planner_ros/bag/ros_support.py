@@ -17,6 +17,7 @@
 import argparse
 import importlib
 import sys
+import textwrap
 from typing import List, Optional, Sequence
 
 from rclpy.utilities import remove_ros_args
@@ -56,3 +57,26 @@ def parse_without_ros_args(parser: argparse.ArgumentParser, argv: Sequence[str])
 def print_error(program: str, message: str) -> None:
     """Print the one-line error of a command to stderr."""
     print(f'{program}: error: {message}', file=sys.stderr)
+
+
+class _Formatter(argparse.HelpFormatter):
+    """Help formatter that never breaks an option such as ``--ros-args`` at its hyphen."""
+
+    def _fill_text(self, text, width, indent):
+        return textwrap.fill(' '.join(text.split()), width, initial_indent=indent,
+                             subsequent_indent=indent, break_on_hyphens=False)
+
+
+def document_ros_args(parser: argparse.ArgumentParser, example: str) -> argparse.ArgumentParser:
+    """
+    Show ``[--ros-args ...]`` in the usage and say what it takes in the epilog.
+
+    The ROS arguments are removed before ``parser`` sees the command line
+    (:func:`parse_without_ros_args`), so argparse alone would not list them.
+    """
+    parser.formatter_class = _Formatter
+    usage = parser.format_usage().strip()
+    parser.usage = usage[len('usage: '):] + ' [--ros-args ...]'
+    parser.epilog = ('ROS arguments follow --ros-args at the end of the command line, e.g. '
+                     f'{example}.')
+    return parser
