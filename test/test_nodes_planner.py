@@ -28,10 +28,11 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.srv import GetPlan
+from rcl_interfaces.msg import Log
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -80,6 +81,7 @@ SIM_START_NS = 1_000_000_000
 SIM_STEP_NS = 5_000_000
 CLOCK_PERIOD_S = 0.005
 HANDLED_STATES = ('planned', 'refused', 'failed')
+ROSOUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 SLOW_SCAN = {'optimizer.method': 'scan', 'optimizer.scan.step': SLOW_SCAN_STEP_S}
 
 
@@ -281,6 +283,21 @@ def test_plan_service_gives_the_reason_for_a_state_angle_beyond_a_million_turns(
         STARTUP_TIMEOUT_S, 'the reason')
     assert level == DiagnosticStatus.ERROR
     assert 'start theta=1e+300 rad' in message and 'IndexError' not in message
+
+
+def test_plan_service_logs_once_that_a_tolerance_is_ignored(start_planner):
+    """GetPlan with tolerance 0.5: the same path as without, and a warning that it is ignored."""
+    rig = start_planner('plan_tolerance')
+    logs = TopicLog(rig.probe, Log, '/rosout', ROSOUT_QOS)
+    request = GetPlan.Request(start=pose_stamped(PAPER_START), goal=pose_stamped(PAPER_GOAL),
+                              tolerance=0.5)
+    path = call(rig.plan_client, request).plan
+    assert_pose(path_pose(path.poses[-1]), PAPER_GOAL, 'the path ends exactly at the goal')
+    plain = request_plan(rig, pose_stamped(PAPER_START), pose_stamped(PAPER_GOAL))
+    assert len(plain.poses) == len(path.poses)
+    wait_until(lambda: any('tolerance is ignored' in msg.msg and msg.level == Log.WARN
+                           and msg.name.endswith('planner') for msg in logs.messages),
+               STARTUP_TIMEOUT_S, 'the warning that the tolerance is ignored')
 
 
 def test_plan_service_takes_the_yaw_of_a_non_unit_quaternion(start_planner):

@@ -19,6 +19,10 @@ Topics (relative): subscribes ``goal`` (geometry_msgs/Pose2D) and
 ``joint_states``; publishes ``reference`` (trajectory_msgs/JointTrajectory,
 latched) and ``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
 query that does not execute) and ``cancel`` (std_srvs/Trigger).
+
+GetPlan's ``tolerance`` is not used: a plan ends exactly at the goal (the
+rest-to-rest motion is planned to that pose), or there is none and the
+reason is reported. A non-zero tolerance is logged once as ignored.
 """
 
 from dataclasses import dataclass
@@ -53,6 +57,8 @@ NS_PER_S = 1_000_000_000
 FRAME_ID = 'world'
 SERVICE_WAIT_S = 600.0
 PLANNER_THREADS = 3
+TOLERANCE_IGNORED = ('GetPlan tolerance is ignored: a plan ends exactly at the goal '
+                     '(logged once)')
 
 
 class PlannerState(enum.Enum):
@@ -141,6 +147,8 @@ class PlannerNode(Node):
                      f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', self._publish_reference)
 
     def _on_get_plan(self, request, response):
+        if request.tolerance:
+            self.get_logger().warning(TOLERANCE_IGNORED, once=True)
         try:
             goal = pose_from_pose_stamped(request.goal)
             start = self._request_start(request.start)
