@@ -286,7 +286,7 @@ def test_plan_service_gives_the_reason_for_a_state_angle_beyond_a_million_turns(
 
 
 def test_plan_service_logs_once_that_a_tolerance_is_ignored(start_planner):
-    """GetPlan with tolerance 0.5: the same path as without, and a warning that it is ignored."""
+    """A GetPlan with tolerance 0.5: the same path as without, and a warning it is ignored."""
     rig = start_planner('plan_tolerance')
     logs = TopicLog(rig.probe, Log, '/rosout', ROSOUT_QOS)
     request = GetPlan.Request(start=pose_stamped(PAPER_START), goal=pose_stamped(PAPER_GOAL),
