@@ -198,3 +198,30 @@ def test_node_params_is_what_each_node_declares(ros_isolation, ros_context, name
     finally:
         node.destroy_node()
     assert declared == set(spec_table(NODE_PARAMS[name]))
+
+
+def test_xr_plan_checks_the_sections_of_every_node(capsys, tmp_path):
+    """A typo in the controller's section fails xr-plan too; a foreign section is a warning."""
+    path = tmp_path / 'params.yaml'
+    path.write_text('/**/controller:\n  ros__parameters:\n    controller:\n      rate: 3.0\n')
+    assert xr_plan(['--config', str(path)]) == EXIT_BAD_INPUT
+    assert "did you mean 'controller.rate_hz'?" in capsys.readouterr().err
+    path.write_text('/**/planer:\n  ros__parameters:\n    optimizer:\n      method: scan\n')
+    assert xr_plan(['--config', str(path), '--T', '16.3']) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"xr-plan: warning: section '/**/planer' of {path} applies to none of the "
+                   'nodes planner, controller, plant']
+
+
+@pytest.mark.parametrize('argv, reason', [
+    (['--config', 'BAD'], "unknown parameter 'robot.m9'"),
+    (['--set', 'plant.mass_scal=2.0'], "did you mean 'plant.mass_scale'?"),
+    (['--set', 'robot.m1=-1'], 'robot.m1: -1.0 is below the minimum'),
+], ids=['unknown_key_in_file', 'unknown_set_name', 'bad_set_value'])
+def test_xr_demo_refuses_bad_input_before_starting_nodes(capsys, tmp_path, argv, reason):
+    """``xr-demo``: exit 2 and one line (a bad file was a traceback), no node started."""
+    from xr_planner_ros.demo import main as xr_demo
+    argv = [str(bad_file(tmp_path, 'unknown_key')) if arg == 'BAD' else arg for arg in argv]
+    assert xr_demo(argv) == EXIT_BAD_INPUT
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('xr-demo: error:') and reason in lines[0]

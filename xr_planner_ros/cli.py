@@ -32,8 +32,9 @@ import sys
 
 import numpy as np
 
-from .core.config import degrees_pose, load_planner_config
+from .core.config import check_package_parameter_file, degrees_pose, load_planner_config
 from .core.optimize import Method, PlannerMode
+from .core.params import NODE_PARAMS
 
 CSV_COLUMNS = ('t', 'x', 'y', 'theta', 'x_dot', 'y_dot', 'theta_dot', 'x_ddot', 'y_ddot',
                'theta_ddot', 'f1', 'f2', 'rho', 'cp_x', 'cp_y', 'cp_x_dot', 'cp_y_dot',
@@ -86,6 +87,10 @@ def run(args):
         overrides.append(f'optimizer.passive_winding={args.winding}')
     if args.mode:
         overrides.append(f'optimizer.mode={args.mode}')
+    if args.config:
+        for pattern in check_package_parameter_file(args.config):
+            print(f'xr-plan: warning: section {pattern!r} of {args.config} applies to none of '
+                  f'the nodes {", ".join(NODE_PARAMS)}', file=sys.stderr)
     config = load_planner_config(args.config, overrides)
     start = degrees_pose(args.start) if args.start else config.start
     goal = degrees_pose(args.goal) if args.goal else config.goal

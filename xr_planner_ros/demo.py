@@ -28,10 +28,13 @@ import math
 import os
 import sys
 
+from .core.config import (check_package_parameter_file, did_you_mean, load_planner_config,
+                          parse_override)
+from .core.params import EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS, spec_table
 from .demo_run import DemoOptions, run_demo
 from .resources import default_config_path
 
-EXIT_OK, EXIT_FAILED = 0, 1
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def build_parser():
@@ -118,11 +121,41 @@ def _json_ready(value):
     return value
 
 
+def check_input(options):
+    """
+    Refuse a parameter file or ``--set`` the nodes would refuse, before starting them.
+
+    Raises
+    ------
+    ValueError
+        One line: the file cannot be used (see ``load_planner_config``), or a
+        ``--set`` name no node declares, or its value is invalid.
+
+    """
+    for pattern in check_package_parameter_file(options.config, options.namespace):
+        print(f'xr-demo: warning: section {pattern!r} of {options.config} applies to none of '
+              f'the nodes {", ".join(NODE_PARAMS)}', file=sys.stderr)
+    load_planner_config(options.config)
+    table = spec_table(EVERY_NODE_PARAMS)
+    for text in options.overrides:
+        name, value = parse_override(text)
+        if name in table:
+            table[name].validate(value)
+        elif not is_ros_parameter(name):
+            raise ValueError(f'unknown parameter {name!r} in --set{did_you_mean(name, table)}')
+
+
 def main(argv=None):
     """Entry point of ``xr-demo`` (also ``ros2 run xr_planner_ros demo``)."""
     args = build_parser().parse_args(argv)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    summary = run_demo(options_from(args))
+    options = options_from(args)
+    try:
+        check_input(options)
+    except ValueError as exc:
+        print(f'xr-demo: error: {exc}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    summary = run_demo(options)
     ok = succeeded(summary, args)
     summary['success'] = ok
     if args.json:

@@ -319,6 +319,36 @@ def check_ros_arguments(argv, node_name, specs):
                              f'{did_you_mean(parameter, own)}')
 
 
+def check_package_parameter_file(path, namespace='/'):
+    """
+    Check a parameter file for every node of the package; return its foreign sections.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        YAML parameter file.
+    namespace : str
+        Namespace the nodes run in.
+
+    Returns
+    -------
+    list of str
+        Patterns of the sections that apply to none of the package's nodes
+        (``/**/planer``: a typo, or a section for another node).
+
+    Raises
+    ------
+    ValueError
+        As :func:`check_parameter_names` for the first node that refuses it.
+
+    """
+    for node_name, specs in NODE_PARAMS.items():
+        check_parameter_names(path, node_name, specs, namespace)
+    nodes = [node_fqn(name, namespace) for name in NODE_PARAMS]
+    return [section.pattern for section in parameter_sections(path)
+            if not any(section.applies_to(fqn) for fqn in nodes)]
+
+
 def did_you_mean(name, known):
     """Return ``'; did you mean 'x'?'`` for the closest known name, or ``''``."""
     close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=CLOSE_NAME_CUTOFF)
