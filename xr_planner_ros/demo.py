@@ -18,8 +18,9 @@
 Starts the planner, controller and plant as separate processes with the
 configuration file, publishes the goal, waits until the motion and the
 settling time are over, and prints T, the final error and loop statistics
-(``--json`` for a JSON summary). Exits non-zero on failure. ROS traffic is
-kept on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+(``--json`` for a JSON summary). Exit codes: 0 goal reached, 1 failure, 2 bad
+input (parameter file or ``--set``, refused with one line before any node
+starts). ROS traffic is kept on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
 """
 
 import argparse
