@@ -225,3 +225,12 @@ def test_xr_demo_refuses_bad_input_before_starting_nodes(capsys, tmp_path, argv,
     assert xr_demo(argv) == EXIT_BAD_INPUT
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('xr-demo: error:') and reason in lines[0]
+
+
+def test_a_node_without_a_table_has_its_files_checked_for_form_only(tmp_path, capsys):
+    """A node not in NODE_PARAMS (a new one): a broken file is refused, names are not checked."""
+    assert start_arguments_valid('newcomer', ['newcomer', '--ros-args', '--params-file',
+                                              str(bad_file(tmp_path, 'unknown_key'))])
+    assert not start_arguments_valid('newcomer', ['newcomer', '--ros-args', '--params-file',
+                                                  str(bad_file(tmp_path, 'empty'))])
+    assert 'newcomer: invalid parameters: parameter file' in capsys.readouterr().err

@@ -296,8 +296,9 @@ def check_ros_arguments(argv, node_name, specs):
         The node's command line (the ``--ros-args`` parts are read).
     node_name : str
         The node's name before any ``__node`` remapping.
-    specs : tuple of ParamSpec
-        The node's declared parameters.
+    specs : tuple of ParamSpec or None
+        The node's declared parameters; None for a node without an entry in
+        ``NODE_PARAMS``, whose files are checked for their form only.
 
     Raises
     ------
@@ -310,6 +311,10 @@ def check_ros_arguments(argv, node_name, specs):
     ros = ros_arguments(argv, node_name)
     name = ros.remaps.get('__node', node_name)
     namespace = '/' + ros.remaps.get('__ns', '/').strip('/')
+    if specs is None:
+        for path in ros.params_files:
+            parameter_sections(path)
+        return
     for path in ros.params_files:
         check_parameter_names(path, name, specs, namespace)
     own = set(spec_table(specs))

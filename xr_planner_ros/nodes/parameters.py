@@ -134,7 +134,8 @@ def start_arguments_valid(label, args=None):
     Parameters
     ----------
     label : str
-        The node's name (its table in ``NODE_PARAMS``), first word of the message.
+        The node's name (its table in ``NODE_PARAMS``; a node without one
+        has its files checked for their form only), first word of the message.
     args : list of str, optional
         The arguments ``rclpy.init`` gets (None: ``sys.argv``).
 
@@ -147,7 +148,7 @@ def start_arguments_valid(label, args=None):
     """
     argv = list(sys.argv if args is None else args)
     try:
-        check_ros_arguments(argv, label, NODE_PARAMS[label])
+        check_ros_arguments(argv, label, NODE_PARAMS.get(label))
         _parse_as_rcl(argv)
     except ValueError as exc:
         print(f'{label}: invalid parameters: {exc}', file=sys.stderr, flush=True)
