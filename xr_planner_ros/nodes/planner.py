@@ -21,6 +21,10 @@ RViz's 2D Goal Pose tool and nav2 send it; frame ``frame_id`` or empty),
 publishes ``reference`` (trajectory_msgs/JointTrajectory, latched) and
 ``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
 query that does not execute) and ``cancel`` (std_srvs/Trigger).
+
+GetPlan's ``tolerance`` is not used: a plan ends exactly at the goal (the
+rest-to-rest motion is planned to that pose), or there is none and the
+reason is reported. A non-zero tolerance is logged once as ignored.
 """
 
 from dataclasses import dataclass
@@ -54,6 +58,8 @@ from ..core.optimize import Status
 NS_PER_S = 1_000_000_000
 SERVICE_WAIT_S = 600.0
 PLANNER_THREADS = 3
+TOLERANCE_IGNORED = ('GetPlan tolerance is ignored: a plan ends exactly at the goal '
+                     '(logged once)')
 
 
 class PlannerState(enum.Enum):
@@ -151,6 +157,8 @@ class PlannerNode(Node):
         self._on_goal(pose2d_message(goal))
 
     def _on_get_plan(self, request, response):
+        if request.tolerance:
+            self.get_logger().warning(TOLERANCE_IGNORED, once=True)
         try:
             goal = pose_from_pose_stamped(request.goal)
             start = self._request_start(request.start)
