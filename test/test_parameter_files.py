@@ -210,7 +210,7 @@ def test_xr_plan_checks_the_sections_of_every_node(capsys, tmp_path):
     assert xr_plan(['--config', str(path), '--T', '16.3']) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"xr-plan: warning: section '/**/planer' of {path} applies to none of the "
-                   'nodes planner, controller, plant']
+                   'nodes planner, controller, plant, visualizer']
 
 
 @pytest.mark.parametrize('argv, reason', [

@@ -298,8 +298,10 @@ NODE_PARAMS = {
     'planner': ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS,
     'controller': ROBOT_PARAMS + CONTROLLER_PARAMS,
     'plant': ROBOT_PARAMS + PLANT_PARAMS,
+    'visualizer': ROBOT_PARAMS + FRAME_PARAMS + VISUALIZER_PARAMS,
 }
-EVERY_NODE_PARAMS = ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS + PLANT_PARAMS
+EVERY_NODE_PARAMS = (ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS + PLANT_PARAMS
+                     + VISUALIZER_PARAMS)
 # Parameters every rclpy node declares itself, and the prefix of its QoS overrides.
 ROS_NODE_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 ROS_PARAMETER_PREFIXES = ('qos_overrides.',)
