@@ -13,6 +13,9 @@
       d: 0.5           # axis to centre of mass [m]
       I3: 0.08333333333333333   # m3 l3^2 / 12 [kg m^2]; K = 2/3 m
       g0: 0.0          # in-plane gravity [m/s^2]
+      urdf_file: ''    # a URDF chain instead (e.g. urdf/ppr.urdf, config/rrr.yaml)
+      branch: 1        # a chain's inverse-kinematics branch: sign of det J
+    robot_description: ''   # URDF text of a chain (ROS convention); wins over urdf_file
     boundary:
       xi_s: -0.1       # CP acceleration along the link at start [m/s^2]
       xi_g: -0.1
@@ -25,6 +28,8 @@
       acceleration: 20.0           # |x''|, |y''| [m/s^2]
       force: 60.0                  # |f1|, |f2| [N]
       rho_min: 0.001               # |rho| lower bound [m/s^2]
+      joint_acceleration: [20.0, 20.0]   # a chain's |q_a''| bounds (its URDF has the rest)
+      singularity_min: 0.0         # a chain's |det J| lower bound
 
 /**/planner:
   ros__parameters:

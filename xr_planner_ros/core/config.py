@@ -34,6 +34,7 @@ from .model import PPRParameters
 from .optimize import (EvolutionarySettings, Method, OptimizerSettings, PlannerMode,
                        PSOSettings, ScanSettings, SQPSettings)
 from .params import ALL_PLANNER_PARAMS, spec_table
+from .robots.configured import chain_limits, configured_chain
 
 WILDCARD_SECTION = '/**'
 ROBOT_KEYS = ('m1', 'm2', 'm3', 'l3', 'd', 'I3', 'g0')
@@ -148,6 +149,9 @@ class PlannerConfig:
         ``paper`` or ``fast``.
     fast : FastSettings
         Fast-mode search space, margin and effort.
+    chain : ChainRobot or None
+        The URDF chain of ``robot_description`` or ``robot.urdf_file``;
+        None for the PPR robot of ``robot``.
 
     """
 
@@ -162,16 +166,26 @@ class PlannerConfig:
     seed: int
     mode: PlannerMode = PlannerMode.PAPER
     fast: FastSettings = FastSettings()
+    chain: object = None
 
 
-def planner_config(values):
-    """Build a :class:`PlannerConfig` from validated flat values."""
+def planner_config(values, search_dirs=None):
+    """
+    Build a :class:`PlannerConfig` from validated flat values.
+
+    ``search_dirs`` are where a relative ``robot.urdf_file`` is looked up
+    after the working directory (default: the package share).
+    """
     v = values
     robot = robot_parameters(v)
-    limits = Limits(position_min=tuple(v['limits.position_min']),
-                    position_max=tuple(v['limits.position_max']),
-                    velocity=v['limits.velocity'], acceleration=v['limits.acceleration'],
-                    force=v['limits.force'], rho_min=v['limits.rho_min'])
+    chain = configured_chain(v, _share_dirs() if search_dirs is None else search_dirs)
+    if chain is not None:
+        limits = chain_limits(chain, v)
+    else:
+        limits = Limits(position_min=tuple(v['limits.position_min']),
+                        position_max=tuple(v['limits.position_max']),
+                        velocity=v['limits.velocity'], acceleration=v['limits.acceleration'],
+                        force=v['limits.force'], rho_min=v['limits.rho_min'])
     optimizer = OptimizerSettings(
         method=Method(v['optimizer.method']), T_min=v['optimizer.T_min'],
         T_max=v['optimizer.T_max'], boundary_resolution=v['optimizer.boundary_resolution'],
@@ -186,7 +200,13 @@ def planner_config(values):
         sampling=SamplingSettings(**_section(v, 'sampling.')),
         start=Pose2D(*v['task.start']), goal=Pose2D(*v['task.goal']),
         seed=v['optimizer.seed'], mode=PlannerMode(v['optimizer.mode']),
-        fast=fast_settings(v, optimizer.pso))
+        fast=fast_settings(v, optimizer.pso), chain=chain)
+
+
+def _share_dirs():
+    """Return the package share directory, where relative URDF paths are looked up."""
+    from ..resources import share_directory
+    return (share_directory(),)
 
 
 def fast_settings(values, pso):

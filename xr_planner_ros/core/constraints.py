@@ -140,30 +140,41 @@ class Limits:
     Attributes
     ----------
     position_min, position_max : tuple of float
-        Joint ranges of the active joints [m].
-    velocity, acceleration, force : float
-        Symmetric bounds on |q_a'| [m/s], |q_a''| [m/s^2] and |f| [N].
+        Joint ranges of the active joints [m or rad]; both infinite for a
+        joint without a range (a continuous revolute joint).
+    velocity, acceleration, force : float or tuple of float
+        Symmetric bounds on |q_a'|, |q_a''| and the joint efforts |f|
+        [m/s or rad/s, m/s^2 or rad/s^2, N or N m]: one for every joint,
+        or one value per joint.
     rho_min : float
         Lower bound on |rho| [m/s^2]; 0 disables the check.
+    singularity_min : float
+        Lower bound on |det J| of a chain's passive axis (chains other than
+        PP only); 0 disables the check.
 
     """
 
     position_min: tuple
     position_max: tuple
-    velocity: float
-    acceleration: float
-    force: float
+    velocity: object
+    acceleration: object
+    force: object
     rho_min: float = 0.0
+    singularity_min: float = 0.0
 
     def __post_init__(self):
         """Reject limits that make no sense."""
         for name in ('velocity', 'acceleration', 'force'):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f'limits.{name} must be positive and finite, got {value}')
+            for value in np.atleast_1d(getattr(self, name)):
+                if not math.isfinite(value) or value <= 0.0:
+                    raise ValueError(f'limits.{name} must be positive and finite, got {value}')
         if not math.isfinite(self.rho_min) or self.rho_min < 0.0:
             raise ValueError(f'limits.rho_min must be >= 0, got {self.rho_min}')
+        if not math.isfinite(self.singularity_min) or self.singularity_min < 0.0:
+            raise ValueError(f'limits.singularity_min must be >= 0, got {self.singularity_min}')
         for lo, hi in zip(self.position_min, self.position_max):
+            if lo == -math.inf and hi == math.inf:
+                continue
             if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
                 raise ValueError(f'joint range [{lo}, {hi}] is empty or not finite')
 
@@ -291,10 +302,13 @@ class ConstraintChecker:
         self.winding = Winding(winding)
         self.sampling = sampling
         joints = robot.active_joint_names
+        efforts = getattr(robot, 'effort_labels', ('force',) * len(joints))
+        self.extra_constraints = tuple(getattr(robot, 'extra_constraints', ()))
         self.names = tuple(
             [f'position_{j}' for j in joints] + [f'velocity_{j}' for j in joints]
-            + [f'acceleration_{j}' for j in joints] + [f'force_{j}' for j in joints]
-            + ['rho'])
+            + [f'acceleration_{j}' for j in joints]
+            + [f'{label}_{j}' for label, j in zip(efforts, joints)]
+            + list(self.extra_constraints) + ['rho'])
         self.evaluations = 0
         self.cancel = None
         self.precision = FINAL_PRECISION
@@ -391,23 +405,45 @@ class ConstraintChecker:
         return np.where(np.isfinite(values), np.minimum(values, SINGULAR_VALUE), SINGULAR_VALUE)
 
     def _normalised_magnitudes(self, samples):
-        """|Quantity| / limit, ``(J, B, N)``: positions (from the range centre), rates, forces."""
+        """
+        |Quantity| / limit, ``(C - 1, B, N)``.
+
+        Positions (from the range centre), rates and efforts of the active
+        joints, then a chain's reachability and singularity: where the
+        passive axis is out of reach only the reachability (above 1) counts.
+        """
         lim = self.limits
-        active = self.robot.joint_trajectory(samples.q)
+        motion = self.robot.joint_space(samples)
+        active = motion.position
         joints = active.shape[0]
+        expand = (slice(None),) + (None,) * (active.ndim - 1)
         lo = np.asarray(lim.position_min, dtype=float)
         hi = np.asarray(lim.position_max, dtype=float)
-        forces = self.robot.inverse_dynamics(samples.q, samples.qd, samples.qdd,
-                                             samples.direction).forces
-        out = np.empty((4 * joints,) + active.shape[1:])
-        expand = (slice(None),) + (None,) * (active.ndim - 1)
-        np.subtract(active, ((lo + hi) / 2.0)[expand], out=out[:joints])
-        out[:joints] /= ((hi - lo) / 2.0)[expand]
-        np.multiply(samples.qd[:joints], 1.0 / lim.velocity, out=out[joints:2 * joints])
-        np.multiply(samples.qdd[:joints], 1.0 / lim.acceleration,
-                    out=out[2 * joints:3 * joints])
-        np.multiply(forces, 1.0 / lim.force, out=out[3 * joints:])
+        bounded = np.isfinite(lo) & np.isfinite(hi)
+        centre = np.where(bounded, (lo + hi) / 2.0, 0.0)
+        half = np.where(bounded, (hi - lo) / 2.0, np.inf)
+        extra = len(self.extra_constraints)
+        out = np.empty((4 * joints + extra,) + active.shape[1:])
+        np.subtract(active, centre[expand], out=out[:joints])
+        out[:joints] /= half[expand]
+        for row, (value, bound) in enumerate(((motion.velocity, lim.velocity),
+                                              (motion.acceleration, lim.acceleration),
+                                              (motion.effort, lim.force)), start=1):
+            scale = 1.0 / np.broadcast_to(np.asarray(bound, dtype=float), (joints,))
+            np.multiply(value, scale[expand], out=out[row * joints:(row + 1) * joints])
+        if extra:
+            self._chain_magnitudes(motion, out[:4 * joints], out[4 * joints:])
         return np.abs(out, out=out)
+
+    def _chain_magnitudes(self, motion, joint_rows, extra_rows):
+        """Reachability and singularity rows of a chain; joint rows zeroed out of reach."""
+        reach = np.nan_to_num(motion.reach, nan=SINGULAR_VALUE)
+        unreachable = ~(reach <= 1.0)
+        joint_rows[:, unreachable] = 0.0
+        extra_rows[0] = reach
+        with np.errstate(divide='ignore', invalid='ignore'):
+            extra_rows[1] = self.limits.singularity_min / np.abs(motion.det)
+        extra_rows[1][unreachable | (self.limits.singularity_min == 0.0)] = 0.0
 
     def _refine_peaks(self, batch, grid, magnitudes, peaks, refine):
         """

@@ -136,6 +136,35 @@ class DynamicsResult:
     passive_residual: np.ndarray
 
 
+@dataclass(frozen=True)
+class JointMotion:
+    """
+    The chain's joint-space motion along planned passive-axis motion.
+
+    Attributes
+    ----------
+    position, velocity, acceleration : numpy.ndarray
+        Active joints, ``(2, ...)`` [m or rad and their rates].
+    effort : numpy.ndarray
+        Active forces or torques, ``(2, ...)`` [N or N m].
+    passive_residual : numpy.ndarray
+        Torque the passive joint would need, ``(...)`` [N m].
+    reach : numpy.ndarray or None
+        Normalised reach (see :class:`IKSolution`); None for the PPR model.
+    det : numpy.ndarray or None
+        ``det J`` of the passive axis' Jacobian; None for the PPR model.
+
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    effort: np.ndarray
+    passive_residual: np.ndarray
+    reach: np.ndarray = None
+    det: np.ndarray = None
+
+
 class PPRRobot:
     """
     Prismatic-prismatic-revolute robot: q = (x, y, theta).
@@ -166,6 +195,31 @@ class PPRRobot:
     def joint_trajectory(self, q):
         """Return the active joint positions ``(2, ...)`` (identity for PPR)."""
         return q[:2]
+
+    def joint_positions(self, q):
+        """Return all joint positions ``(3, ...)`` (identity for PPR)."""
+        return q
+
+    def joint_space(self, samples):
+        """
+        Joint-space motion of state samples: the axis motion itself, and the forces.
+
+        Parameters
+        ----------
+        samples : StateSamples
+            Passive-axis state (see :mod:`~xr_planner_ros.core.flatness`).
+
+        Returns
+        -------
+        JointMotion
+            Positions, rates, accelerations and forces of the carriages.
+
+        """
+        dynamics = self.inverse_dynamics(samples.q, samples.qd, samples.qdd,
+                                         samples.direction)
+        return JointMotion(position=samples.q[:2], velocity=samples.qd[:2],
+                           acceleration=samples.qdd[:2], effort=dynamics.forces,
+                           passive_residual=dynamics.passive_residual)
 
     def inverse_dynamics(self, q, qd, qdd, direction=None):
         """

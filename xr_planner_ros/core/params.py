@@ -118,6 +118,16 @@ ROBOT_PARAMS = (
               0.0, BIG, read_only=True),
     ParamSpec('robot.g0', 0.0, 'gravity component in the plane of motion [m/s^2]',
               -100.0, 100.0, read_only=True),
+    ParamSpec('robot.urdf_file', '',
+              'URDF of a planar chain with a passive last joint (absolute, or relative to '
+              'the working directory or the package share); empty: the PPR of robot.m1..I3',
+              read_only=True),
+    ParamSpec('robot_description', '',
+              'URDF text of the chain (the ROS convention); overrides robot.urdf_file',
+              read_only=True),
+    ParamSpec('robot.branch', 1,
+              'inverse-kinematics branch of a chain: the sign of det J at the start '
+              '(RRR: the sign of q2)', -1, 1, read_only=True),
 )
 
 BOUNDARY_PARAMS = (
@@ -138,6 +148,12 @@ LIMIT_PARAMS = (
     ParamSpec('limits.acceleration', 20.0, 'bound on |x\'\'|, |y\'\'| [m/s^2]', 1e-9, BIG),
     ParamSpec('limits.force', 60.0, 'bound on |f1|, |f2| [N]', 1e-9, BIG),
     ParamSpec('limits.rho_min', 0.001, 'lower bound on |rho|, the regularity index [m/s^2]',
+              0.0, BIG),
+    ParamSpec('limits.joint_acceleration', [20.0, 20.0],
+              'URDF chain: bound on |q_a\'\'| of each active joint [m/s^2 or rad/s^2]',
+              1e-9, BIG, length=2),
+    ParamSpec('limits.singularity_min', 0.0,
+              'URDF chain: lower bound on |det J| of the passive axis (m^2 RR, m PR/RP)',
               0.0, BIG),
 )
 

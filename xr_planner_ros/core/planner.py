@@ -138,7 +138,7 @@ class Planner:
 
     def __init__(self, config):
         self.config = config
-        self.robot = PPRRobot(config.robot)
+        self.robot = PPRRobot(config.robot) if config.chain is None else config.chain
 
     def task(self, start, goal):
         """Build the rest-to-rest task between two poses."""
@@ -221,20 +221,28 @@ class Planner:
         width at both ends, as the constraint check does.
         """
         lim = self.config.limits
+        units = getattr(self.robot, 'joint_units', ('m',) * len(lim.position_min))
         for label, pose in (('start', start), ('goal', goal)):
             active = self.robot.joint_trajectory(pose.as_array())
-            for name, value, lo, hi in zip(self.robot.active_joint_names, active,
-                                           lim.position_min, lim.position_max):
+            if not np.all(np.isfinite(active)):
+                return RangeViolation(
+                    constraint='reachability',
+                    message=f'{label} axis position ({pose.x:g}, {pose.y:g}) m is out of the '
+                            'arm\'s reach')
+            for name, value, lo, hi, unit in zip(self.robot.active_joint_names, active,
+                                                 lim.position_min, lim.position_max, units):
+                if not (math.isfinite(lo) and math.isfinite(hi)):
+                    continue
                 keep = margin * (hi - lo) / 2.0
                 if lo + keep <= value <= hi - keep:
                     continue
-                where = f'outside the joint range [{lo:g}, {hi:g}] m'
+                where = f'outside the joint range [{lo:g}, {hi:g}] {unit}'
                 if lo <= value <= hi:
                     where = (f'within the {100.0 * margin:g} % safety margin of the joint range '
-                             f'[{lo:g}, {hi:g}] m (a plan keeps to [{lo + keep:g}, '
-                             f'{hi - keep:g}] m; lower the safety margin to reach it)')
+                             f'[{lo:g}, {hi:g}] {unit} (a plan keeps to [{lo + keep:g}, '
+                             f'{hi - keep:g}] {unit}; lower the safety margin to reach it)')
                 return RangeViolation(constraint=f'position_{name}',
-                                      message=f'{label} {name}={float(value):g} m is {where}')
+                                      message=f'{label} {name}={float(value):g} {unit} is {where}')
         return None
 
 
