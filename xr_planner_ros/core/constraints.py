@@ -420,8 +420,9 @@ class ConstraintChecker:
         lo = np.asarray(lim.position_min, dtype=float)
         hi = np.asarray(lim.position_max, dtype=float)
         bounded = np.isfinite(lo) & np.isfinite(hi)
-        centre = np.where(bounded, (lo + hi) / 2.0, 0.0)
-        half = np.where(bounded, (hi - lo) / 2.0, np.inf)
+        with np.errstate(invalid='ignore'):
+            centre = np.where(bounded, (lo + hi) / 2.0, 0.0)
+            half = np.where(bounded, (hi - lo) / 2.0, np.inf)
         extra = len(self.extra_constraints)
         out = np.empty((4 * joints + extra,) + active.shape[1:])
         np.subtract(active, centre[expand], out=out[:joints])

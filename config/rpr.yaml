@@ -1,0 +1,36 @@
+# RPR robot (urdf/rpr.urdf: turret, telescoping boom, passive link) and its task, as a ROS 2
+# parameter file for the planner (offline: xr-plan --config config/rpr.yaml).
+# The robot's masses, lengths, ranges, velocity and torque limits are in the
+# URDF; acceleration limits and the regularity bound are here.
+# Units: m, rad, s, kg, N m. Angles are in RADIANS here (the xr-plan command
+# line takes degrees). The closed loop (controller, plant) is PPR only.
+/**:
+  ros__parameters:
+    robot:
+      urdf_file: urdf/rpr.urdf   # relative to the working directory or the package share
+      branch: -1                 # positive boom extension (sign of det J)
+      g0: 0.0                    # horizontal plane
+    boundary:
+      xi_s: -0.1
+      xi_g: -0.1
+      eta_s: 0.0
+      eta_g: 0.0
+    limits:
+      joint_acceleration: [20.0, 20.0]   # |q1''| [rad/s^2], |q2''| [m/s^2]
+      rho_min: 0.001                     # |rho| lower bound [m/s^2]
+      singularity_min: 0.0               # q2 >= 0.3 m keeps |det J| = q2 >= 0.3 m
+
+/**/planner:
+  ros__parameters:
+    task:
+      start: [0.5, 0.5, -0.7853981633974483]   # passive axis x, y, theta (-45 deg)
+      goal: [1.5, 0.5, 0.7853981633974483]   # (45 deg)
+    optimizer:
+      mode: paper
+      method: pso
+      passive_winding: exact   # the optimum keeps the winding
+      safety_margin: 0.0
+      T_min: 1.0
+      T_max: 60.0
+      boundary_resolution: 1.0e-6
+      seed: 0
