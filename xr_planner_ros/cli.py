@@ -53,7 +53,8 @@ class OneLineErrorParser(argparse.ArgumentParser):
 def build_parser():
     """Command-line parser of ``xr-plan``."""
     parser = OneLineErrorParser(
-        prog='xr-plan', description='Minimum-time rest-to-rest plan for the PPR robot. '
+        prog='xr-plan', description='Minimum-time rest-to-rest plan for the PPR robot or a '
+        'planar URDF chain with a passive last joint (robot.urdf_file). '
         'Angles on the command line are in degrees; JSON and CSV use radians.')
     parser.add_argument('--config', help='ROS parameter file (default: built-in values, '
                         'identical to config/ppr.yaml)')
@@ -139,18 +140,46 @@ def result_json(plan):
         'start': [task.start.x, task.start.y, task.start.theta],
         'goal': [task.goal.x, task.goal.y, task.goal.theta],
     })
+    chain = getattr(plan.robot, 'description', None)
+    if chain is not None:
+        doc['robot'] = {
+            'name': chain.name, 'type': chain.kinds, 'joints': list(plan.robot.joint_names),
+            'active_joints': list(plan.robot.active_joint_names),
+            'joint_units': list(plan.robot.joint_units),
+            'efforts': [f'{label}_{name}' for label, name in
+                        zip(plan.robot.effort_labels, plan.robot.active_joint_names)],
+            'K': plan.robot.K}
+        doc['units']['forces'] = 'N (prismatic), N m (revolute)'
     return doc
 
 
-def write_csv(path, table):
+def csv_columns(robot):
+    """
+    CSV header of a robot's plans.
+
+    A URDF chain adds every joint's position, rate and acceleration
+    (``joint_<name>``, ``joint_<name>_dot``, ``joint_<name>_ddot``); ``f1``
+    and ``f2`` are then its active joints' efforts [N or N m].
+    """
+    if getattr(robot, 'description', None) is None:
+        return CSV_COLUMNS
+    names = robot.joint_names
+    return CSV_COLUMNS + tuple(f'joint_{n}{suffix}' for suffix in ('', '_dot', '_ddot')
+                               for n in names)
+
+
+def write_csv(path, table, robot=None):
     """Write the sampled trajectory with the documented header."""
-    rows = np.column_stack([
-        table.t, table.q, table.qd, table.qdd, table.forces, table.rho,
-        table.flat[:, 0], table.flat[:, 1], table.flat[:, 2], table.xi, table.eta,
-        table.sigma1, table.sigma2, table.passive_residual])
+    columns = csv_columns(robot)
+    parts = [table.t, table.q, table.qd, table.qdd, table.forces, table.rho,
+             table.flat[:, 0], table.flat[:, 1], table.flat[:, 2], table.xi, table.eta,
+             table.sigma1, table.sigma2, table.passive_residual]
+    if columns is not CSV_COLUMNS:
+        parts += [table.joints, table.joint_rates, table.joint_accels]
+    rows = np.column_stack(parts)
     with open(path, 'w', newline='', encoding='utf-8') as stream:
         writer = csv.writer(stream)
-        writer.writerow(CSV_COLUMNS)
+        writer.writerow(columns)
         writer.writerows(rows.tolist())
 
 
@@ -183,7 +212,7 @@ def main(argv=None):
         plan, planner = run(args)
         has_trajectory = np.isfinite(plan.result.T)
         if args.csv and has_trajectory:
-            write_csv(args.csv, plan.table())
+            write_csv(args.csv, plan.table(), plan.robot)
         if args.plot and has_trajectory:
             write_figures(args, plan, planner, optima)
     except (ValueError, OSError, ImportError) as exc:

@@ -200,6 +200,10 @@ class PPRRobot:
         """Return all joint positions ``(3, ...)`` (identity for PPR)."""
         return q
 
+    def joint_states(self, q, qd, qdd):
+        """Return positions, rates and accelerations of all joints (identity for PPR)."""
+        return q, qd, qdd
+
     def joint_space(self, samples):
         """
         Joint-space motion of state samples: the axis motion itself, and the forces.

@@ -52,6 +52,10 @@ class TrajectoryTable:
         Regularity index and compensator reference, ``(N,)``.
     flat : numpy.ndarray
         CP outputs and derivatives 0..4, ``(N, 5, 2)``.
+    joints, joint_rates, joint_accels : numpy.ndarray
+        Every joint of the robot (URDF order, the passive one last),
+        ``(N, 3)``; equal to ``q``, ``qd``, ``qdd`` for the PPR robot.
+        ``forces`` are then the active joints' efforts [N or N m].
 
     """
 
@@ -67,6 +71,9 @@ class TrajectoryTable:
     sigma1: np.ndarray
     sigma2: np.ndarray
     flat: np.ndarray
+    joints: np.ndarray
+    joint_rates: np.ndarray
+    joint_accels: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -81,7 +88,7 @@ class Plan:
     task : RestToRestTask
         The task that was planned, with the boundary accelerations of the
         plan (in fast mode, those the search chose).
-    robot : PPRRobot
+    robot : PPRRobot or ChainRobot
         The robot model used.
 
     """
@@ -118,11 +125,13 @@ class Plan:
         state = batch.state(grid[None, :])
         comp = batch.compensator(state)
         dynamics = self.robot.inverse_dynamics(state.q, state.qd, state.qdd, state.direction)
+        joints = self.robot.joint_states(state.q[:, 0], state.qd[:, 0], state.qdd[:, 0])
         return TrajectoryTable(
             t=state.t[0], q=state.q[:, 0].T, qd=state.qd[:, 0].T, qdd=state.qdd[:, 0].T,
             forces=dynamics.forces[:, 0].T, passive_residual=dynamics.passive_residual[0],
             rho=state.rho[0], xi=comp.xi[0], eta=comp.eta[0], sigma1=comp.sigma1[0],
-            sigma2=comp.sigma2[0], flat=state.flat[:, :, 0].transpose(2, 0, 1))
+            sigma2=comp.sigma2[0], flat=state.flat[:, :, 0].transpose(2, 0, 1),
+            joints=joints[0].T, joint_rates=joints[1].T, joint_accels=joints[2].T)
 
 
 class Planner:

@@ -543,6 +543,38 @@ class ChainRobot:
                            effort=np.stack(np.broadcast_arrays(*effort)),
                            passive_residual=residual, reach=ik.reach, det=det)
 
+    def joint_states(self, q, qd, qdd):
+        """
+        Positions, rates and accelerations of all three joints along a motion.
+
+        Parameters
+        ----------
+        q, qd, qdd : numpy.ndarray
+            ``(x, y, theta)`` and derivatives, ``(3, N)`` at increasing times.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            Joint positions, rates and accelerations, ``(3, N)`` each;
+            revolute positions are continuous along the samples.
+
+        """
+        motion = self.motion(q, qd, qdd)
+        positions = self.joint_positions(q)
+        positions[:2] = motion.position
+        revolute = [j.kind is JointKind.REVOLUTE for j in self.description.joints]
+        for index, is_revolute in enumerate(revolute):
+            if is_revolute:
+                positions[index] = np.unwrap(positions[index], axis=-1)
+        omega = sum(self.description.joints[i].sign * motion.velocity[i]
+                    for i in range(2) if revolute[i])
+        alpha = sum(self.description.joints[i].sign * motion.acceleration[i]
+                    for i in range(2) if revolute[i])
+        rates = np.concatenate([motion.velocity, [self.passive_sign * (qd[2] - omega)]])
+        accels = np.concatenate([motion.acceleration,
+                                 [self.passive_sign * (qdd[2] - alpha)]])
+        return positions, rates, accels
+
     def joint_space(self, samples):
         """Joint-space motion of a :class:`~xr_planner_ros.core.flatness.StateSamples`."""
         return self.motion(samples.q, samples.qd, samples.qdd, samples.direction)
