@@ -320,8 +320,9 @@ class PlanarChain:
             else:
                 columns.append(frames.directions[index])
         (a, c), (b, d) = columns
-        shape = np.broadcast(a, b, c, d).shape
-        return np.array(np.broadcast_arrays(a, b, c, d)).reshape((2, 2) + shape)
+        shape = np.broadcast(a, b, c, d, np.asarray(q_active[0])).shape
+        return np.array([np.broadcast_to(v, shape) for v in (a, b, c, d)]).reshape(
+            (2, 2) + shape)
 
     def jdot_qdot(self, q_active, qd_active):
         """``Jdot q_a'``: acceleration of the passive axis at ``q_a'' = 0``, ``(2, ...)``."""

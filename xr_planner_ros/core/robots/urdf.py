@@ -37,6 +37,7 @@ import enum
 import io
 import math
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -206,6 +207,12 @@ def _read_text(source):
 def _parse(text):
     """Parse a URDF text with ``yourdfpy`` (no meshes are loaded)."""
     import yourdfpy
+    try:
+        root = ElementTree.fromstring(text)
+    except ElementTree.ParseError as exc:
+        raise UrdfError(f'URDF cannot be parsed: {exc}') from exc
+    if root.tag != 'robot':
+        raise UrdfError(f'URDF must have a <robot> root element, found <{root.tag}>')
     try:
         urdf = yourdfpy.URDF.load(io.BytesIO(text.encode('utf-8')), build_scene_graph=False,
                                   build_collision_scene_graph=False, load_meshes=False,
