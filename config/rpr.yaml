@@ -23,12 +23,12 @@
 /**/planner:
   ros__parameters:
     task:
-      start: [0.5, 0.5, -0.7853981633974483]   # passive axis x, y, theta (-45 deg)
-      goal: [1.5, 0.5, 0.7853981633974483]   # (45 deg)
+      start: [1.0, 0.0, 0.0]                  # passive axis x, y, theta (0 deg)
+      goal: [0.0, 1.0, 1.5707963267948966]    # (90 deg): a quarter turn of the turret
     optimizer:
       mode: paper
       method: pso
-      passive_winding: exact   # the optimum keeps the winding
+      passive_winding: any        # the optimum needs a whole turn of the passive link
       safety_margin: 0.0
       T_min: 1.0
       T_max: 60.0

@@ -50,10 +50,11 @@ from .swarm import particle_swarm
 
 # Reference motion time of the time-scaled search [s].
 T_REFERENCE = 1.0
-# How each normalised value scales with 1/T (positions do not scale; rho is
+# How each normalised value scales with 1/T (positions, and a chain's reach and
+# det J, do not scale; efforts without gravity scale like accelerations; rho is
 # normalised as rho_min / min|rho|, which grows with T^2).
 SCALING_POWERS = {'position': 0.0, 'velocity': 1.0, 'acceleration': 2.0, 'force': 2.0,
-                  'rho': -2.0}
+                  'torque': 2.0, 'reachability': 0.0, 'singularity': 0.0, 'rho': -2.0}
 # The closed-form T is raised by this relative amount, so that round-off
 # cannot put its binding value a hair above the limit; should it still, the
 # realised T is stretched by these factors in turn until it passes.
