@@ -44,7 +44,7 @@ STEP = 1e-6
 
 
 def mujoco_model(path, g0=0.0):
-    """MuJoCo model of a URDF file: no visuals, no joint limits, gravity (0, -g0)."""
+    """Compile a URDF file in MuJoCo: no visuals, no joint limits, gravity (0, -g0)."""
     text = Path(path).read_text(encoding='utf-8')
     text = re.sub(r'(<robot [^>]*>)', r'\1<mujoco><compiler discardvisual="true"/></mujoco>',
                   text, count=1)
