@@ -255,3 +255,15 @@ def test_a_goal_out_of_reach_is_rejected_by_name(capsys):
     assert code == 1
     assert doc['binding_constraint'] == 'reachability'
     assert 'out of the arm\'s reach' in doc['message']
+
+
+def test_xr_plan_draws_the_chains_figures(tmp_path, capsys):
+    """--plot writes every figure for a chain: joints, efforts with limits, arm path."""
+    pytest.importorskip('matplotlib', reason='the figures need matplotlib')
+    assert main(['--config', str(CONFIG / 'rpr.yaml'), '--plot', str(tmp_path)]) == 0
+    capsys.readouterr()
+    names = {'positions.png', 'velocities.png', 'accelerations.png', 'forces.png',
+             'passive_link_path.png', 'compare_forces.png', 'compare_link_path.png'}
+    assert names <= {p.name for p in tmp_path.iterdir()}
+    for name in names:
+        assert (tmp_path / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

@@ -95,13 +95,15 @@ def write_plan_figures(plan, planner, out_dir):
     out.mkdir(parents=True, exist_ok=True)
     table = plan.table()
     limits = planner.config.limits
+    robot = plan.robot
     drawers = (
         ('cp_outputs.png', lambda fig: _draw_cp_outputs(fig, table)),
-        ('positions.png', lambda fig: _draw_joint_series(fig, table, 'positions')),
+        ('positions.png', lambda fig: _draw_joint_series(fig, table, 'positions', robot)),
         ('passive_link_path.png', lambda fig: _draw_link_path(fig, plan, table)),
-        ('velocities.png', lambda fig: _draw_joint_series(fig, table, 'velocities')),
-        ('accelerations.png', lambda fig: _draw_joint_series(fig, table, 'accelerations')),
-        ('forces.png', lambda fig: _draw_forces(fig, table, limits.force)),
+        ('velocities.png', lambda fig: _draw_joint_series(fig, table, 'velocities', robot)),
+        ('accelerations.png',
+         lambda fig: _draw_joint_series(fig, table, 'accelerations', robot)),
+        ('forces.png', lambda fig: _draw_forces(fig, table, limits.force, robot)),
         ('rho.png', lambda fig: _draw_rho(fig, table, limits.rho_min)),
         ('peak_vs_T.png', lambda fig: _draw_peak_vs_T(fig, plan, planner)),
     )
@@ -162,21 +164,55 @@ JOINT_SERIES = {
 }
 
 
-def _draw_joint_series(fig, table, kind):
-    """Draw x, y and theta (or their rates) against time, one axis each."""
+# A URDF chain's joints: table field and unit suffix of each kind.
+CHAIN_SERIES = {'positions': ('joints', ('m', 'rad'), ''),
+                'velocities': ('joint_rates', ('m/s', 'rad/s'), "'"),
+                'accelerations': ('joint_accels', ('m/s^2', 'rad/s^2'), "''")}
+
+
+def _chain(robot):
+    """Return the URDF chain description of a robot, or None for the PPR."""
+    return getattr(robot, 'description', None)
+
+
+def _draw_joint_series(fig, table, kind, robot=None):
+    """Draw the joints (x, y, theta for the PPR) or their rates, one axis each."""
     title, field, labels = JOINT_SERIES[kind]
+    chain = _chain(robot)
+    if chain is not None:
+        field, units, mark = CHAIN_SERIES[kind]
+        labels = tuple(f'{j.name}{mark} [{units[j.kind.value == "R"]}]' for j in chain.joints)
+        title = f'{title} ({chain.kinds} chain, passive {chain.joints[2].name} relative)'
     values = getattr(table, field)
     for column, (ax, label) in enumerate(zip(_stacked(fig, len(labels), title), labels)):
         ax.plot(table.t, values[:, column])
         ax.set_ylabel(label)
 
 
+def _link_length(robot):
+    """Drawn length of the passive link: ``l3``, or twice ``d`` for a URDF chain."""
+    return 2.0 * robot.passive_offset if _chain(robot) is not None else robot.params.l3
+
+
+def _draw_arm(ax, robot, instants):
+    """Draw a URDF chain's active links (base, joints, passive axis) at the instants."""
+    frames = robot.chain.frames(instants.joints[:, :2].T, count=2)
+    count = instants.t.size
+    path = np.stack([np.zeros((2, count))] + [
+        np.stack([np.broadcast_to(c, (count,)) for c in point]) for point in frames.points])
+    for i in range(instants.t.size):
+        ax.plot(path[:, 0, i], path[:, 1, i], color='tab:green', linewidth=1.0, marker='.',
+                alpha=0.6, label='arm (base to passive axis)' if i == 0 else None)
+
+
 def _draw_link_path(fig, plan, table):
     """Draw the passive bar in the x-y plane at even instants, with both paths."""
     ax = fig.subplots()
-    length = plan.robot.params.l3
+    length = _link_length(plan.robot)
     instants = plan.evaluate(np.linspace(0.0, plan.result.T, BAR_INSTANTS))
     x, y, theta = instants.q[:, 0], instants.q[:, 1], instants.q[:, 2]
+    if _chain(plan.robot) is not None:
+        _draw_arm(ax, plan.robot, instants)
     tip_x, tip_y = x + length * np.cos(theta), y + length * np.sin(theta)
     for i in range(BAR_INSTANTS):
         ax.plot([x[i], tip_x[i]], [y[i], tip_y[i]], color='tab:gray', linewidth=1.5,
@@ -193,18 +229,34 @@ def _draw_link_path(fig, plan, table):
     ax.legend(loc='best')
 
 
-def _draw_forces(fig, table, force_limit):
-    """Draw the feed-forward forces with the force limits, as in Fig. 9-10."""
+def _draw_forces(fig, table, force_limit, robot=None):
+    """Draw the feed-forward forces (a chain's efforts) with their limits, as in Fig. 9-10."""
     ax = fig.subplots()
-    ax.plot(table.t, table.forces[:, 0], label='f1 (x carriage)')
-    ax.plot(table.t, table.forces[:, 1], label='f2 (y carriage)')
-    ax.axhline(force_limit, label=f'+/- limit ({force_limit:g} N)', **LIMIT_STYLE)
-    ax.axhline(-force_limit, **LIMIT_STYLE)
-    ax.set_title('Feed-forward forces')
+    if _chain(robot) is None:
+        ax.plot(table.t, table.forces[:, 0], label='f1 (x carriage)')
+        ax.plot(table.t, table.forces[:, 1], label='f2 (y carriage)')
+        ax.axhline(force_limit, label=f'+/- limit ({force_limit:g} N)', **LIMIT_STYLE)
+        ax.axhline(-force_limit, **LIMIT_STYLE)
+        ax.set_title('Feed-forward forces')
+        ax.set_ylabel('force [N]')
+    else:
+        for column, (label, name, unit) in enumerate(zip(
+                robot.effort_labels, robot.active_joint_names, _effort_units(robot))):
+            line, = ax.plot(table.t, table.forces[:, column], label=f'{label} {name}')
+            bound = np.atleast_1d(force_limit)[column % np.size(force_limit)]
+            ax.axhline(bound, color=line.get_color(), label=f'+/- limit ({bound:g} {unit})',
+                       linestyle=':', linewidth=1.0)
+            ax.axhline(-bound, color=line.get_color(), linestyle=':', linewidth=1.0)
+        ax.set_title(f'Feed-forward joint efforts ({_chain(robot).kinds} chain)')
+        ax.set_ylabel('force [N] / torque [N m]')
     ax.set_xlabel('t [s]')
-    ax.set_ylabel('force [N]')
     ax.grid(True, alpha=0.3)
     ax.legend(loc='lower right')
+
+
+def _effort_units(robot):
+    """Units of a chain's active efforts: N for prismatic, N m for revolute joints."""
+    return tuple('N' if label == 'force' else 'N m' for label in robot.effort_labels)
 
 
 def _draw_rho(fig, table, rho_min):
@@ -453,7 +505,7 @@ def write_comparison_figures(plans, out_dir, force_limit, optimum=None):
         series.append(_optimum_series(optimum))
     winding = plans[0].result.winding
     margins = {plan.result.mode: plan.result.safety_margin for plan in plans}
-    length = plans[0].robot.params.l3
+    length = _link_length(plans[0].robot)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     metadata = {'Description': '; '.join(s.label for s in series)}
@@ -492,13 +544,17 @@ def _draw_compare_forces(fig, series, force_limit, margins, winding):
     """Draw f1 and f2 of every series over normalised time, with the force limits."""
     axes = fig.subplots(2, 1, sharex=True)
     fig.suptitle(f'Forces over normalised time ({winding} winding)')
+    limits = np.broadcast_to(np.asarray(force_limit, dtype=float), (len(axes),))
     for column, ax in enumerate(axes):
+        bound = float(limits[column])
         for s in series:
             ax.plot(s.t / s.T, s.f[:, column], color=SERIES_COLORS[s.kind], label=s.label)
-        ax.axhline(force_limit, label=f'+/- limit ({force_limit:g} N)', **LIMIT_STYLE)
-        ax.axhline(-force_limit, **LIMIT_STYLE)
-        _draw_margin_lines(ax, force_limit, margins)
-        ax.set_ylabel(f'f{column + 1} [N]')
+        unit = '' if np.ndim(force_limit) else ' N'
+        ax.axhline(bound, label=f'+/- limit ({bound:g}{unit})', **LIMIT_STYLE)
+        ax.axhline(-bound, **LIMIT_STYLE)
+        _draw_margin_lines(ax, bound, margins)
+        ax.set_ylabel(f'f{column + 1} [N or N m]' if np.ndim(force_limit)
+                      else f'f{column + 1} [N]')
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel('t / T [-]')
     fig.legend(*axes[0].get_legend_handles_labels(), loc='outside lower center',
