@@ -77,7 +77,7 @@ def pose_from_pose_stamped(msg):
     return Pose2D(float(p.x), float(p.y), yaw_from_quaternion(q))
 
 
-def reference_message(table, start_ns, frame_id):
+def reference_message(table, start_ns, frame_id, joint_names=None):
     """
     Build the latched reference from a sampled plan.
 
@@ -85,14 +85,22 @@ def reference_message(table, start_ns, frame_id):
     ``(x, y, theta, xi)``, velocities ``(x', y', theta', eta)``,
     accelerations ``(x'', y'', theta'', sigma1)``; effort holds the
     feed-forward forces ``(f1, f2)`` and zeros for ``theta`` and ``xi``.
+    With ``joint_names`` (a URDF chain's joints, the passive one last) the
+    joints are the chain's own (``table.joints`` and their rates), then
+    ``xi``; for the PPR robot they are the same ``x, y, theta``.
     """
     msg = JointTrajectory()
     msg.header.stamp = time_msg(start_ns)
     msg.header.frame_id = frame_id
-    msg.joint_names = list(EXTENDED_NAMES)
-    value = np.column_stack([table.q, table.xi])
-    rate = np.column_stack([table.qd, table.eta])
-    accel = np.column_stack([table.qdd, table.sigma1])
+    if joint_names is None:
+        msg.joint_names = list(EXTENDED_NAMES)
+        q, qd, qdd = table.q, table.qd, table.qdd
+    else:
+        msg.joint_names = list(joint_names) + [EXTENDED_NAMES[-1]]
+        q, qd, qdd = table.joints, table.joint_rates, table.joint_accels
+    value = np.column_stack([q, table.xi])
+    rate = np.column_stack([qd, table.eta])
+    accel = np.column_stack([qdd, table.sigma1])
     effort = np.column_stack([table.forces, np.zeros((table.t.size, 2))])
     for i, t in enumerate(table.t):
         msg.points.append(JointTrajectoryPoint(

@@ -207,7 +207,7 @@ class PlannerNode(Node):
     def _publish_reference(self, outcome):
         if outcome is None or outcome.plan is None or not outcome.plan.result.feasible:
             return
-        message = reference_message(outcome.table, 0, FRAME_ID)
+        message = reference_message(outcome.table, 0, FRAME_ID, outcome.plan.robot.joint_names)
         start_ns = self._now_ns() + int(self.params['planner.start_delay_s'] * NS_PER_S)
         message.header.stamp = time_msg(start_ns)
         self.reference_pub.publish(message)
