@@ -267,3 +267,22 @@ def test_xr_plan_draws_the_chains_figures(tmp_path, capsys):
     assert names <= {p.name for p in tmp_path.iterdir()}
     for name in names:
         assert (tmp_path / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_the_singularity_margin_is_a_constraint(planners):
+    """|det J| >= singularity_min raises the minimum T, reported as 'singularity'."""
+    config = load_planner_config(CONFIG / 'rrr.yaml', ['limits.singularity_min=0.5'])
+    planner = Planner(config)
+    result = planner.plan(config.start, config.goal).result
+    assert result.feasible and result.binding_constraint == 'singularity'
+    assert result.T > CERTIFIED['rrr'][0] + 0.1
+    assert result.margins['singularity'] == pytest.approx(0.0, abs=1e-5)
+    assert planners['rrr'].plan(config.start, config.goal).result.margins['singularity'] == 1.0
+
+
+def test_an_end_pose_off_the_branch_says_which_branch(capsys):
+    """The other branch puts the RRR's elbow outside its range, and the reply says so."""
+    code = main(['--config', str(CONFIG / 'rrr.yaml'), '--set', 'robot.branch=-1'])
+    assert code == 1
+    assert ('outside the joint range [0.05, 3.09159] rad on the inverse-kinematics branch '
+            'robot.branch=-1') in capsys.readouterr().out

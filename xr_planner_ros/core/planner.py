@@ -246,6 +246,9 @@ class Planner:
                 if lo + keep <= value <= hi - keep:
                     continue
                 where = f'outside the joint range [{lo:g}, {hi:g}] {unit}'
+                if getattr(self.robot, 'branch', None) is not None:
+                    where += (f' on the inverse-kinematics branch robot.branch='
+                              f'{self.robot.branch} (the sign of det J)')
                 if lo <= value <= hi:
                     where = (f'within the {100.0 * margin:g} % safety margin of the joint range '
                              f'[{lo:g}, {hi:g}] {unit} (a plan keeps to [{lo + keep:g}, '
