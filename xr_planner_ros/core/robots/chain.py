@@ -130,7 +130,7 @@ class PlanarChain:
         self.bodies = description.bodies
         self.g0 = float(g0)
         yaw = [j.origin[2] for j in self.joints]
-        self._yaw = [(math.cos(a), math.sin(a)) for a in yaw]
+        self.origin_yaw = [(math.cos(a), math.sin(a)) for a in yaw]
 
     def frames(self, q, count=3):
         """
@@ -155,7 +155,7 @@ class PlanarChain:
             frames.points.append((ox, oy))
             if index == count:
                 break
-            yc, ys = self._yaw[index]
+            yc, ys = self.origin_yaw[index]
             jc, js = c * yc - s * ys, s * yc + c * ys
             if joint.kind is JointKind.REVOLUTE:
                 angle = joint.sign * q[index]
@@ -490,7 +490,7 @@ class ChainRobot:
         active = self.joint_trajectory(q)
         frames = self.chain.frames(active, count=2)
         c, s = frames.angles[1]
-        yc, ys = self.chain._yaw[2]
+        yc, ys = self.chain.origin_yaw[2]
         com = self.description.bodies[2].com
         axis_angle = np.arctan2(s * yc + c * ys, c * yc - s * ys)
         passive = self.passive_sign * (q[2] - axis_angle - math.atan2(com[1], com[0]))
