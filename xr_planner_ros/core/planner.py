@@ -57,6 +57,10 @@ class TrajectoryTable:
         Regularity index and compensator reference, ``(N,)``.
     flat : numpy.ndarray
         CP outputs and derivatives 0..4, ``(N, 5, 2)``.
+    joints, joint_rates, joint_accels : numpy.ndarray
+        Every joint of the robot (URDF order, the passive one last),
+        ``(N, 3)``; equal to ``q``, ``qd``, ``qdd`` for the PPR robot.
+        ``forces`` are then the active joints' efforts [N or N m].
 
     """
 
@@ -72,6 +76,9 @@ class TrajectoryTable:
     sigma1: np.ndarray
     sigma2: np.ndarray
     flat: np.ndarray
+    joints: np.ndarray
+    joint_rates: np.ndarray
+    joint_accels: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -86,7 +93,7 @@ class Plan:
     task : RestToRestTask
         The task that was planned, with the boundary accelerations of the
         plan (in fast mode, those the search chose).
-    robot : PPRRobot
+    robot : PPRRobot or ChainRobot
         The robot model used.
 
     """
@@ -123,11 +130,13 @@ class Plan:
         state = batch.state(grid[None, :])
         comp = batch.compensator(state)
         dynamics = self.robot.inverse_dynamics(state.q, state.qd, state.qdd, state.direction)
+        joints = self.robot.joint_states(state.q[:, 0], state.qd[:, 0], state.qdd[:, 0])
         return TrajectoryTable(
             t=state.t[0], q=state.q[:, 0].T, qd=state.qd[:, 0].T, qdd=state.qdd[:, 0].T,
             forces=dynamics.forces[:, 0].T, passive_residual=dynamics.passive_residual[0],
             rho=state.rho[0], xi=comp.xi[0], eta=comp.eta[0], sigma1=comp.sigma1[0],
-            sigma2=comp.sigma2[0], flat=state.flat[:, :, 0].transpose(2, 0, 1))
+            sigma2=comp.sigma2[0], flat=state.flat[:, :, 0].transpose(2, 0, 1),
+            joints=joints[0].T, joint_rates=joints[1].T, joint_accels=joints[2].T)
 
 
 class Planner:
@@ -143,7 +152,7 @@ class Planner:
 
     def __init__(self, config):
         self.config = config
-        self.robot = PPRRobot(config.robot)
+        self.robot = PPRRobot(config.robot) if config.chain is None else config.chain
 
     def task(self, start, goal, moving=None):
         """
@@ -266,20 +275,31 @@ class Planner:
         width at both ends, as the constraint check does.
         """
         lim = self.config.limits
+        units = getattr(self.robot, 'joint_units', ('m',) * len(lim.position_min))
         for label, pose in (('start', start), ('goal', goal)):
             active = self.robot.joint_trajectory(pose.as_array())
-            for name, value, lo, hi in zip(self.robot.active_joint_names, active,
-                                           lim.position_min, lim.position_max):
+            if not np.all(np.isfinite(active)):
+                return RangeViolation(
+                    constraint='reachability',
+                    message=f'{label} axis position ({pose.x:g}, {pose.y:g}) m is out of the '
+                            'arm\'s reach')
+            for name, value, lo, hi, unit in zip(self.robot.active_joint_names, active,
+                                                 lim.position_min, lim.position_max, units):
+                if not (math.isfinite(lo) and math.isfinite(hi)):
+                    continue
                 keep = margin * (hi - lo) / 2.0
                 if lo + keep <= value <= hi - keep:
                     continue
-                where = f'outside the joint range [{lo:g}, {hi:g}] m'
+                where = f'outside the joint range [{lo:g}, {hi:g}] {unit}'
+                if getattr(self.robot, 'branch', None) is not None:
+                    where += (f' on the inverse-kinematics branch robot.branch='
+                              f'{self.robot.branch} (the sign of det J)')
                 if lo <= value <= hi:
                     where = (f'within the {100.0 * margin:g} % safety margin of the joint range '
-                             f'[{lo:g}, {hi:g}] m (a plan keeps to [{lo + keep:g}, '
-                             f'{hi - keep:g}] m; lower the safety margin to reach it)')
+                             f'[{lo:g}, {hi:g}] {unit} (a plan keeps to [{lo + keep:g}, '
+                             f'{hi - keep:g}] {unit}; lower the safety margin to reach it)')
                 return RangeViolation(constraint=f'position_{name}',
-                                      message=f'{label} {name}={float(value):g} m is {where}')
+                                      message=f'{label} {name}={float(value):g} {unit} is {where}')
         return None
 
 
