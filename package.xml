@@ -23,11 +23,14 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- rosbags>=0.11,<0.12 (record, replay, report) has no Ubuntu package: install it
+       with pip, see docs/ros2_install.md (rosdep's pip key python3-rosbags-pip
+       installs the newest rosbags as root, unpinned). -->
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>

@@ -63,6 +63,11 @@ CLI_TIMEOUT_S = 120.0
 # Graph verbs discover without the daemon, spinning this long [s].
 GRAPH_ARGS = ('--no-daemon', '--spin-time', '2')
 STOP_TIMEOUT_S = 60.0
+# Ctrl-C pressed twice: the second press this long after the first [s].
+SECOND_CTRL_C_DELAY_S = 0.2
+# Domain of a cycles run without ROS_DOMAIN_ID: as conftest.py derives it.
+DOMAIN_BASE = 100
+DOMAIN_SPAN = 100
 POLL_PERIOD_S = 0.2
 LOOPBACK_ONLY = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 NODES = ('plant', 'controller', 'planner')
@@ -348,16 +353,17 @@ def interface_differences(info, documented, namespace, node):
     return problems
 
 
-def cycle(ros2, index, run_s, group):
-    """One launch + Ctrl-C cycle; return ``{process: exit code}`` and launch's own code."""
-    namespace = f'/cycle_{os.getpid()}_{index}'
-    launch = ros2.start(f'cycle_{index}', 'launch', PACKAGE, 'closed_loop.launch.py',
-                        f'namespace:={namespace}')
-    expected = {f'{namespace}/{name}' for name in NODES}
-    wait_until(lambda: expected <= ros2.node_names() or launch.poll() is not None,
-               CLI_TIMEOUT_S, f'the nodes of {namespace}')
-    time.sleep(run_s)
-    for _ in range(2):
+def interrupt_launch(launch, group, times):
+    """
+    Press Ctrl-C ``times`` times in a row; return launch's exit code and each process's.
+
+    ``group``: SIGINT to the whole process group, as a terminal sends it;
+    otherwise to the launch process only. The code is None if launch did
+    not end within ``STOP_TIMEOUT_S``.
+    """
+    for index in range(times):
+        if index:
+            time.sleep(SECOND_CTRL_C_DELAY_S)
         if group:
             signal_group(launch, signal.SIGINT)
         else:
@@ -366,8 +372,28 @@ def cycle(ros2, index, run_s, group):
         code = launch.wait(timeout=STOP_TIMEOUT_S)
     except subprocess.TimeoutExpired:
         code = None
-    stop_group(launch)
-    return launch_exit_codes(log_text(launch)), code
+    return code, launch_exit_codes(log_text(launch))
+
+
+def cycle(ros2, index, run_s, group):
+    """One launch + Ctrl-C-twice cycle; return launch's exit code and each process's."""
+    namespace = f'/cycle_{os.getpid()}_{index}'
+    launch = ros2.start(f'cycle_{index}', 'launch', PACKAGE, 'closed_loop.launch.py',
+                        f'namespace:={namespace}')
+    expected = {f'{namespace}/{name}' for name in NODES}
+    wait_until(lambda: expected <= ros2.node_names() or launch.poll() is not None,
+               CLI_TIMEOUT_S, f'the nodes of {namespace}')
+    time.sleep(run_s)
+    try:
+        return interrupt_launch(launch, group, times=2)
+    finally:
+        stop_group(launch)
+
+
+def session_domain():
+    """``ROS_DOMAIN_ID``, else ``XR_TEST_ROS_DOMAIN_ID``, else one derived from the pid."""
+    chosen = os.environ.get('ROS_DOMAIN_ID') or os.environ.get('XR_TEST_ROS_DOMAIN_ID')
+    return chosen or str(DOMAIN_BASE + os.getpid() % DOMAIN_SPAN)
 
 
 def main(argv=None):
@@ -384,15 +410,14 @@ def main(argv=None):
     if folder is None:
         print(f'no ros2 CLI wheels at {SHARED_ROS2CLI}', file=sys.stderr)
         return 2
-    os.environ.update(LOOPBACK_ONLY)
-    os.environ.setdefault('ROS_DOMAIN_ID', os.environ.get('XR_TEST_ROS_DOMAIN_ID', '0'))
+    os.environ.update(LOOPBACK_ONLY, ROS_DOMAIN_ID=session_domain())
     scratch = Path(tempfile.mkdtemp(prefix='xr_ctrl_c_cycles_'))
     install = colcon_workspace(scratch / 'ws')
     ros2 = Ros2(cli_environment(cli_venv(folder), install), scratch, install)
     failures = 0
     try:
         for index in range(args.count):
-            codes, launch_code = cycle(ros2, index, args.run_s, not args.launch_process_only)
+            launch_code, codes = cycle(ros2, index, args.run_s, not args.launch_process_only)
             clean = launch_code == 0 and sorted(codes) == sorted(NODES) and \
                 not any(codes.values())
             failures += not clean

@@ -37,11 +37,10 @@ import math
 import os
 import re
 import signal
-import time
 
 import pytest
 from ros2_cli_harness import (CLI_TIMEOUT_S, cli_environment, cli_venv, colcon_workspace,
-                              interface_differences, launch_exit_codes, log_text, node_info,
+                              interface_differences, interrupt_launch, log_text, node_info,
                               NODES, PACKAGE, readme_interfaces, Ros2, SHARED_ROS2CLI,
                               shared_ros2cli, STOP_TIMEOUT_S, wait_until)
 import yaml
@@ -52,8 +51,6 @@ PAPER_GOAL = (1.5, 2.0, math.pi / 4.0)
 GOAL_POSITION_TOL_M = 1e-3
 GOAL_ANGLE_TOL_RAD = math.radians(0.1)
 REST_VELOCITY_TOL = 1e-3
-# Ctrl-C pressed twice: the second press this long after the first [s].
-SECOND_CTRL_C_DELAY_S = 0.2
 WALL_INITIAL_STATE = (0.6, 1.1, 0.0)
 STATE_TOL = 1e-6
 # A pose position in the printed GetPlan response.
@@ -113,19 +110,6 @@ def echo_state(ros2, namespace, condition, timeout_s):
                     '--once', '--no-daemon', '--filter', condition, timeout_s=timeout_s)
     assert done.returncode == 0, done.stdout
     return yaml.safe_load(done.stdout.split('\n---', 1)[0])
-
-
-def interrupt_launch(launch, group, times):
-    """Ctrl-C ``times`` times in a row; return launch's exit code and every node's."""
-    for index in range(times):
-        if index:
-            time.sleep(SECOND_CTRL_C_DELAY_S)
-        if group:
-            os.killpg(launch.pid, signal.SIGINT)
-        else:
-            launch.send_signal(signal.SIGINT)
-    code = launch.wait(timeout=STOP_TIMEOUT_S)
-    return code, launch_exit_codes(log_text(launch))
 
 
 # ros2 run: the three nodes in wall time, one terminal each.
