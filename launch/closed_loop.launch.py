@@ -16,13 +16,13 @@
 Planner, controller and simulated plant in one namespace.
 
 ``ros2 launch xr_planner_ros closed_loop.launch.py [namespace:=/arm1]
-[lockstep:=true|false] [params_file:=FILE] [robot_description:=true]``; then
-publish a goal, e.g. ``ros2 topic pub --once /arm1/goal
-geometry_msgs/msg/Pose2D "{x: 1.5, y: 2.0, theta: 0.7854}"``.
+[lockstep:=true] [params_file:=...]``; then publish a goal, e.g.
+``ros2 topic pub --once /arm1/goal geometry_msgs/msg/Pose2D
+"{x: 1.5, y: 2.0, theta: 0.7854}"``.
 
 ``robot_description:=true`` also starts ``robot_state_publisher`` with
 ``urdf/ppr.urdf`` when that package is installed; without it the launch logs
-why and runs the three nodes alone.
+that it is not installed and runs without it.
 """
 
 import os
@@ -31,25 +31,18 @@ import tempfile
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from ament_index_python.packages import PackageNotFoundError
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction
-from launch.actions import SetEnvironmentVariable
+from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 import yaml
 
-PACKAGE = 'xr_planner_ros'
 NODES = ('plant', 'controller', 'planner')
 # Simulated time runs faster than real time in lockstep: give the reference
 # time to reach the controller before it starts.
 LOCKSTEP_START_DELAY_S = 3.0
+# robot_description:=true: this package, if installed, publishes TF from joint_states.
 ROBOT_STATE_PUBLISHER = 'robot_state_publisher'
 URDF_FILE = ('urdf', 'ppr.urdf')
-TRUE_WORDS = ('true', '1', 'yes', 'on')
-
-
-def is_true(context, name):
-    """Whether the launch argument ``name`` is a true word (``true``, ``1``, ...)."""
-    return LaunchConfiguration(name).perform(context).strip().lower() in TRUE_WORDS
 
 
 def lockstep_overrides(lockstep):
@@ -82,52 +75,52 @@ def package_installed(name):
     return True
 
 
-def robot_state_publisher(namespace, use_sim_time):
+def robot_state_publisher(context):
     """
-    Actions for ``robot_description:=true``: the publisher, or why it is not started.
+    With ``robot_description:=true``: robot_state_publisher, or a message why not.
 
-    It gets ``urdf/ppr.urdf`` as ``robot_description`` and reads the
-    namespace's ``joint_states``.
+    It publishes ``urdf/ppr.urdf`` as ``robot_description`` and the TF of
+    the namespace's ``joint_states``, on the same clock as the other nodes.
     """
+    if LaunchConfiguration('robot_description').perform(context).lower() not in ('true', '1'):
+        return []
     if not package_installed(ROBOT_STATE_PUBLISHER):
         return [LogInfo(msg=f'robot_description:=true but {ROBOT_STATE_PUBLISHER} is not '
-                        'installed: starting without it (install '
-                        f'ros-jazzy-robot-state-publisher for TF of the robot)')]
-    urdf_path = os.path.join(get_package_share_directory(PACKAGE), *URDF_FILE)
+                        'installed: starting without it (sudo apt install '
+                        'ros-jazzy-robot-state-publisher)')]
+    urdf_path = os.path.join(get_package_share_directory('xr_planner_ros'), *URDF_FILE)
     with open(urdf_path, encoding='utf-8') as stream:
         description = stream.read()
+    lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
     return [Node(package=ROBOT_STATE_PUBLISHER, executable=ROBOT_STATE_PUBLISHER,
-                 namespace=namespace, output='screen',
-                 parameters=[{'robot_description': description,
-                              'use_sim_time': use_sim_time}])]
+                 namespace=LaunchConfiguration('namespace').perform(context), output='screen',
+                 parameters=[{'robot_description': description, 'use_sim_time': lockstep}])]
 
 
 def launch_nodes(context):
-    """Create the nodes once the launch arguments are known."""
+    """Create the three nodes once the launch arguments are known."""
     params_file = LaunchConfiguration('params_file').perform(context)
     namespace = LaunchConfiguration('namespace').perform(context)
-    lockstep = is_true(context, 'lockstep')
+    lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
     overrides = lockstep_overrides(lockstep)
-    actions = [Node(package=PACKAGE, executable=name, name=name, namespace=namespace,
-                    parameters=[params_file, overrides], output='screen') for name in NODES]
-    if is_true(context, 'robot_description'):
-        actions += robot_state_publisher(namespace, lockstep)
-    return actions
+    return [Node(package='xr_planner_ros', executable=name, name=name, namespace=namespace,
+                 parameters=[params_file, overrides], output='screen') for name in NODES]
 
 
 def generate_launch_description():
-    """Describe the nodes sharing one parameter file and namespace."""
-    default_params = os.path.join(get_package_share_directory(PACKAGE), 'config', 'ppr.yaml')
+    """Describe the three nodes sharing one parameter file and namespace."""
+    default_params = os.path.join(get_package_share_directory('xr_planner_ros'), 'config',
+                                  'ppr.yaml')
     return LaunchDescription([
         SetEnvironmentVariable('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'),
         DeclareLaunchArgument('params_file', default_value=default_params,
                               description='ROS parameter file'),
         DeclareLaunchArgument('namespace', default_value='',
-                              description='namespace of the nodes'),
+                              description='namespace of the three nodes'),
         DeclareLaunchArgument('lockstep', default_value='true',
                               description='deterministic lockstep on simulated time'),
-        DeclareLaunchArgument('robot_description', default_value='false',
-                              description='also start robot_state_publisher with '
-                                          'urdf/ppr.urdf (if installed)'),
         OpaqueFunction(function=launch_nodes),
+        DeclareLaunchArgument('robot_description', default_value='false',
+                              description='also robot_state_publisher with urdf/ppr.urdf'),
+        OpaqueFunction(function=robot_state_publisher),
     ])

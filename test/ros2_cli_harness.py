@@ -74,6 +74,32 @@ NODES = ('plant', 'controller', 'planner')
 # What graph verbs print when discovery did not find the node in time.
 NODE_MISSED = ('Node not found', 'Unable to find node')
 
+# The stand-in node of :func:`stand_in_package`.
+STAND_IN_NODE = '''#!{python}
+"""Stand-in node: takes any parameter, exits 0 on SIGINT/SIGTERM."""
+import signal
+import sys
+import threading
+
+import rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+stop = threading.Event()
+for signum in (signal.SIGINT, signal.SIGTERM):
+    signal.signal(signum, lambda *_: stop.set())
+rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+node = Node('{node_name}', allow_undeclared_parameters=True,
+            automatically_declare_parameters_from_overrides=True)
+while not stop.is_set():
+    rclpy.spin_once(node, timeout_sec=0.1)
+# Ignored, not default: Python's finalisation restores default handlers, and a
+# late Ctrl-C would then end the process with -2.
+for signum in (signal.SIGINT, signal.SIGTERM):
+    signal.signal(signum, signal.SIG_IGN)
+node.destroy_node()
+rclpy.try_shutdown()
+'''
 # launch's line for each process that ended: exit code 0, or the code.
 EXIT_LINE = re.compile(r'\[(?P<name>[A-Za-z_][\w]*)-\d+\]: process has (?:finished cleanly'
                        r'|died \[pid \d+, exit code (?P<code>-?\d+))')
@@ -223,6 +249,14 @@ class Ros2:
         self.started.append(process)
         return process
 
+    def with_ament_prefix(self, prefix):
+        """Return this CLI with ``prefix`` first on ``AMENT_PREFIX_PATH`` (processes shared)."""
+        path = f'{prefix}{os.pathsep}{self.env["AMENT_PREFIX_PATH"]}'
+        env = dict(self.env, AMENT_PREFIX_PATH=path)
+        other = Ros2(env, self.logs, self.install)
+        other.started = self.started
+        return other
+
     def node_names(self):
         """Fully qualified names of the nodes ``ros2 node list`` shows."""
         return set(self.graph('node', 'list').stdout.split())
@@ -231,6 +265,27 @@ class Ros2:
         """End every started process still running: SIGINT to its group, then SIGKILL."""
         for process in self.started:
             stop_group(process)
+
+
+def stand_in_package(prefix, package, node_name):
+    """
+    Install a stand-in ROS package with one executable into ament prefix ``prefix``.
+
+    Its executable (named like the package) is an rclpy node ``node_name``
+    that accepts any parameter and ends with code 0 on SIGINT or SIGTERM,
+    however often they come. It stands for a C++ package that has no wheel
+    (robot_state_publisher), so that the launch file's use of it is tested.
+    """
+    index = Path(prefix) / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    index.mkdir(parents=True, exist_ok=True)
+    (index / package).write_text('', encoding='utf-8')
+    (Path(prefix) / 'share' / package).mkdir(parents=True, exist_ok=True)
+    executable = Path(prefix) / 'lib' / package / package
+    executable.parent.mkdir(parents=True, exist_ok=True)
+    executable.write_text(STAND_IN_NODE.format(python=sys.executable, node_name=node_name),
+                          encoding='utf-8')
+    executable.chmod(0o755)
+    return executable
 
 
 def log_text(process):

@@ -42,7 +42,8 @@ import pytest
 from ros2_cli_harness import (CLI_TIMEOUT_S, cli_environment, cli_venv, colcon_workspace,
                               interface_differences, interrupt_launch, log_text, node_info,
                               NODES, PACKAGE, readme_interfaces, Ros2, SHARED_ROS2CLI,
-                              shared_ros2cli, STOP_TIMEOUT_S, wait_until)
+                              shared_ros2cli, stand_in_package, STOP_TIMEOUT_S,
+                              wait_until)
 import yaml
 
 DISCOVERY_TIMEOUT_S = 120.0
@@ -53,6 +54,7 @@ GOAL_ANGLE_TOL_RAD = math.radians(0.1)
 REST_VELOCITY_TOL = 1e-3
 WALL_INITIAL_STATE = (0.6, 1.1, 0.0)
 STATE_TOL = 1e-6
+ROBOT_STATE_PUBLISHER = 'robot_state_publisher'
 # A pose position in the printed GetPlan response.
 POINT = re.compile(r'position=geometry_msgs\.msg\.Point\(x=([-+\d.e]+), y=([-+\d.e]+)')
 
@@ -269,15 +271,22 @@ def wall_namespace():
 
 @pytest.fixture(scope='module')
 def wall_launch(ros2, wall_namespace):
-    """Launch in wall time with ``params_file:=`` a copy of ppr.yaml (plant moved)."""
+    """
+    Launch in wall time with ``params_file:=`` a copy of ppr.yaml (plant moved).
+
+    A stand-in robot_state_publisher package is installed in an ament prefix
+    of its own, and ``robot_description:=true`` starts it.
+    """
     document = yaml.safe_load(ros2.config.read_text(encoding='utf-8'))
     document['/**/plant']['ros__parameters']['plant']['initial_state'] = list(WALL_INITIAL_STATE)
     params_file = ros2.logs / 'wall_params.yaml'
     params_file.write_text(yaml.safe_dump(document), encoding='utf-8')
-    launch = ros2.start('launch_wall', 'launch', PACKAGE, 'closed_loop.launch.py',
-                        f'namespace:={wall_namespace}', 'lockstep:=false',
-                        f'params_file:={params_file}')
-    wait_for_nodes(ros2, wall_namespace, [launch])
+    prefix = ros2.logs / 'stand_in_prefix'
+    stand_in_package(prefix, ROBOT_STATE_PUBLISHER, ROBOT_STATE_PUBLISHER)
+    launch = ros2.with_ament_prefix(prefix).start(
+        'launch_wall', 'launch', PACKAGE, 'closed_loop.launch.py', f'namespace:={wall_namespace}',
+        'lockstep:=false', f'params_file:={params_file}', 'robot_description:=true')
+    wait_for_nodes(ros2, wall_namespace, [launch], NODES + (ROBOT_STATE_PUBLISHER,))
     return launch
 
 
@@ -289,7 +298,20 @@ def test_launch_in_wall_time_uses_the_given_params_file(ros2, wall_launch, wall_
     assert max(abs(a - b) for a, b in zip(state['position'], WALL_INITIAL_STATE)) < STATE_TOL
 
 
+def test_robot_description_goes_to_robot_state_publisher(ros2, wall_launch, wall_namespace):
+    """``robot_description:=true`` gives robot_state_publisher the installed ppr.urdf."""
+    urdf = (ros2.install / PACKAGE / 'share' / PACKAGE / 'urdf' / 'ppr.urdf').read_text(
+        encoding='utf-8')
+    done = ros2.graph('param', 'get', f'{wall_namespace}/{ROBOT_STATE_PUBLISHER}',
+                      'robot_description')
+    assert_ok(done, 'String value is: ', '<robot name="ppr">')
+    assert done.stdout.split('String value is: ', 1)[1].strip() == urdf.strip()
+    assert_ok(ros2.graph('param', 'get', f'{wall_namespace}/{ROBOT_STATE_PUBLISHER}',
+                         'use_sim_time'), 'False')
+
+
 def test_ctrl_c_twice_to_the_process_group_ends_every_node_with_code_0(wall_launch):
     """Ctrl-C twice in a row to the whole group (a terminal): every node exits with code 0."""
     code, codes = interrupt_launch(wall_launch, group=True, times=2)
-    assert (code, codes) == (0, {name: 0 for name in NODES}), log_text(wall_launch)
+    expected = {name: 0 for name in NODES + (ROBOT_STATE_PUBLISHER,)}
+    assert (code, codes) == (0, expected), log_text(wall_launch)
