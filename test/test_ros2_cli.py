@@ -97,6 +97,13 @@ def assert_ok(done, *expected):
         assert text in done.stdout, done.stdout
 
 
+def assert_clean_exit(code, codes, names, log):
+    """Launch exited 0, printed an exit code for each of ``names``, and every code is 0."""
+    assert code == 0, log
+    assert set(names) <= set(codes), (codes, log)
+    assert not any(codes.values()), (codes, log)
+
+
 def pose_filter(pose):
     """``ros2 topic echo --filter`` expression: robot at rest at ``pose``."""
     x, y, theta = pose
@@ -258,7 +265,7 @@ def test_goal_by_ros2_topic_pub_ends_at_the_goal(ros2, lockstep_launch, lockstep
 def test_ctrl_c_to_the_launch_process_ends_every_node_with_code_0(lockstep_launch):
     """SIGINT to the launch process: launch and each of its nodes exit with code 0."""
     code, codes = interrupt_launch(lockstep_launch, group=False, times=1)
-    assert (code, codes) == (0, {name: 0 for name in NODES}), log_text(lockstep_launch)
+    assert_clean_exit(code, codes, NODES, log_text(lockstep_launch))
 
 
 # ros2 launch, wall time, another parameter file.
@@ -313,5 +320,4 @@ def test_robot_description_goes_to_robot_state_publisher(ros2, wall_launch, wall
 def test_ctrl_c_twice_to_the_process_group_ends_every_node_with_code_0(wall_launch):
     """Ctrl-C twice in a row to the whole group (a terminal): every node exits with code 0."""
     code, codes = interrupt_launch(wall_launch, group=True, times=2)
-    expected = {name: 0 for name in NODES + (ROBOT_STATE_PUBLISHER,)}
-    assert (code, codes) == (0, expected), log_text(wall_launch)
+    assert_clean_exit(code, codes, NODES + (ROBOT_STATE_PUBLISHER,), log_text(wall_launch))
