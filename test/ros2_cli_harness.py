@@ -34,6 +34,7 @@ and prints each node's exit code (``scripts/launch_ctrl_c_cycles.sh``).
 """
 
 import argparse
+import contextlib
 import fcntl
 import hashlib
 import json
@@ -288,6 +289,26 @@ def stand_in_package(prefix, package, node_name):
     return executable
 
 
+@contextlib.contextmanager
+def default_sigint():
+    """
+    Let processes started inside have the default SIGINT disposition.
+
+    A process started in the background by a non-interactive shell (a CI
+    runner, ``nohup ... &``) ignores SIGINT, and its children inherit that:
+    ``ros2 launch`` then never sees Ctrl-C. Python's own handler in this
+    process is reset to the default in a child at exec, an ignored one is not.
+    """
+    ignored = signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    if ignored:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def log_text(process):
     """Output of a started process so far."""
     return Path(process.log_path).read_text(encoding='utf-8', errors='replace')
@@ -470,7 +491,8 @@ def main(argv=None):
     install = colcon_workspace(scratch / 'ws')
     ros2 = Ros2(cli_environment(cli_venv(folder), install), scratch, install)
     failures = 0
-    try:
+    with default_sigint(), contextlib.ExitStack() as cleanup:
+        cleanup.callback(ros2.stop_all)
         for index in range(args.count):
             launch_code, codes = cycle(ros2, index, args.run_s, not args.launch_process_only)
             clean = launch_code == 0 and sorted(codes) == sorted(NODES) and \
@@ -478,8 +500,6 @@ def main(argv=None):
             failures += not clean
             print(json.dumps({'cycle': index + 1, 'clean': clean, 'launch': launch_code,
                               'nodes': codes}), flush=True)
-    finally:
-        ros2.stop_all()
     print(f'{args.count - failures} of {args.count} cycles exited cleanly; logs in {scratch}')
     return 1 if failures else 0
 

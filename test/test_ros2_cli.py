@@ -40,9 +40,9 @@ import signal
 
 import pytest
 from ros2_cli_harness import (CLI_TIMEOUT_S, cli_environment, cli_venv, colcon_workspace,
-                              interface_differences, interrupt_launch, log_text, node_info,
-                              NODES, PACKAGE, readme_interfaces, Ros2, SHARED_ROS2CLI,
-                              shared_ros2cli, stand_in_package, STOP_TIMEOUT_S,
+                              default_sigint, interface_differences, interrupt_launch,
+                              log_text, node_info, NODES, PACKAGE, readme_interfaces, Ros2,
+                              SHARED_ROS2CLI, shared_ros2cli, stand_in_package, STOP_TIMEOUT_S,
                               wait_until)
 import yaml
 
@@ -55,6 +55,12 @@ REST_VELOCITY_TOL = 1e-3
 WALL_INITIAL_STATE = (0.6, 1.1, 0.0)
 STATE_TOL = 1e-6
 ROBOT_STATE_PUBLISHER = 'robot_state_publisher'
+# The goal by ros2 topic pub: publisher lifetime after sending [s], attempts, and
+# how long each waits for the planner's log line.
+GOAL_KEEP_ALIVE_S = 3.0
+GOAL_ATTEMPTS = 3
+GOAL_SEEN_TIMEOUT_S = 60.0
+PLANNING_LOG = 'planning: goal'
 # A pose position in the printed GetPlan response.
 POINT = re.compile(r'position=geometry_msgs\.msg\.Point\(x=([-+\d.e]+), y=([-+\d.e]+)')
 
@@ -68,10 +74,11 @@ def ros2(ros_isolation, tmp_path_factory):
     scratch = tmp_path_factory.mktemp('ros2_cli')
     install = colcon_workspace(scratch / 'ws')
     cli = Ros2(cli_environment(cli_venv(folder), install), scratch, install)
-    try:
-        yield cli
-    finally:
-        cli.stop_all()
+    with default_sigint():
+        try:
+            yield cli
+        finally:
+            cli.stop_all()
 
 
 def namespace_of(label):
@@ -119,6 +126,28 @@ def echo_state(ros2, namespace, condition, timeout_s):
                     '--once', '--no-daemon', '--filter', condition, timeout_s=timeout_s)
     assert done.returncode == 0, done.stdout
     return yaml.safe_load(done.stdout.split('\n---', 1)[0])
+
+
+def publish_goal(ros2, launch, namespace, pose):
+    """
+    Send a goal with ``ros2 topic pub --once`` until the planner logs that it plans it.
+
+    The publisher may end before a loaded subscriber has matched it, and a
+    reliable sample is then lost: the publisher stays up ``GOAL_KEEP_ALIVE_S``,
+    and the goal is sent again if the planner has not logged it.
+    """
+    x, y, theta = pose
+    for _ in range(GOAL_ATTEMPTS):
+        done = ros2.run('topic', 'pub', '--once', '--keep-alive', GOAL_KEEP_ALIVE_S,
+                        f'{namespace}/goal', 'geometry_msgs/msg/Pose2D',
+                        f'{{x: {x}, y: {y}, theta: {theta}}}')
+        assert_ok(done, 'publishing #1')
+        try:
+            return wait_until(lambda: PLANNING_LOG in log_text(launch), GOAL_SEEN_TIMEOUT_S,
+                              'the planner to log the goal')
+        except AssertionError:
+            continue
+    raise AssertionError(f'the planner never logged a goal:\n{log_text(launch)}')
 
 
 # ros2 run: the three nodes in wall time, one terminal each.
@@ -252,9 +281,7 @@ def test_goal_by_ros2_topic_pub_ends_at_the_goal(ros2, lockstep_launch, lockstep
     x, y, theta = PAPER_GOAL
     assert_ok(ros2.graph('param', 'get', f'{lockstep_namespace}/plant', 'plant.lockstep'),
               'True')
-    done = ros2.run('topic', 'pub', '--once', f'{lockstep_namespace}/goal',
-                    'geometry_msgs/msg/Pose2D', f'{{x: {x}, y: {y}, theta: {theta}}}')
-    assert_ok(done, 'publishing #1')
+    publish_goal(ros2, lockstep_launch, lockstep_namespace, PAPER_GOAL)
     state = echo_state(ros2, lockstep_namespace, pose_filter(PAPER_GOAL), MOTION_TIMEOUT_S)
     assert state['name'] == ['x', 'y', 'theta']
     assert math.hypot(state['position'][0] - x, state['position'][1] - y) < GOAL_POSITION_TOL_M
