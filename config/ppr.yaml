@@ -94,6 +94,10 @@
       zoh_compensation: true
       disturbance_gain: 1.0
       state_timeout_s: 0.1              # older joint_states: fault, zero force
+      wall_state_timeout_s: 2.0         # no joint_states on the steady clock: fault
+      recovery_ramp_s: 0.5              # after a fault: hold effort ramped up over this
+      rest_velocity_tol: 0.001          # |velocity| that counts as at rest after a fault
+      rest_time_s: 0.2                  # at rest this long: ready for a new goal
       start_tolerance_m: 0.01
       start_tolerance_rad: 0.02
       past_tolerance_s: 0.05
@@ -113,3 +117,5 @@
       command_timeout_s: 0.1
       force_limit: 120.0                # actuator saturation [N]
       max_step_s: 0.05
+      end_stops: true                   # x, y stop at limits.position_min/max
+      diagnostics_period_s: 1.0

@@ -248,7 +248,10 @@ def controller_settings(values):
         force_limit=v['controller.force_limit'],
         zoh_compensation=v['controller.zoh_compensation'],
         disturbance_gain=v['controller.disturbance_gain'],
-        pole_time_product=v['controller.pole_time_product'])
+        pole_time_product=v['controller.pole_time_product'],
+        recovery_ramp_s=v['controller.recovery_ramp_s'],
+        rest_velocity_tol=v['controller.rest_velocity_tol'],
+        rest_time_s=v['controller.rest_time_s'])
 
 
 def load_values(path, specs, node_name, overrides=()):

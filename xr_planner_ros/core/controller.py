@@ -46,6 +46,16 @@ than ``|rho|``:
   needs no assumption on actuation latency.
 - *Delay compensation*: a measurement older than the control instant is
   carried forward to it with the nominal model under the force being applied.
+
+Faults and recovery (:class:`Mode`): stale measurements or a diverged law
+put the controller in ``FAULT`` (zero force). When fresh measurements
+return it is ``RECOVERING``: it holds the position it finds with a PD law
+on the active joints, its effort ramped up from zero, and reports
+``READY`` once the robot has been at rest for a while; a new reference is
+then accepted. The recovery hold is a spring-damper on the joints, with no
+cancellation of the passive link's reaction: the damper then takes energy
+from a link that still turns (the computed-torque hold after a motion
+would leave it turning for ever, with ``g0 = 0``).
 """
 
 from dataclasses import dataclass
@@ -62,12 +72,53 @@ MAX_PENDING_COMMANDS = 256
 
 
 class Mode(enum.Enum):
-    """Controller modes, as reported on ``/diagnostics``."""
+    """
+    Controller modes, as reported on ``/diagnostics``.
+
+    ``IDLE -> TRACKING`` (:meth:`DFLController.start`) ``-> HOLDING`` (at the
+    reference's end); any driving mode ``-> FAULT`` (stale states, a
+    diverged law) ``-> RECOVERING`` (fresh states) ``-> READY`` (at rest);
+    ``HOLDING`` and ``READY`` take a new reference.
+    """
 
     IDLE = 'idle'
     TRACKING = 'tracking'
     HOLDING = 'holding'
     FAULT = 'fault'
+    RECOVERING = 'recovering'
+    READY = 'ready'
+
+
+# Modes in which the controller drives the robot: stale states are a fault.
+DRIVING_MODES = frozenset({Mode.TRACKING, Mode.HOLDING, Mode.RECOVERING, Mode.READY})
+
+
+def stale_reason(sim_age_s, wall_age_s, sim_timeout_s, wall_timeout_s):
+    """
+    Say why the latest joint_states are stale, or return ``''``.
+
+    Parameters
+    ----------
+    sim_age_s : float
+        Age of the latest state on the node's clock (simulated in lockstep).
+    wall_age_s : float
+        Time since it arrived on the steady (wall) clock; it runs on when
+        simulated time stops.
+    sim_timeout_s, wall_timeout_s : float
+        The limits.
+
+    Returns
+    -------
+    str
+        The reason, with the age; empty when the state is fresh.
+
+    """
+    if sim_age_s > sim_timeout_s:
+        return f'joint_states are stale ({sim_age_s:.3f} s old, limit {sim_timeout_s:g} s)'
+    if wall_age_s > wall_timeout_s:
+        return (f'no joint_states for {wall_age_s:.3f} s of wall-clock time (limit '
+                f'{wall_timeout_s:g} s): the plant has stopped')
+    return ''
 
 
 @dataclass(frozen=True)
@@ -94,6 +145,12 @@ class ControllerSettings:
         slowest times the motion time ``T`` is at least this (0: never).
         The tracking error then decays within the motion, so the link
         reaches the hold at rest.
+    recovery_ramp_s : float
+        Time over which the recovery hold's effort rises from zero [s].
+    rest_velocity_tol : float
+        Largest ``|joint velocity|`` that counts as at rest [m/s, rad/s].
+    rest_time_s : float
+        Time the robot must stay at rest before the controller is ready [s].
 
     """
 
@@ -105,6 +162,9 @@ class ControllerSettings:
     zoh_compensation: bool = True
     disturbance_gain: float = 1.0
     pole_time_product: float = 10.0
+    recovery_ramp_s: float = 0.5
+    rest_velocity_tol: float = 1e-3
+    rest_time_s: float = 0.2
 
     def __post_init__(self):
         """Reject poles that are not stable or not four, and bad guards."""
@@ -118,6 +178,10 @@ class ControllerSettings:
             raise ValueError('controller disturbance_gain must be in [0, 1]')
         if not (np.isfinite(self.pole_time_product) and self.pole_time_product >= 0.0):
             raise ValueError('controller pole_time_product must be >= 0')
+        for name in ('recovery_ramp_s', 'rest_velocity_tol', 'rest_time_s'):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f'controller {name} must be >= 0, got {value}')
 
     @property
     def gains(self):
@@ -249,8 +313,13 @@ class DFLController:
         self.xi = 0.0
         self.eta = 0.0
         self.correction = np.zeros(2)
+        self.fault_reason = ''
+        self.faults = 0
+        self.hold_point = None
         self._previous = None
         self._applied = np.zeros(2)
+        self._recovery_start = None
+        self._rest_since = None
 
     @property
     def poles(self):
@@ -275,11 +344,46 @@ class DFLController:
         self._previous = None
         self.mode = Mode.TRACKING
 
-    def fault(self):
-        """Enter fault: zero force until a new reference starts."""
+    def start_refusal(self):
+        """Say why a new reference cannot start now, or return ``''``."""
+        if self.mode is Mode.TRACKING:
+            return 'a motion is in progress: a new reference would make the robot jump'
+        if self.mode is Mode.FAULT:
+            return f'the controller is in fault ({self.fault_reason})'
+        if self.mode is Mode.RECOVERING:
+            return ('the controller is recovering from a fault: wait until it reports '
+                    'ready')
+        return ''
+
+    def fault(self, reason='fault'):
+        """Enter fault: zero force until fresh states return or a new reference starts."""
         self.mode = Mode.FAULT
+        self.fault_reason = reason
+        self.faults += 1
         self._previous = None
         self._applied = np.zeros(2)
+
+    def states_stale(self, reason):
+        """Stale measurements: fault if driving the robot; return whether it faulted."""
+        if self.mode not in DRIVING_MODES:
+            return False
+        self.fault(reason)
+        return True
+
+    def states_returned(self):
+        """
+        Fresh measurements after a fault: start recovering; return whether it did.
+
+        The next :meth:`step` takes the measured position as the hold point
+        and the start of the effort ramp.
+        """
+        if self.mode is not Mode.FAULT:
+            return False
+        self.mode = Mode.RECOVERING
+        self.hold_point = None
+        self._recovery_start = None
+        self._rest_since = None
+        return True
 
     def observe(self, measured_t, q, qd, applied=None):
         """
@@ -339,6 +443,10 @@ class DFLController:
         """
         if not dt > 0.0:
             raise ValueError(f'control period must be positive, got {dt}')
+        if self.mode in (Mode.RECOVERING, Mode.READY):
+            output = self._recover(float(t), np.asarray(q, float), np.asarray(qd, float))
+            self._applied = output.forces
+            return output
         if self.mode in (Mode.IDLE, Mode.FAULT) or self.reference is None:
             return ControlOutput(forces=np.zeros(2), mode=self.mode, rho=float('nan'),
                                  position_error_m=float('nan'), angle_error_rad=float('nan'))
@@ -438,6 +546,44 @@ class DFLController:
             forces=forces, mode=Mode.HOLDING, rho=rho,
             position_error_m=float(np.hypot(*(goal[:2] - q[:2]))),
             angle_error_rad=float(goal[2] - q[2]), saturated=saturated)
+
+    def _recover(self, t, q, qd):
+        """
+        Recovery hold: a ramped PD spring-damper on the active joints at the hold point.
+
+        The gains are the hold's, per unit of each joint's own inertia
+        (the mass matrix's diagonal); the carriages' weight is carried. The
+        controller is ready once the ramp is complete and every joint
+        velocity has stayed within ``rest_velocity_tol`` for ``rest_time_s``.
+        """
+        s = self.settings
+        if self.hold_point is None:
+            self.hold_point = q[:2].copy()
+            self._recovery_start = t
+        elapsed = t - self._recovery_start
+        ramp = min(max(elapsed / s.recovery_ramp_s, 0.0), 1.0) if s.recovery_ramp_s > 0.0 \
+            else 1.0
+        inertia = np.diag(self.robot.mass_matrix(q[2]))[:2]
+        accel = s.hold_kp * (self.hold_point - q[:2]) - s.hold_kd * qd[:2]
+        forces, saturated = self._saturate(
+            ramp * (self.robot.static_forces(q[2]) + inertia * accel))
+        if self.mode is Mode.RECOVERING:
+            self._check_rest(t, ramp, qd)
+        return ControlOutput(
+            forces=forces, mode=self.mode, rho=float('nan'),
+            position_error_m=float(np.hypot(*(self.hold_point - q[:2]))),
+            angle_error_rad=float('nan'), saturated=saturated)
+
+    def _check_rest(self, t, ramp, qd):
+        """Recovering: become ready after ``rest_time_s`` at rest with the full effort."""
+        s = self.settings
+        if ramp < 1.0 or float(np.max(np.abs(qd))) > s.rest_velocity_tol:
+            self._rest_since = None
+            return
+        if self._rest_since is None:
+            self._rest_since = t
+        if t - self._rest_since >= s.rest_time_s:
+            self.mode = Mode.READY
 
     def _accelerations(self, q, accel):
         """Joint accelerations for active accelerations ``accel`` (Eq. 11)."""

@@ -239,6 +239,17 @@ CONTROLLER_PARAMS = (
               0.0, 1.0),
     ParamSpec('controller.state_timeout_s', 0.1,
               'joint_states older than this send the controller to fault [s]', 1e-4, 60.0),
+    ParamSpec('controller.wall_state_timeout_s', 2.0,
+              'no joint_states for this long on the steady clock send the controller to '
+              'fault, also when simulated time has stopped [s]', 1e-3, 3600.0),
+    ParamSpec('controller.recovery_ramp_s', 0.5,
+              'after a fault, time over which the hold\'s effort rises from zero [s]',
+              0.0, 60.0),
+    ParamSpec('controller.rest_velocity_tol', 1e-3,
+              'largest |joint velocity| that counts as at rest after a fault '
+              '[m/s, rad/s]', 0.0, BIG),
+    ParamSpec('controller.rest_time_s', 0.2,
+              'time at rest after a fault before the controller is ready [s]', 0.0, 60.0),
     ParamSpec('controller.start_tolerance_m', 0.01,
               'largest distance between robot and reference start [m]', 0.0, BIG),
     ParamSpec('controller.start_tolerance_rad', 0.02,
@@ -272,6 +283,11 @@ PLANT_PARAMS = (
               read_only=True),
     ParamSpec('plant.max_step_s', 0.05, 'longest integration step after a stall [s]',
               1e-4, 10.0),
+    ParamSpec('plant.end_stops', True,
+              'stop x and y at limits.position_min/max as a real robot\'s end stops do',
+              read_only=True),
+    ParamSpec('plant.diagnostics_period_s', 1.0, 'period of /diagnostics [s]', 0.01, 3600.0,
+              read_only=True),
 )
 
 SHARED_PARAMS = ROBOT_PARAMS + BOUNDARY_PARAMS + LIMIT_PARAMS

@@ -26,6 +26,15 @@ Tracking begins at the first control instant at or after the reference's
 at ``controller.rate_hz``. Loop statistics on ``/diagnostics`` are always
 measured on the steady (wall) clock: in lockstep they are the simulation's
 throughput.
+
+Watchdogs: joint_states older than ``controller.state_timeout_s`` on the
+node clock, or none for ``controller.wall_state_timeout_s`` on the steady
+clock (simulated time stops with a dead lockstep plant), send the core to
+fault; fresh states start its recovery (see
+:class:`~xr_planner_ros.core.controller.Mode`). ``/diagnostics`` and the
+steady watchdog run on the steady clock, so they go on when sim time stops.
+In lockstep a fault publishes no command of its own: each command steps the
+plant once, and an extra one would make a resumed plant step twice per state.
 """
 
 from dataclasses import dataclass
@@ -44,7 +53,7 @@ from .parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.config import controller_settings, robot_parameters
-from ..core.controller import DFLController, LatencyEstimator, Mode
+from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.model import PPRRobot
 from ..core.params import CONTROLLER_PARAMS, ROBOT_PARAMS
 from ..core.stats import LoopTimer
@@ -54,6 +63,14 @@ ACTIVE_JOINTS = ('x', 'y')
 # A repeated lockstep state this long after our answer means the answer was
 # lost (the plant repeats its first state every 0.2 s until answered).
 LOCKSTEP_ANSWER_LOST_S = 1.0
+# The steady watchdog looks this many times per wall_state_timeout_s.
+WATCHDOG_CHECKS_PER_TIMEOUT = 4
+MODE_LEVELS = {Mode.FAULT: 'error', Mode.RECOVERING: 'warn'}
+MODE_MESSAGES = {
+    Mode.FAULT: '{mode}: {reason}; commanding zero force',
+    Mode.RECOVERING: '{mode} from fault ({reason}): holding the position, not ready yet',
+    Mode.READY: '{mode} for a new goal: at rest after recovering from fault ({reason})',
+}
 
 
 @dataclass
@@ -98,6 +115,7 @@ class ControllerNode(Node):
         self.period_s = 1.0 / self.params['controller.rate_hz']
         self.state = None
         self.state_received_ns = None
+        self.state_received_steady_ns = None
         self.pending = None
         self.active_start_ns = None
         self.last_stamp_ns = None
@@ -120,7 +138,9 @@ class ControllerNode(Node):
         if not self.params['controller.lockstep']:
             self.create_timer(self.period_s, self._on_timer)
         self.create_timer(self.params['controller.diagnostics_period_s'],
-                          self._publish_diagnostics)
+                          self._publish_diagnostics, clock=self.steady)
+        self.create_timer(self.params['controller.wall_state_timeout_s']
+                          / WATCHDOG_CHECKS_PER_TIMEOUT, self._watchdog, clock=self.steady)
 
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):
@@ -167,6 +187,10 @@ class ControllerNode(Node):
             return
         self.state = state
         self.state_received_ns = self._now_ns()
+        self.state_received_steady_ns = self.steady.now().nanoseconds
+        if self.core.states_returned():
+            self._mode_changed(f'joint_states are back: holding the position '
+                               f'(after: {self.core.fault_reason})')
         if state.effort is not None:
             self.latency.measured(self._seconds(state.stamp_ns), state.effort)
             if self.active_start_ns is not None:
@@ -178,9 +202,21 @@ class ControllerNode(Node):
     def _on_timer(self):
         now_ns = self._now_ns()
         self.loop.tick(self.steady.now().nanoseconds)
-        if self.state is not None and self._state_is_stale(now_ns):
-            self._enter_fault('joint_states are stale')
+        self._watchdog()
         self._control(now_ns)
+
+    def _watchdog(self):
+        """Fault on stale joint_states, on the node clock and on the steady clock."""
+        if self.state is None:
+            return
+        reason = stale_reason(
+            (self._now_ns() - self.state_received_ns) / NS_PER_S,
+            (self.steady.now().nanoseconds - self.state_received_steady_ns) / NS_PER_S,
+            self.params['controller.state_timeout_s'],
+            self.params['controller.wall_state_timeout_s'])
+        if reason and self.core.states_stale(reason):
+            self.get_logger().error(f'fault: {reason}; commanding zero force')
+            self._publish_diagnostics()
 
     def _control_lockstep(self):
         """
@@ -218,13 +254,16 @@ class ControllerNode(Node):
             t = (now_ns - origin) / NS_PER_S
             measured_t = (self.state.stamp_ns - origin) / NS_PER_S
             latency = 0.0 if self.params['controller.lockstep'] else self.latency.estimate
+            mode = self.core.mode
             output = self.core.step(t, self.state.q, self.state.qd, self.period_s,
                                     measured_t=min(measured_t, t), latency=latency)
+            if self.core.mode is Mode.READY and mode is Mode.RECOVERING:
+                self._mode_changed('at rest: ready for a new goal')
             self.stats.update(output)
             self.last_output = output
             forces = output.forces
             if not np.all(np.isfinite(forces)):
-                self.core.fault()
+                self.core.fault('the control law diverged (non-finite force)')
                 forces = np.zeros(2)
                 self.get_logger().error('fault: the control law diverged (non-finite force); '
                                         'commanding zero force')
@@ -236,9 +275,9 @@ class ControllerNode(Node):
         """Start the pending reference, unless a motion is under way or the robot moved."""
         pending, self.pending = self.pending, None
         try:
-            if self.core.mode is Mode.TRACKING:
-                raise ValueError('a motion is in progress: a new reference would make the '
-                                 'robot jump')
+            refusal = self.core.start_refusal()
+            if refusal:
+                raise ValueError(refusal)
             self._check_start(pending)
         except ValueError as exc:
             self.rejection = str(exc)
@@ -248,25 +287,27 @@ class ControllerNode(Node):
         self.active_start_ns = now_ns
         self.stats = TrackingStats()
 
-    def _state_is_stale(self, now_ns):
-        age_s = (now_ns - self.state_received_ns) / NS_PER_S
-        return age_s > self.params['controller.state_timeout_s']
-
-    def _enter_fault(self, reason):
-        if self.core.mode in (Mode.TRACKING, Mode.HOLDING):
-            self.core.fault()
-            self.get_logger().error(f'fault: {reason}; commanding zero force')
+    def _mode_changed(self, what):
+        """Log a recovery step and report it at once."""
+        self.get_logger().warn(f'{self.core.mode.value}: {what}')
+        self._publish_diagnostics()
 
     def _publish_diagnostics(self):
         mode = self.core.mode
-        level = {Mode.FAULT: 'error'}.get(mode, 'warn' if self.rejection else 'ok')
+        level = MODE_LEVELS.get(mode, 'warn' if self.rejection else 'ok')
         summary = self.loop.summary()
+        hold = self.core.hold_point
         values = {'mode': mode.value, **self.stats.__dict__,
                   **summary.as_dict(prefix='loop_'), 'rejected_reference': self.rejection,
                   'latency_ms': 1e3 * self.latency.estimate,
                   'disturbance_n': ' '.join(f'{f:.4g}' for f in self.core.correction),
-                  'poles': ' '.join(f'{p:.4g}' for p in self.core.poles)}
-        message = mode.value if not self.rejection else f'{mode.value}; {self.rejection}'
+                  'poles': ' '.join(f'{p:.4g}' for p in self.core.poles),
+                  'fault_reason': self.core.fault_reason, 'faults': self.core.faults,
+                  'hold_point': '' if hold is None else ' '.join(f'{v:.6g}' for v in hold)}
+        template = MODE_MESSAGES.get(mode, '{mode}')
+        message = template.format(mode=mode.value, reason=self.core.fault_reason)
+        if self.rejection:
+            message = f'{message}; {self.rejection}'
         self.diagnostics_pub.publish(diagnostic_array(
             self._now_ns(), f'{self.get_name()}: controller', self.get_namespace(), level,
             message, values))

@@ -31,6 +31,7 @@ from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -105,7 +106,8 @@ class PlannerNode(Node):
                             callback_group=ReentrantCallbackGroup())
         self.create_service(Trigger, 'cancel', self._on_cancel,
                             callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status)
+        self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def destroy_node(self):
         """Stop the workers and their solvers before the node goes."""

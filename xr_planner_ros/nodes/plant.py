@@ -26,8 +26,15 @@ observer and latency estimate rely on. In
 lockstep mode each step waits for the controller's answer to the state just
 published, so a run is the same on a loaded machine; the simulated clock
 starts at 1 s and advances by one period per step.
+
+With ``plant.end_stops`` the carriages stop at ``limits.position_min`` and
+``limits.position_max`` (see :mod:`xr_planner_ros.core.plant`); each
+contact is published on ``/diagnostics`` at once (WARN), and a status with
+the joints at a stop and the number of contacts follows every
+``plant.diagnostics_period_s`` on the steady clock.
 """
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -35,13 +42,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 import numpy as np
 
-from .conversions import forces_from_command, joint_state_message, time_msg
+from .conversions import diagnostic_array, forces_from_command, joint_state_message, time_msg
 from .parameters import DeclaredParameters
-from .qos import CLOCK_QOS, COMMAND_QOS, STATE_QOS
+from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.config import robot_parameters
 from ..core.model import PPRRobot
-from ..core.params import PLANT_PARAMS, ROBOT_PARAMS
+from ..core.params import LIMIT_PARAMS, PLANT_PARAMS, ROBOT_PARAMS
 from ..core.plant import PPRPlant
 
 NS_PER_S = 1_000_000_000
@@ -51,6 +58,7 @@ HANDSHAKE_PERIOD_S = 0.2
 PUBLISH_SLACK = 0.99
 # Simulated time starts at 1 s: some ROS tools treat time 0 as "no clock yet".
 SIM_START_NS = NS_PER_S
+JOINT_NAMES = ('x', 'y')
 
 
 class PlantNode(Node):
@@ -58,14 +66,19 @@ class PlantNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
-        self.params = DeclaredParameters(self, ROBOT_PARAMS + PLANT_PARAMS)
+        self.params = DeclaredParameters(self, ROBOT_PARAMS + LIMIT_PARAMS + PLANT_PARAMS)
         p = self.params
         robot = PPRRobot(robot_parameters(p.values).scaled(p['plant.mass_scale']))
+        stops = p['plant.end_stops']
         self.plant = PPRPlant(robot, p['plant.initial_state'], substeps=p['plant.substeps'],
                               position_noise=p['plant.position_noise'],
                               velocity_noise=p['plant.velocity_noise'],
                               rng=np.random.default_rng(p['plant.noise_seed']),
-                              force_limit=p['plant.force_limit'])
+                              force_limit=p['plant.force_limit'],
+                              position_min=p['limits.position_min'] if stops else None,
+                              position_max=p['limits.position_max'] if stops else None)
+        self.contacts = 0
+        self.last_contact = ''
         self.add_post_set_parameters_callback(self.params.refresh)
         self.lockstep = p['plant.lockstep']
         self.publish_clock = self.lockstep or self.get_parameter('use_sim_time').value
@@ -78,6 +91,10 @@ class PlantNode(Node):
         self.last_publish_ns = None
         self.commands_seen = 0
         self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                     DIAGNOSTICS_QOS)
+        self.create_timer(p['plant.diagnostics_period_s'], self._publish_status,
+                          clock=self.steady)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS) \
             if self.publish_clock else None
         self.create_subscription(Float64MultiArray, 'controller/commands', self._on_command,
@@ -135,9 +152,33 @@ class PlantNode(Node):
         return self.command
 
     def _advance(self, forces, step_ns):
-        """Integrate one step under constant forces (zero-order hold)."""
-        self.plant.step(forces, step_ns / NS_PER_S)
+        """Integrate one step under constant forces (zero-order hold); report end stops."""
+        events = self.plant.step(forces, step_ns / NS_PER_S)
         self.sim_ns += step_ns
+        for event in events:
+            self._report_contact(event)
+
+    def _report_contact(self, event):
+        """Log an end-stop contact and publish it on /diagnostics at once."""
+        self.contacts += 1
+        self.last_contact = (f'{JOINT_NAMES[event.joint]} reached its {event.side.value} '
+                             f'end stop at {event.position:g} m '
+                             f'({abs(event.velocity):.3g} m/s stopped)')
+        self.get_logger().warn(self.last_contact, throttle_duration_sec=1.0)
+        self._publish_status(self.last_contact)
+
+    def _publish_status(self, event=''):
+        """Publish the end-stop status; ``event``, if given, is the message (WARN)."""
+        at_stop = ' '.join(f'{JOINT_NAMES[joint]}:{side.value}'
+                           for joint, side in sorted(self.plant.at_stop.items()))
+        level = 'warn' if event or at_stop else 'ok'
+        message = event or (f'at end stop: {at_stop}' if at_stop else 'ok')
+        values = {'at_end_stop': at_stop, 'end_stop_contacts': self.contacts,
+                  'last_contact': self.last_contact,
+                  'end_stops': 'on' if self.params['plant.end_stops'] else 'off'}
+        stamp = self.sim_ns if self.publish_clock else self.get_clock().now().nanoseconds
+        self.diagnostics_pub.publish(diagnostic_array(
+            stamp, f'{self.get_name()}: plant', self.get_namespace(), level, message, values))
 
     def _handshake(self):
         """Lockstep: repeat the first state until the controller answers."""
