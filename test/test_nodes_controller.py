@@ -167,7 +167,13 @@ def test_commands_are_published_at_about_the_configured_rate(start_controller):
 
 
 def test_stale_joint_states_send_the_controller_to_fault(start_controller, paper_reference):
-    """joint_states stop while tracking: fault (ERROR), zero force, also once they return."""
+    """
+    joint_states stop while tracking: fault (ERROR, with the reason), zero force.
+
+    When they return the old motion does not resume: the controller
+    recovers (WARN), holding where the robot is (zero force for a robot at
+    rest there), reports READY at rest, and then tracks a new reference.
+    """
     rig = start_controller('stale_state', {'controller.state_timeout_s': STATE_TIMEOUT_S})
     feed_robot_at(rig, PAPER_START)
     rig.send_reference_in(paper_reference, REFERENCE_LEAD_S)
@@ -178,21 +184,33 @@ def test_stale_joint_states_send_the_controller_to_fault(start_controller, paper
 
     rig.robot_pose = None
     stopped = time.monotonic()
-    level, _, _ = rig.mode_entry('fault', since=len(rig.status.entries))
+    level, message, values = rig.mode_entry('fault', since=len(rig.status.entries))
     detected_s = time.monotonic() - stopped
     print(f'fault reported {detected_s:.3f} s after joint_states stopped '
           f'(timeout {STATE_TIMEOUT_S} s)')
     assert level == DiagnosticStatus.ERROR
+    assert 'joint_states are stale' in values['fault_reason']
+    assert 'joint_states are stale' in message
     assert detected_s <= STATE_TIMEOUT_S + DIAGNOSTICS_PERIOD_S + FAULT_DETECTION_MARGIN_S
     after_fault = len(rig.commands.messages)
     rig.commands.wait_for_count(after_fault + ZERO_COMMANDS_AFTER_FAULT, MODE_TIMEOUT_S)
     assert all(is_zero(msg) for msg in rig.commands.messages[after_fault:])
 
-    feed_robot_at(rig, PAPER_START)
-    _, _, values = rig.status.wait_for(lambda *entry: True, MODE_TIMEOUT_S, 'a new status',
-                                       since=len(rig.status.entries))
-    assert values['mode'] == 'fault', 'states coming back must not resume the old motion'
-    assert all(is_zero(msg) for msg in rig.commands.messages[after_fault:])
+    seen = len(rig.status.entries)
+    rig.robot_pose = PAPER_START
+    level, _, _ = rig.mode_entry('recovering', since=seen)
+    assert level == DiagnosticStatus.WARN
+    level, message, values = rig.mode_entry('ready', since=seen)
+    assert level == DiagnosticStatus.OK and 'ready for a new goal' in message
+    assert values['hold_point'] == f'{PAPER_START[0]:.6g} {PAPER_START[1]:.6g}'
+    modes = [values['mode'] for _, _, values in rig.status.entries[seen:]]
+    assert 'tracking' not in modes, 'states coming back must not resume the old motion'
+    assert all(is_zero(msg) for msg in rig.commands.messages[after_fault:]), \
+        'the hold of a robot at rest at its hold point commands zero force'
+
+    rig.send_reference_in(paper_reference, REFERENCE_LEAD_S)
+    _, _, values = rig.mode_entry('tracking', since=len(rig.status.entries))
+    assert values['rejected_reference'] == ''
 
 
 @pytest.mark.parametrize('robot_pose, start_offset_s, reason', [
