@@ -148,7 +148,7 @@ def test_bad_end_stops_are_refused(kwargs, match):
 
 
 def settings():
-    """Controller settings with the recovery defaults spelled out."""
+    """Return controller settings with the recovery defaults spelled out."""
     return ControllerSettings(recovery_ramp_s=RAMP_S, rest_time_s=REST_TIME_S,
                               rest_velocity_tol=REST_TOL)
 
@@ -176,7 +176,7 @@ class Loop:
 
 
 def faulted_loop(q0=ALONG_X, qd0=MOVING):
-    """A loop whose controller is in fault with the robot moving, as after a stall."""
+    """Return a loop whose controller is in fault with the robot moving, as after a stall."""
     loop = Loop(q0, qd0)
     loop.controller.fault('joint_states are stale')
     return loop
