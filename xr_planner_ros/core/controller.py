@@ -53,9 +53,12 @@ return it is ``RECOVERING``: it holds the position it finds with a PD law
 on the active joints, its effort ramped up from zero, and reports
 ``READY`` once the robot has been at rest for a while; a new reference is
 then accepted. The recovery hold is a spring-damper on the joints, with no
-cancellation of the passive link's reaction: the damper then takes energy
+cancellation of the passive link's reaction, so the damper takes energy
 from a link that still turns (the computed-torque hold after a motion
-would leave it turning for ever, with ``g0 = 0``).
+takes none, with ``g0 = 0``). It does so only slowly, at fourth order in
+the link's rate: a link found turning is not brought to rest, and the
+controller then stays ``RECOVERING`` (that needs a plan from a moving
+state).
 """
 
 from dataclasses import dataclass
