@@ -294,3 +294,68 @@ def test_stale_reason_watches_both_clocks(sim_age, wall_age, expected):
     """Stale in sim time or on the wall clock (sim time stopped): a reason; else ''."""
     reason = stale_reason(sim_age, wall_age, 0.1, 2.0)
     assert (expected in reason) if expected else reason == ''
+
+
+def run_tracking(controller, plant, first_step, steps):
+    """Step a tracking loop from step ``first_step``; return the commanded forces."""
+    forces = []
+    for k in range(first_step, first_step + steps):
+        measured = plant.measure()
+        controller.observe(k * DT, measured.q, measured.qd, measured.forces)
+        output = controller.step(k * DT, measured.q, measured.qd, DT)
+        forces.append(output.forces)
+        plant.step(output.forces, DT)
+    return np.array(forces)
+
+
+@pytest.fixture(scope='module')
+def paper_reference():
+    """Return the paper's plan as a sampled reference, and its robot."""
+    from xr_planner_ros.core.config import load_planner_config
+    from xr_planner_ros.core.planner import Planner
+    from xr_planner_ros.core.reference import SampledReference
+    config = load_planner_config()
+    plan = Planner(config).plan(config.start, config.goal)
+    return SampledReference.from_table(plan.table()), plan
+
+
+def tracking_pair(paper_reference):
+    """Return a started controller and its plant at the paper task's start."""
+    reference, plan = paper_reference
+    controller = DFLController(plan.robot, settings())
+    controller.start(reference)
+    return controller, PPRPlant(plan.robot, plan.task.start.as_array(), substeps=2)
+
+
+def test_a_paused_lockstep_plant_resumes_the_motion_exactly(paper_reference):
+    """
+    Stale on the wall clock only, then the next step: the motion goes on, bit for bit.
+
+    A lockstep plant that pauses stops simulated time with it (the robot
+    does not move), so the controller resumes with the state it had.
+    """
+    steps, pause_at = 400, 200
+    controller, plant = tracking_pair(paper_reference)
+    uninterrupted = run_tracking(controller, plant, 0, steps)
+    controller, plant = tracking_pair(paper_reference)
+    before = run_tracking(controller, plant, 0, pause_at)
+    assert controller.states_stale('no joint_states on the wall clock')
+    assert controller.mode is Mode.FAULT
+    assert controller.states_returned(continuous=True)
+    assert controller.mode is Mode.TRACKING and controller.faults == 1
+    after = run_tracking(controller, plant, pause_at, steps - pause_at)
+    np.testing.assert_array_equal(np.vstack([before, after]), uninterrupted)
+
+
+def test_a_plant_that_lost_time_or_a_diverged_law_ends_in_recovery(paper_reference):
+    """Not continuous, or a fault that is not resumable: RECOVERING, never the old motion."""
+    controller, plant = tracking_pair(paper_reference)
+    run_tracking(controller, plant, 0, 10)
+    controller.states_stale('stale')
+    controller.states_returned(continuous=False)
+    assert controller.mode is Mode.RECOVERING
+    controller, plant = tracking_pair(paper_reference)
+    run_tracking(controller, plant, 0, 10)
+    controller.fault('the control law diverged')
+    controller.states_returned(continuous=True)
+    assert controller.mode is Mode.RECOVERING

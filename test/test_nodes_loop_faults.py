@@ -15,6 +15,9 @@
 """
 Loop faults across processes: a dead or stalled plant, and the plant's end stops.
 
+- Lockstep, plant SIGSTOPped past the wall timeout, then SIGCONT: the
+  controller faults, then resumes the motion (simulated time stood still),
+  which ends at the goal.
 - Lockstep, plant SIGKILLed mid-motion: simulated time stops, yet the
   controller faults within its wall-clock timeout with the reason on
   ``/diagnostics``, commands no more effort, and the controller's and
@@ -33,10 +36,12 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import pytest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from test_nodes_harness import (assert_ros_isolated, goal_message, interrupt,
+from test_nodes_harness import (assert_ros_isolated, first_state_at_or_after,
+                                GOAL_ANGLE_TOL_RAD, GOAL_POSITION_TOL_M, goal_message, interrupt,
                                 LOCKSTEP_PARAMETERS, make_node, make_probe, node_process_command,
-                                PAPER_GOAL, stamp_ns, start_process, StatusLog,
-                                TopicLog, unique_namespace, wait_until, write_override_file)
+                                PAPER_GOAL, pose_error, stamp_ns, start_process, StatusLog,
+                                TopicLog, unique_namespace, wait_past_hold, wait_until,
+                                write_override_file)
 from trajectory_msgs.msg import JointTrajectory
 
 from xr_planner_ros.nodes.conversions import (command_message, reference_from_message,
@@ -167,6 +172,42 @@ def test_lockstep_controller_faults_when_the_plant_dies(node_processes, ros_cont
     assert all(list(msg.data) == [0.0, 0.0]
                for msg in watch.commands.messages[commands_at_fault:])
     assert processes['controller'].poll() is None and processes['planner'].poll() is None
+
+
+def test_lockstep_plant_paused_past_the_wall_timeout_resumes_and_reaches_the_goal(
+        node_processes, ros_context, spinning):
+    """
+    SIGSTOP of the lockstep plant until fault, SIGCONT: the motion resumes and ends at the goal.
+
+    Simulated time stood still with the plant, so the robot did not move:
+    the controller resumes (a busy machine that starves the loop for longer
+    than the wall timeout must not spoil a deterministic run).
+    """
+    namespace, processes = node_processes('paused_plant', LOCKSTEP_PARAMETERS)
+    watch = Watch(spinning(make_probe(ros_context, namespace)))
+    watch.wait_for_the_loop(namespace)
+    received = watch.send_goal(PAPER_GOAL)
+    tracked_ns = received.start_ns + int(TRACKED_BEFORE_KILL_S * NS_PER_S)
+    wait_until(lambda: stamp_ns(watch.states.last) >= tracked_ns, RUN_TIMEOUT_S,
+               'the motion to be under way')
+    seen = len(watch.controller.entries)
+    processes['plant'].send_signal(signal.SIGSTOP)
+    try:
+        watch.controller.wait_for_value('mode', 'fault', WALL_STATE_TIMEOUT_S + FAULT_MARGIN_S
+                                        + DIAGNOSTICS_PERIOD_S, since=seen)
+    finally:
+        processes['plant'].send_signal(signal.SIGCONT)
+    fault_index = next(i for i, entry in enumerate(watch.controller.entries)
+                       if entry[2]['mode'] == 'fault')
+    _, message, values = watch.controller.wait_for_value('mode', 'tracking', STATUS_TIMEOUT_S,
+                                                         since=fault_index)
+    assert int(values['faults']) == 1 and 'no joint_states for' in values['fault_reason']
+    end_ns = wait_past_hold(watch.states, received, RUN_TIMEOUT_S)
+    final = state_from_joint_state(first_state_at_or_after(watch.states, end_ns))
+    position_error, angle_error = pose_error(final, PAPER_GOAL)
+    print(f'after the pause: final error {position_error:.3e} m, {angle_error:.3e} rad')
+    assert position_error <= GOAL_POSITION_TOL_M
+    assert angle_error <= GOAL_ANGLE_TOL_RAD
 
 
 def test_wall_time_stall_of_the_plant_is_recovered_and_a_new_goal_accepted(

@@ -323,6 +323,7 @@ class DFLController:
         self._applied = np.zeros(2)
         self._recovery_start = None
         self._rest_since = None
+        self._suspended = None
 
     @property
     def poles(self):
@@ -345,6 +346,7 @@ class DFLController:
         self.xi, self.eta = float(first.value[3]), float(first.rate[3])
         self.correction = np.zeros(2)
         self._previous = None
+        self._suspended = None
         self.mode = Mode.TRACKING
 
     def start_refusal(self):
@@ -358,8 +360,17 @@ class DFLController:
                     'ready')
         return ''
 
-    def fault(self, reason='fault'):
-        """Enter fault: zero force until fresh states return or a new reference starts."""
+    def fault(self, reason='fault', resumable=False):
+        """
+        Enter fault: zero force until fresh states return or a new reference starts.
+
+        A ``resumable`` fault (states that stopped) keeps the mode and state
+        it interrupted for :meth:`states_returned`; others (a diverged law)
+        always end in recovery.
+        """
+        if self.mode is not Mode.FAULT:
+            self._suspended = (self.mode, self._previous, self._applied) if resumable \
+                else None
         self.mode = Mode.FAULT
         self.fault_reason = reason
         self.faults += 1
@@ -370,18 +381,31 @@ class DFLController:
         """Stale measurements: fault if driving the robot; return whether it faulted."""
         if self.mode not in DRIVING_MODES:
             return False
-        self.fault(reason)
+        self.fault(reason, resumable=True)
         return True
 
-    def states_returned(self):
+    def states_returned(self, continuous=False):
         """
-        Fresh measurements after a fault: start recovering; return whether it did.
+        Fresh measurements after a fault: recover (or resume); return whether it left fault.
 
-        The next :meth:`step` takes the measured position as the hold point
-        and the start of the effort ramp.
+        Parameters
+        ----------
+        continuous : bool
+            The measurement continues the last one with no time lost: a
+            lockstep plant that was only paused (its simulated time stopped
+            with it, so the robot did not move). The controller then resumes
+            the mode it had, with its state, as if there had been no fault.
+            Otherwise it recovers: the next :meth:`step` takes the measured
+            position as the hold point and the start of the effort ramp.
+
         """
         if self.mode is not Mode.FAULT:
             return False
+        if continuous and self._suspended is not None:
+            self.mode, self._previous, self._applied = self._suspended
+            self._suspended = None
+            return True
+        self._suspended = None
         self.mode = Mode.RECOVERING
         self.hold_point = None
         self._recovery_start = None

@@ -35,6 +35,10 @@ fault; fresh states start its recovery (see
 steady watchdog run on the steady clock, so they go on when sim time stops.
 In lockstep a fault publishes no command of its own: each command steps the
 plant once, and an extra one would make a resumed plant step twice per state.
+A lockstep plant that comes back with the next step (it was only paused, or
+this process was starved: simulated time stood still, the robot did not
+move) lets the controller resume as if there had been no fault; one that
+restarted or skipped time makes it recover.
 """
 
 from dataclasses import dataclass
@@ -63,6 +67,9 @@ ACTIVE_JOINTS = ('x', 'y')
 # A repeated lockstep state this long after our answer means the answer was
 # lost (the plant repeats its first state every 0.2 s until answered).
 LOCKSTEP_ANSWER_LOST_S = 1.0
+# A lockstep state at most this many periods after the last answered one
+# continues the simulation with no time lost.
+LOCKSTEP_NEXT_STEP_PERIODS = 1.5
 # The steady watchdog looks this many times per wall_state_timeout_s.
 WATCHDOG_CHECKS_PER_TIMEOUT = 4
 MODE_LEVELS = {Mode.FAULT: 'error', Mode.RECOVERING: 'warn'}
@@ -185,12 +192,15 @@ class ControllerNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f'ignoring joint_states: {exc}', throttle_duration_sec=5.0)
             return
+        continuous = self._continues_lockstep(state)
         self.state = state
         self.state_received_ns = self._now_ns()
         self.state_received_steady_ns = self.steady.now().nanoseconds
-        if self.core.states_returned():
-            self._mode_changed(f'joint_states are back: holding the position '
-                               f'(after: {self.core.fault_reason})')
+        if self.core.states_returned(continuous):
+            what = 'the lockstep plant is back with the next step (simulated time stood ' \
+                'still): resumed' if continuous else 'joint_states are back: holding the ' \
+                'position'
+            self._mode_changed(f'{what} (after: {self.core.fault_reason})')
         if state.effort is not None:
             self.latency.measured(self._seconds(state.stamp_ns), state.effort)
             if self.active_start_ns is not None:
@@ -198,6 +208,13 @@ class ControllerNode(Node):
                                   state.q, state.qd, state.effort)
         if self.params['controller.lockstep']:
             self._control_lockstep()
+
+    def _continues_lockstep(self, state):
+        """Whether a lockstep state is the step after the last one answered (no time lost)."""
+        if not self.params['controller.lockstep'] or self.last_stamp_ns is None:
+            return False
+        step_s = (state.stamp_ns - self.last_stamp_ns) / NS_PER_S
+        return 0.0 < step_s <= LOCKSTEP_NEXT_STEP_PERIODS * self.period_s
 
     def _on_timer(self):
         now_ns = self._now_ns()
