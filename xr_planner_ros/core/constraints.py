@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from .flatness import FlatTrajectoryBatch
+from .work_bound import check_chunks, merge_reports, rows_of
 
 
 # Normalised value given to NaN or infinite samples (a singular trajectory).
@@ -338,6 +339,11 @@ class ConstraintChecker:
         """
         if self.cancel is not None and self.cancel.is_set():
             raise PlanCancelled()
+        T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
+        chunks = check_chunks(T.size, *self._sample_counts())
+        if len(chunks) > 1:  # bounded work per check (see work_bound)
+            return merge_reports([self.check(*rows_of(chunk, T.size, T, xi_s, xi_g, shape))
+                                  for chunk in chunks])
         batch = self.trajectory(T, xi_s, xi_g, shape)
         self.evaluations += batch.T.size
         grid = batch.sample_grid(*self._sample_counts())

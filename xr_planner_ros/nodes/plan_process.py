@@ -22,9 +22,16 @@ Python), which made a 12 ms plan take 150 ms in the node. A
 node's DDS threads must not be forked) that builds the plan and its
 reference table; the node only converts and publishes. Cancelling sets an
 event the child's constraint checks test, so a cancel takes effect at the
-child's next check; the child also stops a job when its parent has gone.
-A child that dies is replaced at the next job, and the job it was running
-fails with a clear error.
+child's next check (the work of one check is bounded, see
+``core/work_bound.py``); the child also stops a job when its parent has
+gone. A child that does not answer within :data:`CANCEL_TIMEOUT_S` of a
+cancel is killed and replaced, so a cancel always takes effect.
+
+A watchdog guards the child: it beats a heartbeat every
+:data:`HEARTBEAT_PERIOD_S` from a thread of its own; a child whose heartbeat
+is older than the watchdog timeout (stopped, e.g. by SIGSTOP, or hung) is
+killed and replaced, and the job it had fails with the reason. A child that
+dies is replaced, and the job it was running fails with a clear error.
 
 This module does not import rclpy. Under ``spawn`` the child imports the
 node's main module again (rclpy with it, when that is the node's script),
@@ -35,6 +42,7 @@ from dataclasses import dataclass
 import multiprocessing
 import signal
 import threading
+import time
 
 from ..core.planner import Planner
 
@@ -42,6 +50,16 @@ from ..core.planner import Planner
 POLL_S = 0.005
 # How long a child may take to leave when asked [s].
 STOP_TIMEOUT_S = 5.0
+# How long an idle child may take to leave at close before it is killed [s].
+CLOSE_TIMEOUT_S = 0.5
+# How long a child may take to answer a cancelled job before it is killed [s].
+CANCEL_TIMEOUT_S = 0.5
+# Period of the child's heartbeat [s].
+HEARTBEAT_PERIOD_S = 0.1
+# A child whose heartbeat is older than this is stalled [s].
+WATCHDOG_TIMEOUT_S = 5.0
+# Longest wait for a new child's first heartbeat (its imports) [s].
+START_TIMEOUT_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -73,6 +91,10 @@ class InlineSolver:
         """Nothing to release."""
 
 
+class _Stalled(Exception):
+    """The child does not answer: it is killed and replaced."""
+
+
 class ProcessSolver:
     """
     Plans in a child process, one job at a time.
@@ -84,22 +106,36 @@ class ProcessSolver:
     start_now : bool
         Start the child at once (its imports take about a second), or at
         the first job.
+    watchdog_timeout_s : float
+        Age of the child's heartbeat past which it is stalled.
 
     """
 
-    def __init__(self, start_now=True):
+    def __init__(self, start_now=True, watchdog_timeout_s=WATCHDOG_TIMEOUT_S):
         self._context = multiprocessing.get_context('spawn')
         self._cancel = self._context.Event()
         self._lock = threading.Lock()
+        self._watchdog_timeout_s = watchdog_timeout_s
+        self._closing = False
         self._process = None
         self._connection = None
+        self._heartbeat = None
+        self._started_at = 0.0
         if start_now:
             self._start()
+
+    @property
+    def pid(self):
+        """Process id of the current child (None before the first)."""
+        return None if self._process is None else self._process.pid
 
     def _start(self):
         """Start a child; Ctrl-C stays blocked until it ignores it (no import tracebacks)."""
         parent, child = self._context.Pipe()
-        self._process = self._context.Process(target=_serve, args=(child, self._cancel),
+        self._heartbeat = self._context.RawValue('d', 0.0)
+        self._started_at = time.monotonic()
+        self._process = self._context.Process(target=_serve,
+                                              args=(child, self._cancel, self._heartbeat),
                                               name='xr_planner_solver', daemon=True)
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
@@ -118,6 +154,10 @@ class ProcessSolver:
             try:
                 self._send((config, start, goal))
                 return self._wait(cancel)
+            except _Stalled as exc:
+                self._replace()
+                return Solved(error=f'the planning process {exc}; it was killed and a new '
+                                    'one serves the next goal')
             except (EOFError, OSError) as exc:
                 self._connection.close()
                 self._process.join(timeout=STOP_TIMEOUT_S)
@@ -136,16 +176,42 @@ class ProcessSolver:
             self._connection.send(job)
 
     def _wait(self, cancel):
-        """Wait for the child's answer, passing a cancel request on."""
+        """Wait for the child's answer, passing a cancel request on, watching the child."""
+        asked_at = None
         while not self._connection.poll(POLL_S):
-            if cancel.is_set():
+            now = time.monotonic()
+            if asked_at is None and (cancel.is_set() or self._closing):
                 self._cancel.set()
+                asked_at = now
+            if asked_at is not None and now - asked_at > CANCEL_TIMEOUT_S:
+                raise _Stalled(f'did not stop within {CANCEL_TIMEOUT_S} s of the cancel')
             if not self._process.is_alive() and not self._connection.poll():
                 raise EOFError('no answer')
+            self._watch(now)
         return self._connection.recv()
+
+    def _watch(self, now):
+        """Raise :class:`_Stalled` if the child's heartbeat is too old."""
+        beat = self._heartbeat.value
+        if beat == 0.0:
+            if now - self._started_at > START_TIMEOUT_S:
+                raise _Stalled(f'did not start within {START_TIMEOUT_S} s')
+            return
+        if now - beat > self._watchdog_timeout_s:
+            raise _Stalled(f'stopped answering (no heartbeat for {now - beat:.1f} s, '
+                           f'watchdog {self._watchdog_timeout_s} s)')
+
+    def _replace(self):
+        """Kill the current child and, unless closing, start a new one."""
+        self._process.kill()
+        self._process.join(timeout=STOP_TIMEOUT_S)
+        self._connection.close()
+        if not self._closing:
+            self._start()
 
     def close(self):
         """Stop the child, killing it if it does not leave in time."""
+        self._closing = True
         self._cancel.set()
         if not self._lock.acquire(timeout=STOP_TIMEOUT_S):
             # A job is running and its child does not answer: end it; the
@@ -160,7 +226,7 @@ class ProcessSolver:
                 self._connection.send(None)
             except OSError:
                 pass
-            self._process.join(timeout=STOP_TIMEOUT_S)
+            self._process.join(timeout=CLOSE_TIMEOUT_S)
             if self._process.is_alive():
                 self._process.kill()
                 self._process.join(timeout=STOP_TIMEOUT_S)
@@ -182,11 +248,19 @@ class _CancelOrOrphaned:
                                          and not self._parent.is_alive())
 
 
-def _serve(connection, cancel):
+def _beat(heartbeat):
+    """Child's heartbeat thread: the time of its latest beat, for the parent's watchdog."""
+    while True:
+        heartbeat.value = time.monotonic()
+        time.sleep(HEARTBEAT_PERIOD_S)
+
+
+def _serve(connection, cancel, heartbeat):
     """Child process: answer jobs until told to stop or the node goes."""
     # Ctrl-C reaches the whole process group; the node decides when this ends.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    threading.Thread(target=_beat, args=(heartbeat,), name='heartbeat', daemon=True).start()
     stop = _CancelOrOrphaned(cancel)
     while True:
         try:

@@ -13,15 +13,19 @@
 # limitations under the License.
 
 """
-A single background thread that runs one plan at a time, newest first.
+A single background thread that runs one plan at a time.
 
-Submitting a request cancels the one in progress (preemption); ``cancel``
-stops it. Results are handed to the request's callback on the worker thread;
+A preempting worker (goals) runs the newest request only: submitting one
+cancels the one in progress. A queueing worker (plan queries) runs requests
+in the order they came, each to its end. ``cancel`` stops the running job
+and drops the queued ones. Results are handed to the request's callback on
+the worker thread;
 a job cancelled while it ran (or after it finished, before delivery) is
 delivered as ``None``, so a preempted plan is never published. A job that
 raises is delivered as a failure and the worker keeps serving.
 """
 
+import collections
 from dataclasses import dataclass, field
 import threading
 import traceback
@@ -56,21 +60,31 @@ def job_failed(exc):
 
 
 class PlanWorker:
-    """Runs :class:`PlanRequest` jobs off the executor thread."""
+    """
+    Runs :class:`PlanRequest` jobs off the executor thread.
 
-    def __init__(self):
+    Parameters
+    ----------
+    preempt : bool
+        A new job cancels the running and queued ones (True), or waits for
+        them in a first-in first-out queue (False).
+
+    """
+
+    def __init__(self, preempt=True):
         self._lock = threading.Condition()
-        self._pending = None
+        self._preempt = preempt
+        self._pending = collections.deque()
         self._current = None
         self._stopping = False
         self._thread = threading.Thread(target=self._loop, name='plan_worker', daemon=True)
         self._thread.start()
 
     def submit(self, request):
-        """Queue a job, cancelling the running and any queued one; returns what it preempted."""
+        """Queue a job (preempting: cancelling the others); return the labels it preempted."""
         with self._lock:
-            preempted = self._cancel_jobs()
-            self._pending = request
+            preempted = self._cancel_jobs() if self._preempt else []
+            self._pending.append(request)
             self._lock.notify()
         return [job.label for job in preempted]
 
@@ -80,20 +94,21 @@ class PlanWorker:
             return bool(self._cancel_jobs())
 
     def _cancel_jobs(self):
-        """Cancel the running job and drop the queued one (lock held); return them."""
-        jobs = [job for job in (self._current, self._pending) if job is not None]
+        """Cancel the running job and drop the queued ones (lock held); return them."""
+        queued = list(self._pending)
+        self._pending.clear()
+        jobs = ([] if self._current is None else [self._current]) + queued
         for job in jobs:
             job.cancel.set()
-        if self._pending is not None:
-            self._pending.done(None)
-            self._pending = None
+        for job in queued:
+            job.done(None)
         return jobs
 
     @property
     def busy(self):
         """Whether a job is running or queued."""
         with self._lock:
-            return self._current is not None or self._pending is not None
+            return self._current is not None or bool(self._pending)
 
     def stop(self):
         """Cancel everything and end the thread."""
@@ -106,11 +121,11 @@ class PlanWorker:
     def _loop(self):
         while True:
             with self._lock:
-                while self._pending is None and not self._stopping:
+                while not self._pending and not self._stopping:
                     self._lock.wait()
                 if self._stopping:
                     return
-                self._current, self._pending = self._pending, None
+                self._current = self._pending.popleft()
             job = self._current
             try:
                 outcome = job.run(job.cancel)

@@ -19,6 +19,14 @@ Topics (relative): subscribes ``goal`` (geometry_msgs/Pose2D) and
 ``joint_states``; publishes ``reference`` (trajectory_msgs/JointTrajectory,
 latched) and ``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
 query that does not execute) and ``cancel`` (std_srvs/Trigger).
+
+Every ``plan`` request is answered: requests wait in a first-in first-out
+queue of :data:`PLAN_QUEUE_SIZE` (the running one included) and are planned
+in order; one that finds the queue full gets an empty Path at once, and the
+reason goes to the log and ``/diagnostics``. Each waiting request holds one
+executor thread, so the executor has :data:`RESERVED_THREADS` more than the
+queue for goals, states, cancel, diagnostics and refusals. At shutdown the
+waiting requests are released with an empty Path.
 """
 
 from dataclasses import dataclass
@@ -32,6 +40,7 @@ from nav_msgs.srv import GetPlan
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -51,8 +60,18 @@ from ..core.optimize import Status
 
 NS_PER_S = 1_000_000_000
 FRAME_ID = 'world'
+# Longest wait of a plan request for its answer [s]; every job ends well
+# before (cancel, the solver's watchdog), this only bounds a fault.
 SERVICE_WAIT_S = 600.0
-PLANNER_THREADS = 3
+# Plan requests answered or waiting at one time (the running one included).
+PLAN_QUEUE_SIZE = 8
+# Executor threads beyond the queue: goals, states, cancel, diagnostics, refusals.
+RESERVED_THREADS = 3
+PLANNER_THREADS = PLAN_QUEUE_SIZE + RESERVED_THREADS
+# Requests the service's reader keeps before they are taken (a burst of
+# many clients must reach the callback to be answered or refused); the
+# rest of the profile is that of services (reliable, volatile).
+PLAN_REQUEST_DEPTH = 4 * PLAN_QUEUE_SIZE
 
 
 class PlannerState(enum.Enum):
@@ -95,20 +114,29 @@ class PlannerNode(Node):
         else:
             self.solvers = {'goal': InlineSolver(), 'query': InlineSolver()}
         self.worker = PlanWorker()
-        self.query_worker = PlanWorker()
+        self.query_worker = PlanWorker(preempt=False)
+        self._plan_slots = threading.BoundedSemaphore(PLAN_QUEUE_SIZE)
+        self._waiting = set()
+        self._waiting_lock = threading.Lock()
+        self._closing = False
         self.reference_pub = self.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
         self.create_subscription(Pose2DMsg, 'goal', self._on_goal, GOAL_QOS)
         self.create_service(GetPlan, 'plan', self._on_get_plan,
+                            qos_profile=QoSProfile(depth=PLAN_REQUEST_DEPTH),
                             callback_group=ReentrantCallbackGroup())
         self.create_service(Trigger, 'cancel', self._on_cancel,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status)
 
     def destroy_node(self):
-        """Stop the workers and their solvers before the node goes."""
+        """Release waiting plan requests, stop the workers and their solvers, then go."""
+        self._closing = True
+        with self._waiting_lock:
+            for finished in self._waiting:
+                finished.set()
         self.worker.stop()
         self.query_worker.stop()
         for solver in self.solvers.values():
@@ -141,6 +169,19 @@ class PlannerNode(Node):
                      f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', self._publish_reference)
 
     def _on_get_plan(self, request, response):
+        """Answer at once if the queue is full, else when the request's turn has come."""
+        if not self._plan_slots.acquire(blocking=False):
+            self._report(PlannerState.REFUSED,
+                         reason=f'plan service: {PLAN_QUEUE_SIZE} requests are queued or '
+                                'running; request refused (empty path)')
+            response.plan = self._empty_path()
+            return response
+        try:
+            return self._answer_plan(request, response)
+        finally:
+            self._plan_slots.release()
+
+    def _answer_plan(self, request, response):
         try:
             goal = pose_from_pose_stamped(request.goal)
             start = self._request_start(request.start)
@@ -155,9 +196,18 @@ class PlannerNode(Node):
             box['outcome'] = outcome
             finished.set()
 
-        self._submit(self.query_worker, self.solvers['query'], start, goal, 'plan service',
-                     deliver)
-        finished.wait(SERVICE_WAIT_S)
+        with self._waiting_lock:
+            if self._closing:
+                response.plan = self._empty_path()
+                return response
+            self._waiting.add(finished)
+        try:
+            self._submit(self.query_worker, self.solvers['query'], start, goal,
+                         'plan service', deliver)
+            finished.wait(SERVICE_WAIT_S)
+        finally:
+            with self._waiting_lock:
+                self._waiting.discard(finished)
         outcome = box.get('outcome')
         response.plan = self._path_of(outcome) if outcome and outcome.plan else self._empty_path()
         return response
@@ -210,7 +260,7 @@ class PlannerNode(Node):
         message = reference_message(outcome.table, 0, FRAME_ID)
         start_ns = self._now_ns() + int(self.params['planner.start_delay_s'] * NS_PER_S)
         message.header.stamp = time_msg(start_ns)
-        self.reference_pub.publish(message)
+        self._publish(self.reference_pub, message)
 
     def _path_of(self, outcome):
         if not outcome.plan.result.feasible:
@@ -270,9 +320,19 @@ class PlannerNode(Node):
         message = self.status.get('reason') or state
         if state == PlannerState.PLANNED.value:
             message = f'planned T={self.status["T"]:.6f} s'
-        self.diagnostics_pub.publish(diagnostic_array(
+        self._publish(self.diagnostics_pub, diagnostic_array(
             self._now_ns(), f'{self.get_name()}: planner', self.get_namespace(), level,
             message, self.status))
+
+    def _publish(self, publisher, message):
+        """Publish unless the context is down (jobs may end during shutdown)."""
+        if not self.context.ok():
+            return
+        try:
+            publisher.publish(message)
+        except RuntimeError:
+            if self.context.ok():
+                raise
 
     def _now_ns(self):
         """

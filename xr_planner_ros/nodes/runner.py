@@ -12,8 +12,29 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The Jazzy ``main`` pattern, shared by every node of the package."""
+"""
+The one start-up and shutdown path of every entry point of the package.
 
+The nodes (``planner``, ``controller``, ``plant``) and the bag tools
+(``record``, ``replay``) run inside a :class:`RosSession`:
+
+- From the moment the session starts, SIGINT and SIGTERM are noted, never
+  raised: no ``KeyboardInterrupt`` can strike in the middle of start-up or
+  clean-up (a second Ctrl-C during ``destroy_node`` once ended a node with
+  exit code -2). rclpy's own handler, installed by ``rclpy.init`` on top of
+  this one, shuts the context down and wakes the executors, then passes the
+  signal on to the note.
+- A signal that arrives before ``rclpy.init`` has installed rclpy's handler
+  is seen at the next step: the session then shuts down at once.
+- An error rclpy raises because the context went down under a running step
+  (creating a subscription, initialising a wait set, publishing, taking a
+  message) ends the session as a normal shutdown: exit code 0, no traceback.
+  Any other error, or one while no shutdown was asked for, still propagates.
+- Clean-up destroys the nodes (newest first) and shuts rclpy down; each
+  node's ``destroy_node`` cancels its own pending work (see the planner).
+"""
+
+import signal
 import sys
 import traceback
 
@@ -22,16 +43,119 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 
+EXIT_OK = 0
 EXIT_BAD_CONFIGURATION = 2
+# The signals that end an entry point cleanly.
+SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 # The executor function in whose frames a failed take of a message shows.
 TAKE_FRAME = '_take_subscription'
 # Dropped messages are logged at most this often [s].
 DROPPED_LOG_PERIOD_S = 5.0
 
 
+class ShutdownSignals:
+    """
+    SIGINT and SIGTERM handlers that note the signal and raise nothing.
+
+    Python handlers run on the main thread between two bytecodes, wherever
+    it is; this one only appends to a list, so it is safe at any point.
+    """
+
+    def __init__(self):
+        self.received = []
+
+    def install(self):
+        """Replace the handlers of :data:`SHUTDOWN_SIGNALS`; return self."""
+        for signum in SHUTDOWN_SIGNALS:
+            signal.signal(signum, self._note)
+        return self
+
+    @property
+    def requested(self):
+        """Whether a shutdown signal has arrived."""
+        return bool(self.received)
+
+    def _note(self, signum, frame):
+        self.received.append(signum)
+
+
+class RosSession:
+    """
+    ``rclpy.init`` on entry, clean shutdown on exit, whatever signal comes when.
+
+    Use as ``with RosSession(args) as session:``; create nodes with
+    :meth:`create_node` (or register them with :meth:`add`), spin with
+    :meth:`spin`. Leaving the block destroys the nodes and shuts rclpy down;
+    an exception caused by a shutdown (see :meth:`ended_by_shutdown`) is
+    swallowed, so the code after the block runs and returns the exit code.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    """
+
+    def __init__(self, args=None):
+        self._args = args
+        self.signals = ShutdownSignals()
+        self._nodes = []
+        self.interrupted = False
+
+    def __enter__(self):
+        self.signals.install()
+        rclpy.init(args=self._args)
+        if self.signals.requested:
+            # The signal came before rclpy's handler was there to act on it.
+            rclpy.try_shutdown()
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        swallowed = exc is not None and self.ended_by_shutdown(exc)
+        self.interrupted = self.interrupted or swallowed or self.stopping
+        try:
+            for node in reversed(self._nodes):
+                node.destroy_node()
+        finally:
+            self._nodes.clear()
+            rclpy.try_shutdown()
+        return swallowed
+
+    @property
+    def stopping(self):
+        """Whether a shutdown was asked for (a signal, or the context went down)."""
+        return self.signals.requested or not rclpy.ok()
+
+    def ended_by_shutdown(self, exc):
+        """Whether ``exc`` is how a step ends when the session is shut down under it."""
+        if isinstance(exc, (KeyboardInterrupt, ExternalShutdownException)):
+            return True
+        return isinstance(exc, RuntimeError) and self.stopping
+
+    def add(self, node):
+        """Register ``node`` for destruction at the end of the session; return it."""
+        if node is not None:
+            self._nodes.append(node)
+        return node
+
+    def create_node(self, name, **kwargs):
+        """Create a plain node that the session destroys at its end."""
+        return self.add(rclpy.create_node(name, **kwargs))
+
+    def spin(self, executor, node):
+        """Spin ``executor`` (holding ``node``) until shutdown."""
+        if not self.stopping:
+            spin_dropping_bad_takes(executor, node)
+
+    def spin_until(self, node, future):
+        """Spin ``node`` until ``future`` completes or shutdown."""
+        if not self.stopping:
+            rclpy.spin_until_future_complete(node, future)
+
+
 def spin_node(label, factory, args=None, threads=1):
     """
-    Create a node, spin it until Ctrl-C or shutdown, and clean up.
+    Create a node, spin it until Ctrl-C, SIGTERM or shutdown, and clean up.
 
     Parameters
     ----------
@@ -50,29 +174,18 @@ def spin_node(label, factory, args=None, threads=1):
         Exit code: 0, or 2 when the node rejected its parameters.
 
     """
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = _create(label, factory)
+    # The check of the --params-file goes here, before rclpy.init (entry-faults).
+    with RosSession(args) as session:
+        if session.stopping:
+            return EXIT_OK
+        node = session.add(_create(label, factory))
         if node is None:
             return EXIT_BAD_CONFIGURATION
         executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 \
             else SingleThreadedExecutor()
         executor.add_node(node)
-        spin_dropping_bad_takes(executor, node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # Ctrl-C shuts the context down while the executor may be taking a
-        # message; rclpy then raises RuntimeError from take_message. That is
-        # a normal shutdown; any RuntimeError while the context is up is not.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        session.spin(executor, node)
+    return EXIT_OK
 
 
 def spin_dropping_bad_takes(executor, node, context_ok=rclpy.ok):
