@@ -49,7 +49,7 @@ def samples_per_row(n_uniform, n_local):
     return int(n_uniform) + int(n_local) * LOCAL_MINIMA_ESTIMATE
 
 
-def check_chunks(rows, n_uniform, n_local, max_samples=MAX_CHECK_SAMPLES):
+def check_chunks(rows, n_uniform, n_local, max_samples=None):
     """
     Split the rows of a batch into chunks of bounded work.
 
@@ -59,8 +59,8 @@ def check_chunks(rows, n_uniform, n_local, max_samples=MAX_CHECK_SAMPLES):
         Trajectories in the batch.
     n_uniform, n_local : int
         Sample counts of the check.
-    max_samples : int
-        Largest number of samples of one chunk.
+    max_samples : int, optional
+        Largest number of samples of one chunk (default :data:`MAX_CHECK_SAMPLES`).
 
     Returns
     -------
@@ -73,6 +73,7 @@ def check_chunks(rows, n_uniform, n_local, max_samples=MAX_CHECK_SAMPLES):
         If a single trajectory needs more samples than ``max_samples``.
 
     """
+    max_samples = MAX_CHECK_SAMPLES if max_samples is None else max_samples
     per_row = samples_per_row(n_uniform, n_local)
     if per_row > max_samples:
         raise ValueError(
