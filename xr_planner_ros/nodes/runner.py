@@ -32,6 +32,9 @@ The nodes (``planner``, ``controller``, ``plant``) and the bag tools
   Any other error, or one while no shutdown was asked for, still propagates.
 - Clean-up destroys the nodes (newest first) and shuts rclpy down; each
   node's ``destroy_node`` cancels its own pending work (see the planner).
+  Then both signals are ignored for the rest of the process: when Python
+  finalises it restores the default handlers, and a SIGINT there (a launch's
+  second Ctrl-C) ended the process with -2 after a clean shutdown.
 """
 
 import signal
@@ -74,6 +77,11 @@ class ShutdownSignals:
     def requested(self):
         """Whether a shutdown signal has arrived."""
         return bool(self.received)
+
+    def ignore(self):
+        """Ignore :data:`SHUTDOWN_SIGNALS` from now on (the process is ending)."""
+        for signum in SHUTDOWN_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN)
 
     def _note(self, signum, frame):
         self.received.append(signum)
@@ -119,6 +127,7 @@ class RosSession:
         finally:
             self._nodes.clear()
             rclpy.try_shutdown()
+            self.signals.ignore()
         return swallowed
 
     @property
