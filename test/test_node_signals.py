@@ -49,8 +49,8 @@ REFUSAL_TIMEOUT_S = 15.0
 # A dense scan takes seconds: plans stay queued while the test looks.
 SLOW_SCAN = {'optimizer.method': 'scan', 'optimizer.scan.step': 0.0005}
 # The planner must be gone this soon after SIGINT with a plan in flight
-# (measured well under a second; generous for a busy machine).
-SIGINT_EXIT_LIMIT_S = 3.0
+# (0.5 s on a quiet machine, up to 3 s at load average 10 on 2 cores; it was 600 s).
+SIGINT_EXIT_LIMIT_S = 5.0
 # Delays between the two SIGINTs of a double Ctrl-C [s].
 SECOND_SIGINT_DELAYS_S = (0.0, 0.005, 0.02, 0.05, 0.1)
 END_POSE_TOL = 1e-9

@@ -50,8 +50,9 @@ from ..core.planner import Planner
 POLL_S = 0.005
 # How long a child may take to leave when asked [s].
 STOP_TIMEOUT_S = 5.0
-# How long an idle child may take to leave at close before it is killed [s].
-CLOSE_TIMEOUT_S = 0.5
+# How long an idle child may take to leave at close before it is killed [s]
+# (it holds nothing to flush; its interpreter teardown alone takes longer).
+CLOSE_TIMEOUT_S = 0.1
 # How long a child may take to answer a cancelled job before it is killed [s].
 CANCEL_TIMEOUT_S = 0.5
 # Period of the child's heartbeat [s].
@@ -86,6 +87,9 @@ class InlineSolver:
     def solve(self, config, start, goal, cancel):
         """Return the :class:`Solved` of one job."""
         return solve(config, start, goal, cancel)
+
+    def begin_close(self):
+        """Nothing to release."""
 
     def close(self):
         """Nothing to release."""
@@ -209,10 +213,17 @@ class ProcessSolver:
         if not self._closing:
             self._start()
 
-    def close(self):
-        """Stop the child, killing it if it does not leave in time."""
+    def begin_close(self):
+        """Start closing (returns at once): a job still running is ended by killing the child."""
         self._closing = True
         self._cancel.set()
+        if self._lock.locked() and self._process is not None:
+            # Shutdown: the job's answer is not wanted; its wait then fails at once.
+            self._process.kill()
+
+    def close(self):
+        """Stop the child, killing it if it does not leave in time."""
+        self.begin_close()
         if not self._lock.acquire(timeout=STOP_TIMEOUT_S):
             # A job is running and its child does not answer: end it; the
             # waiting job then fails and lets the lock go.

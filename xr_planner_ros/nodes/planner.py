@@ -131,12 +131,20 @@ class PlannerNode(Node):
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status)
 
-    def destroy_node(self):
-        """Release waiting plan requests, stop the workers and their solvers, then go."""
+    def cancel_pending(self):
+        """Shutdown has begun: answer waiting plan requests (empty) and cancel every job."""
         self._closing = True
         with self._waiting_lock:
             for finished in self._waiting:
                 finished.set()
+        for worker in (self.worker, self.query_worker):
+            worker.cancel()
+        for solver in self.solvers.values():
+            solver.begin_close()
+
+    def destroy_node(self):
+        """Cancel pending work, stop the workers and their solvers, then go."""
+        self.cancel_pending()
         self.worker.stop()
         self.query_worker.stop()
         for solver in self.solvers.values():
@@ -305,6 +313,8 @@ class PlannerNode(Node):
                            'binding_constraint': result.binding_constraint,
                            'evaluations': result.evaluations})
         self.status = status
+        if not self.context.ok():
+            return  # shutting down: the log could not reach /rosout, nor the status anyone
         logger = self.get_logger()
         if state in (PlannerState.FAILED, PlannerState.REFUSED):
             logger.error(f'{state.value}: {reason}')

@@ -30,8 +30,11 @@ The nodes (``planner``, ``controller``, ``plant``) and the bag tools
   (creating a subscription, initialising a wait set, publishing, taking a
   message) ends the session as a normal shutdown: exit code 0, no traceback.
   Any other error, or one while no shutdown was asked for, still propagates.
-- Clean-up destroys the nodes (newest first) and shuts rclpy down; each
-  node's ``destroy_node`` cancels its own pending work (see the planner).
+- Clean-up first asks each node to cancel its pending work (a node that
+  has any defines ``cancel_pending()``: the planner releases the GetPlan
+  calls that wait), lets the executors finish the callbacks in flight
+  (bounded by :data:`EXECUTOR_SHUTDOWN_TIMEOUT_S`), then destroys the nodes
+  (newest first) and shuts rclpy down.
   Then both signals are ignored for the rest of the process: when Python
   finalises it restores the default handlers, and a SIGINT there (a launch's
   second Ctrl-C) ended the process with -2 after a clean shutdown.
@@ -54,6 +57,8 @@ SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 TAKE_FRAME = '_take_subscription'
 # Dropped messages are logged at most this often [s].
 DROPPED_LOG_PERIOD_S = 5.0
+# Longest wait at shutdown for the callbacks in flight to return [s].
+EXECUTOR_SHUTDOWN_TIMEOUT_S = 1.0
 
 
 class ShutdownSignals:
@@ -108,6 +113,7 @@ class RosSession:
         self._args = args
         self.signals = ShutdownSignals()
         self._nodes = []
+        self._executors = []
         self.interrupted = False
 
     def __enter__(self):
@@ -122,6 +128,7 @@ class RosSession:
         swallowed = exc is not None and self.ended_by_shutdown(exc)
         self.interrupted = self.interrupted or swallowed or self.stopping
         try:
+            self._stop_work()
             for node in reversed(self._nodes):
                 node.destroy_node()
         finally:
@@ -129,6 +136,16 @@ class RosSession:
             rclpy.try_shutdown()
             self.signals.ignore()
         return swallowed
+
+    def _stop_work(self):
+        """Cancel the nodes' pending work, then let the executors' callbacks return."""
+        for node in reversed(self._nodes):
+            cancel_pending = getattr(node, 'cancel_pending', None)
+            if cancel_pending is not None:
+                cancel_pending()
+        for executor in self._executors:
+            executor.shutdown(timeout_sec=EXECUTOR_SHUTDOWN_TIMEOUT_S)
+        self._executors.clear()
 
     @property
     def stopping(self):
@@ -152,7 +169,8 @@ class RosSession:
         return self.add(rclpy.create_node(name, **kwargs))
 
     def spin(self, executor, node):
-        """Spin ``executor`` (holding ``node``) until shutdown."""
+        """Spin ``executor`` (holding ``node``) until shutdown; the session shuts it down."""
+        self._executors.append(executor)
         if not self.stopping:
             spin_dropping_bad_takes(executor, node)
 
