@@ -33,8 +33,11 @@ Command line::
     record [-o PATH] [--storage {sqlite3,mcap}] [--duration SECONDS]
            [--topics TOPIC ...] [--ros-args ...]
 
-Exit codes: 0 bag written (also after Ctrl-C or SIGTERM), 1 the bag could not
-be created, 2 bad arguments.
+Exit codes: 0 bag written (also after Ctrl-C or SIGTERM, whenever it comes:
+the bag is then complete; a signal before the bag was created leaves none),
+1 the bag could not be created, 2 bad arguments. Start-up and shutdown are
+those of every entry point of the package
+(:class:`xr_planner_ros.nodes.runner.RosSession`).
 """
 
 import argparse
@@ -46,8 +49,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, Iterable, Optional
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.task import Future
 
 from .qos import offered_qos, RECORD_QUEUE_DEPTH, subscription_qos
@@ -55,6 +56,7 @@ from .ros_support import (command_line, EXIT_ERROR, EXIT_OK, import_message_type
                           parse_without_ros_args, print_error)
 from .background_writer import BackgroundWriter
 from .storage import BagError, default_bag_path, jazzy_typestore, StorageFormat, TYPESTORE
+from ..nodes.runner import RosSession
 
 PROGRAM = 'record'
 NODE_NAME = 'bag_recorder'
@@ -302,22 +304,22 @@ def main(args=None) -> int:
     if output.exists():
         print_error(PROGRAM, f'{output} exists already; choose another output path')
         return EXIT_ERROR
-    rclpy.init(args=argv)
-    node = rclpy.create_node(NODE_NAME)
-    recorder = Recorder(node, output, options.topics, options.storage)
-    try:
-        print(f'Recording to {recorder.start()}', flush=True)
-        rclpy.spin_until_future_complete(node, _stop_after(node, options.duration))
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except BagError as error:
-        print_error(PROGRAM, str(error))
-        return EXIT_ERROR
-    finally:
-        summary = recorder.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    print(f'Wrote {summary.total} messages to {summary.path}', flush=True)
+    summary = None
+    with RosSession(argv) as session:
+        if session.stopping:
+            return EXIT_OK
+        node = session.create_node(NODE_NAME)
+        recorder = Recorder(node, output, options.topics, options.storage)
+        try:
+            print(f'Recording to {recorder.start()}', flush=True)
+            session.spin_until(node, _stop_after(node, options.duration))
+        except BagError as error:
+            print_error(PROGRAM, str(error))
+            return EXIT_ERROR
+        finally:
+            summary = recorder.close()
+    if summary is not None and summary.path.exists():
+        print(f'Wrote {summary.total} messages to {summary.path}', flush=True)
     return EXIT_OK
 
 

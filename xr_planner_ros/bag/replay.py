@@ -26,9 +26,11 @@ Command line::
     replay BAG [--topics TOPIC ...] [--rate R] [--start-offset S] [--loop]
                [--clock [HZ]] [--delay S] [--wait-for-subscribers [S]] [--ros-args ...]
 
-Exit codes: 0 replayed (also when interrupted, or when every topic had to be
-skipped: the warnings say why), 1 the bag cannot be read (one-line error on
-stderr), 2 bad arguments.
+Exit codes: 0 replayed (also when interrupted, by Ctrl-C or SIGTERM at any
+moment, or when every topic had to be skipped: the warnings say why), 1 the
+bag cannot be read (one-line error on stderr), 2 bad arguments. Start-up
+and shutdown are those of every entry point of the package
+(:class:`xr_planner_ros.nodes.runner.RosSession`).
 """
 
 import argparse
@@ -39,16 +41,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, Optional, Sequence, Tuple
 
-import rclpy
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidTopicNameException
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos import InvalidQoSProfileException, QoSProfile
 
 from .qos import publisher_qos
 from .ros_support import (command_line, EXIT_ERROR, EXIT_OK, import_message_type,
                           parse_without_ros_args, print_error)
 from .storage import BagError, BagSource, CDR, NANOSECONDS_PER_SECOND
+from ..nodes.runner import RosSession
 
 PROGRAM = 'replay'
 NODE_NAME = 'bag_player'
@@ -464,23 +465,29 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     except BagError as error:
         print_error(PROGRAM, str(error))
         return EXIT_ERROR
-    rclpy.init(args=argv)
-    node = rclpy.create_node(NODE_NAME)
+    try:
+        with RosSession(argv) as session:
+            if session.stopping:
+                return EXIT_OK
+            return _replay(session, source, options, arguments.bag)
+    finally:
+        source.close()
+    return EXIT_OK
+
+
+def _replay(session: RosSession, source: BagSource, options: ReplayOptions, bag: Path) -> int:
+    """Replay ``source`` from a node of ``session``; return the exit code."""
+    node = session.create_node(NODE_NAME)
     player = None
     try:
         player = BagPlayer(node, source, options)
-        run(player, arguments.bag)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        run(player, bag)
     except BagError as error:
         print_error(PROGRAM, str(error))
         return EXIT_ERROR
     finally:
         if player is not None:
             player.close()
-        source.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
     return EXIT_OK
 
 

@@ -45,12 +45,15 @@ import sys
 import traceback
 
 import rclpy
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import NotInitializedException, ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 
 EXIT_OK = 0
 EXIT_BAD_CONFIGURATION = 2
+# What rclpy raises from a step whose context was shut down under it
+# (RCLError and InvalidHandle are RuntimeErrors).
+SHUTDOWN_ERRORS = (RuntimeError, NotInitializedException)
 # The signals that end an entry point cleanly.
 SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 # The executor function in whose frames a failed take of a message shows.
@@ -156,7 +159,7 @@ class RosSession:
         """Whether ``exc`` is how a step ends when the session is shut down under it."""
         if isinstance(exc, (KeyboardInterrupt, ExternalShutdownException)):
             return True
-        return isinstance(exc, RuntimeError) and self.stopping
+        return isinstance(exc, SHUTDOWN_ERRORS) and self.stopping
 
     def add(self, node):
         """Register ``node`` for destruction at the end of the session; return it."""
