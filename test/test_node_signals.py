@@ -20,6 +20,8 @@ The node entry points as processes under concurrent calls and signals (issue 14)
   the reason is on ``/diagnostics``.
 - Item 2: SIGINT with a GetPlan in flight ends the planner within seconds
   (it waited 600 s), with exit code 0 and no traceback.
+- Item 7: SIGINT or SIGTERM at any moment of a node's start-up (from the
+  start of its ``main``) ends it with exit code 0.
 - Item 10: two SIGINTs in quick succession (a launch's Ctrl-C) end the
   planner (its child started), the controller and the plant with exit
   code 0, every time.
@@ -54,6 +56,9 @@ SIGINT_EXIT_LIMIT_S = 5.0
 # Delays between the two SIGINTs of a double Ctrl-C [s].
 SECOND_SIGINT_DELAYS_S = (0.0, 0.005, 0.02, 0.05, 0.1)
 END_POSE_TOL = 1e-9
+# Moments after a node's handlers are in place [s]: rclpy.init, the node's
+# construction (the planner starts its child), the first spins.
+STARTUP_SIGNAL_DELAYS_S = (0.0, 0.1, 0.4)
 
 
 @pytest.fixture
@@ -223,3 +228,17 @@ def test_a_second_sigint_during_cleanup_still_exits_with_code_zero(
     probe = spinning(make_probe(ros_context, process.namespace, name=f'probe_{name}'))
     wait_started(probe, process, name)
     assert_clean_exit(process, interrupt(process, second_after_s=delay_s))
+
+
+@pytest.mark.parametrize('name', ['planner', 'controller', 'plant'])
+@pytest.mark.parametrize('signame', ['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('delay_s', STARTUP_SIGNAL_DELAYS_S)
+def test_a_signal_during_start_up_exits_with_code_zero(launch, name, signame, delay_s):
+    """SIGINT or SIGTERM while the node starts (rclpy.init, node, child): exit 0."""
+    from test_bag_signals import catches_sigterm
+    process = launch(name, label=f'startup_{name}')
+    wait_until(lambda: catches_sigterm(process.pid) or process.poll() is not None,
+               STARTUP_TIMEOUT_S, f'{name} to install its handlers')
+    time.sleep(delay_s)
+    process.send_signal(getattr(signal, signame))
+    assert_clean_exit(process, wait_exit(process))
