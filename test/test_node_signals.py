@@ -56,6 +56,18 @@ SIGINT_EXIT_LIMIT_S = 5.0
 # Delays between the two SIGINTs of a double Ctrl-C [s].
 SECOND_SIGINT_DELAYS_S = (0.0, 0.005, 0.02, 0.05, 0.1)
 END_POSE_TOL = 1e-9
+# Allowed extreme settings (issue 14, item 5): unbounded, one check of the
+# first swarm iteration needed tens of GB; under this address-space limit
+# (inherited by the planning child) it then failed with MemoryError.
+EXTREME_SETTINGS = {'sampling.n_uniform': 100000, 'optimizer.pso.particles': 10000,
+                    'optimizer.pso.iterations': 100000}
+EXTREME_ADDRESS_SPACE_BYTES = 6 * 1024 ** 3
+PLANNING_FOR_S = 2.0
+# Peak resident memory of the planning child while it plans them.
+EXTREME_PEAK_RSS_LIMIT_KB = 1024 * 1024
+# Cancel reply to the 'cancelled' status (within 1 s in the child, plus the
+# status on /diagnostics).
+CANCELLED_WITHIN_S = 2.0
 # Moments after a node's handlers are in place [s]: rclpy.init, the node's
 # construction (the planner starts its child), the first spins.
 STARTUP_SIGNAL_DELAYS_S = (0.0, 0.1, 0.4)
@@ -69,7 +81,7 @@ def launch(tmp_path, ros_isolation):
     assert_ros_isolated(ros_isolation)
     started = []
 
-    def start(name, overrides=None, label=None):
+    def start(name, overrides=None, label=None, address_space_bytes=None):
         namespace = unique_namespace(label or name)
         override_file = None
         if overrides:
@@ -79,7 +91,8 @@ def launch(tmp_path, ros_isolation):
         with open(log_path, 'w', encoding='utf-8') as log:
             process = subprocess.Popen(node_process_command(name, namespace, override_file),
                                        stdout=log, stderr=subprocess.STDOUT,
-                                       env=dict(os.environ, PYTHONUNBUFFERED='1'))
+                                       env=dict(os.environ, PYTHONUNBUFFERED='1'),
+                                       preexec_fn=_address_space_limit(address_space_bytes))
         process.log_path = log_path
         process.namespace = namespace
         started.append(process)
@@ -90,6 +103,17 @@ def launch(tmp_path, ros_isolation):
         if process.poll() is None:
             process.kill()
             process.wait()
+
+
+def _address_space_limit(limit):
+    """A ``preexec_fn`` that limits the address space (children inherit it), or None."""
+    if limit is None:
+        return None
+    import resource
+
+    def apply():
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    return apply
 
 
 def log_text(process):
@@ -123,6 +147,17 @@ def children(pid):
     """Process ids of the children of ``pid``."""
     path = Path(f'/proc/{pid}/task/{pid}/children')
     return [int(text) for text in path.read_text().split()] if path.exists() else []
+
+
+def peak_rss_kb(pid):
+    """Peak resident set size of a process [kB] (VmHWM), 0 if it is gone."""
+    try:
+        for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if line.startswith('VmHWM:'):
+                return int(line.split()[1])
+    except FileNotFoundError:
+        pass
+    return 0
 
 
 def wait_exit(process, timeout_s=EXIT_TIMEOUT_S):
@@ -242,3 +277,34 @@ def test_a_signal_during_start_up_exits_with_code_zero(launch, name, signame, de
     time.sleep(delay_s)
     process.send_signal(getattr(signal, signame))
     assert_clean_exit(process, wait_exit(process))
+
+
+def test_cancel_of_an_extreme_settings_goal_takes_effect_promptly(launch, ros_context, spinning):
+    """Extreme allowed settings: the goal plans in bounded memory and cancel ends it (< 2 s)."""
+    from test_nodes_harness import goal_message
+    planner = launch('planner', EXTREME_SETTINGS, label='extreme',
+                     address_space_bytes=EXTREME_ADDRESS_SPACE_BYTES)
+    probe = spinning(make_probe(ros_context, planner.namespace))
+    status = StatusLog(probe, 'planner', 'planner')
+    canceller = probe.create_client(Trigger, 'cancel')
+    assert canceller.wait_for_service(timeout_sec=STARTUP_TIMEOUT_S)
+    wait_until(lambda: probe.goal_pub.get_subscription_count(), STARTUP_TIMEOUT_S,
+               'the planner on goal')
+    probe.goal_pub.publish(goal_message(PAPER_GOAL))
+    status.wait_for_value('state', 'planning', STARTUP_TIMEOUT_S)
+    time.sleep(PLANNING_FOR_S)
+    assert not any(values.get('state') in ('failed', 'planned')
+                   for _, _, values in status.entries), status.entries[-1]
+    peaks_kb = [peak_rss_kb(pid) for pid in children(planner.pid)]
+    print(f'extreme settings: planning children peak RSS {peaks_kb} kB')
+    assert peaks_kb and max(peaks_kb) < EXTREME_PEAK_RSS_LIMIT_KB
+    seen = len(status.entries)
+    reply = canceller.call_async(Trigger.Request())
+    wait_until(reply.done, STARTUP_TIMEOUT_S, 'the cancel reply')
+    replied = time.monotonic()
+    assert reply.result().success, reply.result().message
+    status.wait_for_value('state', 'cancelled', CANCELLED_WITHIN_S, since=seen)
+    print(f'extreme settings: cancelled status {time.monotonic() - replied:.3f} s '
+          'after the cancel reply')
+    assert planner.poll() is None
+    assert_clean_exit(planner, interrupt(planner))
