@@ -86,7 +86,7 @@ def assert_clean(process, err):
 
 @pytest.fixture
 def talker(ros_context):
-    """A node publishing on :data:`TALKER_TOPICS` from a thread while the test runs."""
+    """Publish on :data:`TALKER_TOPICS` from a node and a thread while the test runs."""
     import threading
     node = Node('talker', context=ros_context)
     publishers = [node.create_publisher(String, topic, QoSProfile(depth=10))
@@ -130,7 +130,7 @@ def test_record_stopped_during_start_up_exits_zero_with_a_complete_bag(
 
 @pytest.fixture(scope='module')
 def long_bag(tmp_path_factory):
-    """A synthetic run of a few seconds, written once for the module."""
+    """Write a synthetic run of a few seconds once for the module; return its path."""
     path = tmp_path_factory.mktemp('signals') / 'run'
     write_bag(path, SyntheticRun(duration_s=5.0, hold_s=0.5), StorageFormat.MCAP)
     return path

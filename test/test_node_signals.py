@@ -75,7 +75,7 @@ STARTUP_SIGNAL_DELAYS_S = (0.0, 0.1, 0.4)
 
 @pytest.fixture
 def launch(tmp_path, ros_isolation):
-    """Return ``launch(name, overrides)``: start one node process; all are ended after."""
+    """Return a function that starts one node process; every one is ended after the test."""
     import os
     import subprocess
     assert_ros_isolated(ros_isolation)
@@ -106,7 +106,7 @@ def launch(tmp_path, ros_isolation):
 
 
 def _address_space_limit(limit):
-    """A ``preexec_fn`` that limits the address space (children inherit it), or None."""
+    """Return a ``preexec_fn`` that limits the address space (children inherit it), or None."""
     if limit is None:
         return None
     import resource
@@ -131,7 +131,7 @@ def pose_stamped(pose):
 
 
 def plan_request(goal=PAPER_GOAL):
-    """GetPlan request from the paper's start to ``goal``."""
+    """Return a GetPlan request from the paper's start to ``goal``."""
     return GetPlan.Request(start=pose_stamped(PAPER_START), goal=pose_stamped(goal))
 
 

@@ -36,7 +36,7 @@ class Jobs:
         self.all_done = threading.Condition()
 
     def request(self, label):
-        """A job that waits for :attr:`release` (or its cancel) and returns its label."""
+        """Return a job that waits for :attr:`release` (or its cancel), then returns its label."""
         def run(cancel):
             self.started.append(label)
             while not (self.release.is_set() or cancel.is_set()):
