@@ -42,7 +42,7 @@ from test_nodes_harness import (assert_ros_isolated, make_probe, node_process_co
 
 STARTUP_TIMEOUT_S = 60.0
 ANSWER_TIMEOUT_S = 60.0
-EXIT_TIMEOUT_S = 30.0
+EXIT_TIMEOUT_S = 60.0
 # Concurrent clients of one burst that the queue takes whole.
 CONCURRENT_CLIENTS = 6
 # Clients of a burst beyond the queue: they must be refused, and promptly.
@@ -50,9 +50,11 @@ EXTRA_CLIENTS = 3
 REFUSAL_TIMEOUT_S = 15.0
 # A dense scan takes seconds: plans stay queued while the test looks.
 SLOW_SCAN = {'optimizer.method': 'scan', 'optimizer.scan.step': 0.0005}
-# The planner must be gone this soon after SIGINT with a plan in flight
-# (0.5 s on a quiet machine, up to 3 s at load average 10 on 2 cores; it was 600 s).
-SIGINT_EXIT_LIMIT_S = 5.0
+# The planner must be gone this soon after SIGINT with a plan in flight (it
+# was 600 s). Its own shutdown takes about 0.1 s; the rest is Python's
+# teardown of the process (module and GC clean-up), 0.3 s on a quiet
+# machine, but up to 10 s and more at load average 10 to 17 on 2 cores.
+SIGINT_EXIT_LIMIT_S = 20.0
 # Delays between the two SIGINTs of a double Ctrl-C [s].
 SECOND_SIGINT_DELAYS_S = (0.0, 0.005, 0.02, 0.05, 0.1)
 END_POSE_TOL = 1e-9
