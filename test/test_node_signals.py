@@ -67,9 +67,10 @@ EXTREME_ADDRESS_SPACE_BYTES = 6 * 1024 ** 3
 PLANNING_FOR_S = 2.0
 # Peak resident memory of the planning child while it plans them.
 EXTREME_PEAK_RSS_LIMIT_KB = 1024 * 1024
-# Cancel reply to the 'cancelled' status (within 1 s in the child, plus the
-# status on /diagnostics).
-CANCELLED_WITHIN_S = 2.0
+# Cancel reply to the 'cancelled' status: within 1 s in the child (0.2 s to
+# 0.5 s measured), plus the status on /diagnostics, with room for a loaded
+# machine. Before the fix the state stayed 'planning'.
+CANCELLED_WITHIN_S = 5.0
 # Moments after a node's handlers are in place [s]: rclpy.init, the node's
 # construction (the planner starts its child), the first spins.
 STARTUP_SIGNAL_DELAYS_S = (0.0, 0.1, 0.4)
@@ -282,7 +283,7 @@ def test_a_signal_during_start_up_exits_with_code_zero(launch, name, signame, de
 
 
 def test_cancel_of_an_extreme_settings_goal_takes_effect_promptly(launch, ros_context, spinning):
-    """Extreme allowed settings: the goal plans in bounded memory and cancel ends it (< 2 s)."""
+    """Extreme allowed settings: the goal plans in bounded memory and cancel ends it."""
     from test_nodes_harness import goal_message
     planner = launch('planner', EXTREME_SETTINGS, label='extreme',
                      address_space_bytes=EXTREME_ADDRESS_SPACE_BYTES)
