@@ -324,6 +324,38 @@ def test_nan_in_a_pose_is_rejected():
         Pose2D(1.5, math.nan, 0.0)
 
 
+@pytest.mark.parametrize('which', ['start', 'goal'])
+@pytest.mark.parametrize('theta', [1e300, -1e17, 2.0 * math.pi * 1e6 + 1.0])
+def test_an_angle_whose_turns_cannot_be_represented_is_rejected(planner, which, theta):
+    """An angle beyond a million turns: ValueError with the reason (was IndexError at 1e300)."""
+    poses = {'start': planner.config.start, 'goal': planner.config.goal}
+    poses[which] = Pose2D(poses[which].x, poses[which].y, theta)
+    with pytest.raises(ValueError, match=f'{which} theta=.* turns cannot be represented'):
+        planner.plan(poses['start'], poses['goal'])
+
+
+def test_an_angle_of_a_million_turns_is_planned_honestly(planner):
+    """At the bound the angle is still planned: infeasible for the exact winding, by turns."""
+    goal = Pose2D(1.5, 2.0, 2.0 * math.pi * 1e6)
+    result = planner.plan(planner.config.start, goal).result
+    assert result.status is Status.INFEASIBLE and result.binding_constraint == 'winding'
+
+
+def test_a_global_search_with_no_feasible_sample_is_infeasible_not_an_error(planner, task):
+    """A swarm 'found' with no feasible T seen gives NaN and the reason, never IndexError."""
+    from xr_planner_ros.core import paper_mode
+    checker = planner.checker(task, Winding.EXACT)
+    seen = paper_mode._SeenChecks()
+    seen.record(checker.check([2.0, 3.0]))
+    outcome = paper_mode._best_after_polish(checker, planner.config.optimizer, 2.0, True, seen)
+    assert math.isnan(outcome.T)
+    assert outcome.note == 'no sampled T satisfied every constraint'
+    T_all, ok_all, excess = seen.arrays()
+    assert not ok_all.any()
+    assert paper_mode._confirm_and_polish(checker, planner.config.optimizer, T_all, ok_all,
+                                          excess) is None
+
+
 def test_negative_mass_is_rejected():
     """Reject a negative mass given as an override, naming it."""
     with pytest.raises(ValueError, match='robot.m3'):
@@ -410,17 +442,19 @@ def test_swarm_lower_bound_skips_particles_without_changing_the_run():
 def test_confirmation_finds_the_boundary_when_the_search_was_too_lenient(
         planner, task, scans, lowest_offset, runner_up_offsets):
     """A search's lowest 'feasible' T may fail the final verdict: the boundary is still found."""
-    from xr_planner_ros.core import optimize
+    from xr_planner_ros.core import paper_mode
+    from xr_planner_ros.core.boundary import bisection_excess
+    from xr_planner_ros.core.constraints import GLOBAL_SEARCH_PRECISION
     boundary = scans[Winding.EXACT].T
     checker = planner.checker(task, Winding.EXACT)
     T_all = boundary + np.array([-0.05, lowest_offset] + runner_up_offsets)
     ok_all = np.array([False, True, True, True])
-    with checker.at_precision(optimize.GLOBAL_SEARCH_PRECISION):
-        excess = optimize._bisection_excess(checker.check(T_all))
-    log = optimize._SearchLog()
+    with checker.at_precision(GLOBAL_SEARCH_PRECISION):
+        excess = bisection_excess(checker.check(T_all))
     settings = planner.config.optimizer
-    found = optimize._confirm_and_polish(checker, settings, T_all, ok_all, excess, log)
+    outcome = paper_mode._confirm_and_polish(checker, settings, T_all, ok_all, excess)
+    found = outcome.T
     assert found == pytest.approx(boundary, abs=2 * settings.boundary_resolution)
     assert found >= boundary - settings.boundary_resolution
     assert checker.check([found]).feasible[0]
-    assert log.final_report.T[0] == found and log.final_report.feasible[0]
+    assert outcome.final_report.T[0] == found and outcome.final_report.feasible[0]

@@ -18,20 +18,26 @@
 Starts the planner, controller and plant as separate processes with the
 configuration file, publishes the goal, waits until the motion and the
 settling time are over, and prints T, the final error and loop statistics
-(``--json`` for a JSON summary). Exits non-zero on failure. ROS traffic is
-kept on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+(``--json`` for a JSON summary). Exit codes: 0 goal reached, 1 failure, 2 bad
+input (parameter file or ``--set``, refused with one line before any node
+starts). ROS traffic is kept on loopback (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``),
+and every receiving DDS socket is bound to 127.0.0.1 (the package's Fast DDS
+profile; ``--no-loopback-profile`` or ``XR_PLANNER_LOOPBACK_PROFILE=0`` turn the
+profile off, see docs/network.md).
 """
 
 import argparse
 import json
 import math
-import os
 import sys
 
+from .core.config import (check_package_parameter_file, did_you_mean, load_planner_config,
+                          parse_override)
+from .core.params import EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS, spec_table
 from .demo_run import DemoOptions, run_demo
 from .resources import default_config_path
 
-EXIT_OK, EXIT_FAILED = 0, 1
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def build_parser():
@@ -67,6 +73,9 @@ def build_parser():
                         help='do not record the run to a bag')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap',
                         help='bag storage (default mcap)')
+    parser.add_argument('--no-loopback-profile', dest='loopback_profile', action='store_false',
+                        help='do not apply the loopback-only Fast DDS profile: discovery '
+                        'range from ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST when unset)')
     parser.add_argument('--json', action='store_true', help='print a JSON summary')
     return parser
 
@@ -80,7 +89,8 @@ def options_from(args):
                        lockstep=args.lockstep, rate_hz=args.rate, mass_scale=args.mass_scale,
                        settle_s=args.settle, timeout_s=args.timeout,
                        namespace=args.namespace, out_dir=args.out,
-                       overrides=tuple(args.set), record=args.record, storage=args.storage)
+                       overrides=tuple(args.set), record=args.record, storage=args.storage,
+                       loopback_profile=args.loopback_profile)
 
 
 def summary_text(summary):
@@ -118,11 +128,40 @@ def _json_ready(value):
     return value
 
 
+def check_input(options):
+    """
+    Refuse a parameter file or ``--set`` the nodes would refuse, before starting them.
+
+    Raises
+    ------
+    ValueError
+        One line: the file cannot be used (see ``load_planner_config``), or a
+        ``--set`` name no node declares, or its value is invalid.
+
+    """
+    for pattern in check_package_parameter_file(options.config, options.namespace):
+        print(f'xr-demo: warning: section {pattern!r} of {options.config} applies to none of '
+              f'the nodes {", ".join(NODE_PARAMS)}', file=sys.stderr)
+    load_planner_config(options.config)
+    table = spec_table(EVERY_NODE_PARAMS)
+    for text in options.overrides:
+        name, value = parse_override(text)
+        if name in table:
+            table[name].validate(value)
+        elif not is_ros_parameter(name):
+            raise ValueError(f'unknown parameter {name!r} in --set{did_you_mean(name, table)}')
+
+
 def main(argv=None):
     """Entry point of ``xr-demo`` (also ``ros2 run xr_planner_ros demo``)."""
     args = build_parser().parse_args(argv)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    summary = run_demo(options_from(args))
+    options = options_from(args)
+    try:
+        check_input(options)
+    except ValueError as exc:
+        print(f'xr-demo: error: {exc}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    summary = run_demo(options)
     ok = succeeded(summary, args)
     summary['success'] = ok
     if args.json:

@@ -45,7 +45,8 @@ import time
 import numpy as np
 
 from .constraints import FINAL_PRECISION, PlanCancelled, Precision, REFINED_SEARCH_PRECISION
-from .optimize import cancelled_result, PlanResult, PSOSettings, Status
+from .result import cancelled_result, PlanResult, Status
+from .search_settings import PSOSettings
 from .swarm import particle_swarm
 
 # Reference motion time of the time-scaled search [s].
@@ -66,9 +67,10 @@ UNSCALED_STRETCHES = (1.0, 1.001, 1.01, 1.05)
 POLISH_FIRST_STEP = 0.05
 POLISH_LAST_STEP = 1e-4
 POLISH_SHRINK = 0.5
-# The swarm's best personal bests re-evaluated at full precision (all of a
-# default swarm: under gravity the best 8 all failed for one seed in 18,
-# their sampled force peaks 2 % low; one batch of 48 costs a few ms).
+# The swarm's best personal bests re-evaluated at full precision: all of a
+# default swarm, because the search ranks on sampled peaks, which sit a few
+# per cent below the true ones, so the best few can all fail together (the
+# tallies are in docs/fast_mode.md).
 CONFIRM_CANDIDATES = 48
 # Random particles are replaced by these seeds: the paper's boundary values
 # and the straight path at a few fractions of the T range.
@@ -165,10 +167,14 @@ class DecisionSpace:
         ``rho = xi + offset`` at the ends, so that the common sign (which
         regularity needs) is that of ``rho``; the bounds ``xi_min, xi_max``
         apply to ``|rho|`` at the ends (``= |xi|`` without gravity).
+    start_xi : float, optional
+        The start's ``xi`` when it is given (a moving start): its coordinate
+        is pinned there and the common sign is that of its ``rho``.
 
     """
 
-    def __init__(self, settings, T_min, T_max, time_scaled, rho_offsets=(0.0, 0.0)):
+    def __init__(self, settings, T_min, T_max, time_scaled, rho_offsets=(0.0, 0.0),
+                 start_xi=None):
         self.settings = settings
         self.time_scaled = time_scaled
         self.rho_offsets = np.asarray(rho_offsets, dtype=float)
@@ -183,6 +189,13 @@ class DecisionSpace:
         else:
             lower, upper = [T_min, log_lo, log_lo], [T_max, log_hi, log_hi]
         self.xi_start = len(lower) - 2
+        self.start_xi = start_xi
+        if start_xi is not None:
+            if time_scaled:
+                raise ValueError('a moving start is never time-scaled')
+            rho_start = start_xi + self.rho_offsets[0]
+            self.has_sign, self.fixed_sign = False, float(np.sign(rho_start))
+            lower[self.xi_start] = upper[self.xi_start] = float(np.log10(abs(rho_start)))
         lower += [-1.0] if self.has_sign else []
         upper += [1.0] if self.has_sign else []
         self.sign_index = len(lower) - 1 if self.has_sign else None
@@ -207,6 +220,8 @@ class DecisionSpace:
         if self.time_scaled:
             rho = rho / T_REFERENCE ** 2
         xi = rho - self.rho_offsets[:, None]
+        if self.start_xi is not None:
+            xi[0] = self.start_xi
         shape = x[:, self.shape_start:].reshape(len(x), 2, self.n_shape).transpose(0, 2, 1)
         return Candidates(T=T, xi_s=xi[0], xi_g=xi[1], shape=shape)
 
@@ -320,9 +335,12 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
     started = time.perf_counter()
     start_evals = checker.evaluations
     task = checker.task
-    time_scaled = checker.robot.link.g0 == 0.0 and task.eta_s == 0.0 and task.eta_g == 0.0
+    # A moving start is not a time-scaling of a shape, and its xi is given.
+    time_scaled = (checker.robot.link.g0 == 0.0 and task.eta_s == 0.0 and task.eta_g == 0.0
+                   and task.starts_at_rest)
     space = DecisionSpace(fast, settings.T_min, settings.T_max, time_scaled,
-                          rho_offsets=_gravity_offsets(checker.robot.link, task))
+                          rho_offsets=_gravity_offsets(checker.robot.link, task),
+                          start_xi=None if task.starts_at_rest else task.xi_s)
     try:
         checker.cancel = cancel
         found = _search(checker, space, settings, fast, rng)
@@ -335,14 +353,13 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
 
 
 METHOD_NAME = 'pso+compass'
-# The penalised search (gravity, or eta != 0) ranks on every local sample
-# and one refinement round: with the paper-mode swarm's coarser ranking its
-# personal bests crowded into the sliver the coarse samples under-estimate
-# (for 5 of 18 seeds with g0 = 0.5 none of the 8 then confirmed passed).
+# The penalised search (gravity, eta != 0, or a moving start) ranks on every
+# local sample and one refinement round: a coarser ranking lets its personal
+# bests crowd into the sliver of T that coarse samples under-estimate.
 PENALISED_SEARCH_PRECISION = REFINED_SEARCH_PRECISION
 # The time-scaled search ranks on sampled peaks (a third of the even samples,
-# no refinement: within ~2 % of the true peaks); the T of the chosen shape
-# then follows from a full-precision check.
+# no refinement); the T of the chosen shape then follows from a
+# full-precision check.
 SCALED_SEARCH_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=0,
                                     uniform_fraction=1.0 / 3.0)
 
@@ -477,16 +494,15 @@ def _fast_result(checker, space, found, settings, started, start_evals):
     feasible = bool(report.feasible[0]) and found.candidate is not None
     T = float(candidate.T[0])
     status = Status.CONVERGED if feasible else Status.INFEASIBLE
-    binding = report.binding(0)
-    turns = int(report.turns[0])
-    return PlanResult(
-        T=T if feasible else float('nan'), feasible=feasible, status=status,
-        method=METHOD_NAME, winding=checker.winding.value, iterations=found.iterations,
+
+    def describe(binding, turns):
+        return _message(status, T, binding, turns, checker, found)
+
+    return PlanResult.checked(
+        report, T=T if feasible else float('nan'), feasible=feasible, status=status,
+        method=METHOD_NAME, checker=checker, describe=describe, iterations=found.iterations,
         evaluations=checker.evaluations - start_evals,
-        wall_time_s=time.perf_counter() - started, binding_constraint=binding,
-        margins=report.margins(0), turns=turns,
-        message=_message(status, T, binding, turns, checker, found), mode='fast',
-        safety_margin=checker.safety_margin,
+        wall_time_s=time.perf_counter() - started, mode='fast',
         xi_s=float(candidate.xi_s[0]) if feasible else None,
         xi_g=float(candidate.xi_g[0]) if feasible else None,
         shape=candidate.shape[0].tolist() if feasible else [])

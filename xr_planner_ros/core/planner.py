@@ -31,6 +31,11 @@ from .optimize import (evaluate_fixed, Method, minimum_time, PlannerMode, PlanRe
 EXPORT_UNIFORM = 801
 EXPORT_LOCAL = 41
 SAME_POSE_TOL = 1e-9
+# Largest |angle| of a start or goal pose: up to a million turns a double
+# still resolves the angle to 1e-9 rad (SAME_POSE_TOL); beyond, whole turns
+# cannot be represented (at 1e17 rad one ulp is 16 rad).
+MAX_TURNS = 1_000_000
+MAX_ANGLE_RAD = 2.0 * math.pi * MAX_TURNS
 
 
 @dataclass(frozen=True)
@@ -140,11 +145,31 @@ class Planner:
         self.config = config
         self.robot = PPRRobot(config.robot)
 
-    def task(self, start, goal):
-        """Build the rest-to-rest task between two poses."""
+    def task(self, start, goal, moving=None):
+        """
+        Build the task from a start to rest at the goal.
+
+        Parameters
+        ----------
+        start, goal : Pose2D
+            Start and goal poses.
+        moving : MovingStart, optional
+            Rates and compensator state of a start in motion; without it
+            the start is at rest with the configured ``boundary.xi_s``,
+            ``boundary.eta_s``.
+
+        Returns
+        -------
+        RestToRestTask
+            The task.
+
+        """
         b = self.config.boundary
-        return RestToRestTask(start=start, goal=goal, xi_s=b['xi_s'], xi_g=b['xi_g'],
-                              eta_s=b['eta_s'], eta_g=b['eta_g'])
+        if moving is None:
+            return RestToRestTask(start=start, goal=goal, xi_s=b['xi_s'], xi_g=b['xi_g'],
+                                  eta_s=b['eta_s'], eta_g=b['eta_g'])
+        return RestToRestTask(start=start, goal=goal, xi_s=moving.xi, xi_g=b['xi_g'],
+                              eta_s=moving.eta, eta_g=b['eta_g'], start_rates=moving.rates)
 
     def checker(self, task, winding=None, mode=None):
         """Constraint checker of a task, with the safety margin of the mode."""
@@ -156,7 +181,7 @@ class Planner:
                                  safety_margin=margin)
 
     def plan(self, start, goal, method=None, winding=None, T=None, rng=None, cancel=None,
-             mode=None):
+             mode=None, moving=None):
         """
         Plan a minimum-time motion, or check a given T.
 
@@ -177,6 +202,10 @@ class Planner:
         mode : PlannerMode or str, optional
             Overrides the configured mode. Fast mode has one method (its
             swarm and polish) and cannot evaluate a given T.
+        moving : MovingStart, optional
+            The start's rates and compensator state when it is in motion
+            (the plan then continues its flat outputs up to order 3, and
+            a start with ``|rho| < limits.rho_min`` is refused).
 
         Returns
         -------
@@ -186,20 +215,25 @@ class Planner:
         Raises
         ------
         ValueError
-            For input that cannot be planned at all (start equal to goal,
-            rho = 0 at an end, a non-positive T).
+            For input that cannot be planned at all (an angle beyond
+            ``MAX_ANGLE_RAD``, start equal to goal, rho = 0 at an end, a
+            non-positive T).
 
         """
-        if _same_pose(start, goal):
+        check_pose('start', start)
+        check_pose('goal', goal)
+        if moving is None and _same_pose(start, goal):
             raise ValueError('start equals goal: there is no motion to plan')
         mode = PlannerMode(mode or self.config.mode)
-        task = self.task(start, goal)
+        task = self.task(start, goal, moving)
         checker = self.checker(task, winding, mode)
         settings = self.config.optimizer
         if method is not None:
             settings = replace(settings, method=Method(method))
         _check_mode_arguments(mode, method, T)
         outside = self._outside_joint_range(start, goal, checker.safety_margin)
+        if outside is None and moving is not None:
+            outside = self._irregular_start(task)
         rng = np.random.default_rng(self.config.seed) if rng is None else rng
         if outside is not None:
             result = _rejected(outside, settings, checker, mode)
@@ -212,6 +246,17 @@ class Planner:
         if result.xi_s is not None:
             task = replace(task, xi_s=result.xi_s, xi_g=result.xi_g)
         return Plan(result=result, task=task, robot=self.robot)
+
+    def _irregular_start(self, task):
+        """Return the :class:`RangeViolation` of a start too near the singularity, or None."""
+        rho = task.xi_s + self.robot.link.g0 * math.sin(task.start.theta)
+        rho_min = self.config.limits.rho_min
+        if abs(rho) >= rho_min and rho != 0.0:
+            return None
+        return RangeViolation(constraint='rho',
+                              message=f'the start has |rho| = {abs(rho):.3g} m/s^2, below '
+                                      f'limits.rho_min = {rho_min:g} m/s^2: the link angle '
+                                      'is not determined by the flat outputs there')
 
     def _outside_joint_range(self, start, goal, margin=0.0):
         """
@@ -238,6 +283,30 @@ class Planner:
         return None
 
 
+def check_pose(label, pose):
+    """
+    Reject a pose the search cannot represent.
+
+    Parameters
+    ----------
+    label : str
+        ``start`` or ``goal``, for the message.
+    pose : Pose2D
+        The pose to check.
+
+    Raises
+    ------
+    ValueError
+        If the angle exceeds ``MAX_ANGLE_RAD``: its whole turns cannot be
+        represented (:class:`Pose2D` itself rejects non-finite values).
+
+    """
+    if abs(pose.theta) > MAX_ANGLE_RAD:
+        raise ValueError(f'{label} theta={pose.theta:g} rad is beyond +/-{MAX_ANGLE_RAD:.6g} rad '
+                         f'({MAX_TURNS} turns): its turns cannot be represented to '
+                         f'{SAME_POSE_TOL:g} rad')
+
+
 def _check_mode_arguments(mode, method, T):
     """Reject argument combinations the mode cannot honour."""
     if T is not None and not (math.isfinite(T) and T > 0.0):
@@ -260,6 +329,26 @@ def _same_pose(a, b):
 
 
 @dataclass(frozen=True)
+class MovingStart:
+    """
+    What a plan from a moving state needs beyond the start pose.
+
+    Attributes
+    ----------
+    rates : tuple of float
+        ``(x', y', theta')`` [m/s, m/s, rad/s].
+    xi, eta : float
+        Compensator state: the CP's acceleration along the link [m/s^2]
+        and its rate [m/s^3].
+
+    """
+
+    rates: tuple
+    xi: float
+    eta: float
+
+
+@dataclass(frozen=True)
 class RangeViolation:
     """An end pose outside a joint range: the constraint and a sentence."""
 
@@ -270,9 +359,6 @@ class RangeViolation:
 def _rejected(violation, settings, checker, mode):
     """Return an infeasible result for a task rejected before any search."""
     method = FAST_METHOD if mode is PlannerMode.FAST else Method(settings.method).value
-    return PlanResult(T=float('nan'), feasible=False, status=Status.INFEASIBLE,
-                      method=method, winding=checker.winding.value,
-                      iterations=0, evaluations=0, wall_time_s=0.0,
-                      binding_constraint=violation.constraint, margins={}, turns=0,
-                      message=f'infeasible: {violation.message}', mode=mode.value,
-                      safety_margin=checker.safety_margin)
+    return PlanResult.not_planned(status=Status.INFEASIBLE, method=method, checker=checker,
+                                  mode=mode.value, message=f'infeasible: {violation.message}',
+                                  binding=violation.constraint)

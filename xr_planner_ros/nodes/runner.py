@@ -49,6 +49,8 @@ from rclpy.exceptions import NotInitializedException, ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 
+from .parameters import start_arguments_valid
+
 EXIT_OK = 0
 EXIT_BAD_CONFIGURATION = 2
 # What rclpy raises from a step whose context was shut down under it
@@ -204,7 +206,8 @@ def spin_node(label, factory, args=None, threads=1):
         Exit code: 0, or 2 when the node rejected its parameters.
 
     """
-    # The check of the --params-file goes here, before rclpy.init (entry-faults).
+    if not start_arguments_valid(label, args):
+        return EXIT_BAD_CONFIGURATION
     with RosSession(args) as session:
         if session.stopping:
             return EXIT_OK
