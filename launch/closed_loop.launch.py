@@ -20,15 +20,20 @@ Planner, controller and simulated plant in one namespace.
 publish a goal, e.g.
 ``ros2 topic pub --once /arm1/goal geometry_msgs/msg/Pose2D
 "{x: 1.5, y: 2.0, theta: 0.7854}"``.
+
+``robot_description:=true`` also starts ``robot_state_publisher`` with
+``urdf/ppr.urdf`` when that package is installed; without it the launch logs
+that it is not installed and runs without it.
 """
 
 import os
 import tempfile
 
-from ament_index_python.packages import get_package_share_directory
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
+from ament_index_python.packages import PackageNotFoundError
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable,
-                            UnsetEnvironmentVariable)
+from launch.actions import (DeclareLaunchArgument, LogInfo, OpaqueFunction,
+                            SetEnvironmentVariable, UnsetEnvironmentVariable)
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from xr_planner_ros.network import network_settings
@@ -40,6 +45,9 @@ VISUALIZER = 'visualizer'
 # Simulated time runs faster than real time in lockstep: give the reference
 # time to reach the controller before it starts.
 LOCKSTEP_START_DELAY_S = 3.0
+# robot_description:=true: this package, if installed, publishes TF from joint_states.
+ROBOT_STATE_PUBLISHER = 'robot_state_publisher'
+URDF_FILE = ('urdf', 'ppr.urdf')
 
 
 def lockstep_overrides(lockstep):
@@ -61,6 +69,37 @@ def lockstep_overrides(lockstep):
     with os.fdopen(handle, 'w') as stream:
         yaml.safe_dump(document, stream)
     return path
+
+
+def package_installed(name):
+    """Whether the ament index knows package ``name``."""
+    try:
+        get_package_prefix(name)
+    except PackageNotFoundError:
+        return False
+    return True
+
+
+def robot_state_publisher(context):
+    """
+    With ``robot_description:=true``: robot_state_publisher, or a message why not.
+
+    It publishes ``urdf/ppr.urdf`` as ``robot_description`` and the TF of
+    the namespace's ``joint_states``, on the same clock as the other nodes.
+    """
+    if LaunchConfiguration('robot_description').perform(context).lower() not in ('true', '1'):
+        return []
+    if not package_installed(ROBOT_STATE_PUBLISHER):
+        return [LogInfo(msg=f'robot_description:=true but {ROBOT_STATE_PUBLISHER} is not '
+                        'installed: starting without it (sudo apt install '
+                        'ros-jazzy-robot-state-publisher)')]
+    urdf_path = os.path.join(get_package_share_directory('xr_planner_ros'), *URDF_FILE)
+    with open(urdf_path, encoding='utf-8') as stream:
+        description = stream.read()
+    lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
+    return [Node(package=ROBOT_STATE_PUBLISHER, executable=ROBOT_STATE_PUBLISHER,
+                 namespace=LaunchConfiguration('namespace').perform(context), output='screen',
+                 parameters=[{'robot_description': description, 'use_sim_time': lockstep}])]
 
 
 def launch_nodes(context):
@@ -107,4 +146,7 @@ def generate_launch_description():
                               'profile); false: discovery range of the environment'),
         OpaqueFunction(function=network_environment),
         OpaqueFunction(function=launch_nodes),
+        DeclareLaunchArgument('robot_description', default_value='false',
+                              description='also robot_state_publisher with urdf/ppr.urdf'),
+        OpaqueFunction(function=robot_state_publisher),
     ])
