@@ -22,6 +22,14 @@ publishes ``reference`` (trajectory_msgs/JointTrajectory, latched) and
 ``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
 query that does not execute) and ``cancel`` (std_srvs/Trigger).
 
+Every ``plan`` request is answered: requests wait in a first-in first-out
+queue of :data:`PLAN_QUEUE_SIZE` (the running one included) and are planned
+in order; one that finds the queue full gets an empty Path at once, and the
+reason goes to the log and ``/diagnostics``. Each waiting request holds one
+executor thread, so the executor has :data:`RESERVED_THREADS` more than the
+queue for goals, states, cancel, diagnostics and refusals. At shutdown the
+waiting requests are released with an empty Path.
+
 GetPlan's ``tolerance`` is not used: a plan ends exactly at the goal (the
 rest-to-rest motion is planned to that pose), or there is none and the
 reason is reported. A non-zero tolerance is logged once as ignored.
@@ -39,6 +47,7 @@ import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -57,8 +66,18 @@ from ..core.planner import Planner
 from ..core.optimize import Status
 
 NS_PER_S = 1_000_000_000
+# Longest wait of a plan request for its answer [s]; every job ends well
+# before (cancel, the solver's watchdog), this only bounds a fault.
 SERVICE_WAIT_S = 600.0
-PLANNER_THREADS = 3
+# Plan requests answered or waiting at one time (the running one included).
+PLAN_QUEUE_SIZE = 8
+# Executor threads beyond the queue: goals, states, cancel, diagnostics, refusals.
+RESERVED_THREADS = 3
+PLANNER_THREADS = PLAN_QUEUE_SIZE + RESERVED_THREADS
+# Requests the service's reader keeps before they are taken (a burst of
+# many clients must reach the callback to be answered or refused); the
+# rest of the profile is that of services (reliable, volatile).
+PLAN_REQUEST_DEPTH = 4 * PLAN_QUEUE_SIZE
 TOLERANCE_IGNORED = ('GetPlan tolerance is ignored: a plan ends exactly at the goal '
                      '(logged once)')
 
@@ -103,7 +122,11 @@ class PlannerNode(Node):
         else:
             self.solvers = {'goal': InlineSolver(), 'query': InlineSolver()}
         self.worker = PlanWorker()
-        self.query_worker = PlanWorker()
+        self.query_worker = PlanWorker(preempt=False)
+        self._plan_slots = threading.BoundedSemaphore(PLAN_QUEUE_SIZE)
+        self._waiting = set()
+        self._waiting_lock = threading.Lock()
+        self._closing = False
         self.reference_pub = self.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
@@ -111,14 +134,27 @@ class PlannerNode(Node):
         self.create_subscription(Pose2DMsg, 'goal', self._on_goal, GOAL_QOS)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal_pose, GOAL_QOS)
         self.create_service(GetPlan, 'plan', self._on_get_plan,
+                            qos_profile=QoSProfile(depth=PLAN_REQUEST_DEPTH),
                             callback_group=ReentrantCallbackGroup())
         self.create_service(Trigger, 'cancel', self._on_cancel,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
+    def cancel_pending(self):
+        """Shutdown has begun: answer waiting plan requests (empty) and cancel every job."""
+        self._closing = True
+        with self._waiting_lock:
+            for finished in self._waiting:
+                finished.set()
+        for worker in (self.worker, self.query_worker):
+            worker.cancel()
+        for solver in self.solvers.values():
+            solver.begin_close()
+
     def destroy_node(self):
-        """Stop the workers and their solvers before the node goes."""
+        """Cancel pending work, stop the workers and their solvers, then go."""
+        self.cancel_pending()
         self.worker.stop()
         self.query_worker.stop()
         for solver in self.solvers.values():
@@ -159,8 +195,21 @@ class PlannerNode(Node):
         self._on_goal(pose2d_message(goal))
 
     def _on_get_plan(self, request, response):
+        """Answer at once if the queue is full, else when the request's turn has come."""
         if request.tolerance:
             self.get_logger().warning(TOLERANCE_IGNORED, once=True)
+        if not self._plan_slots.acquire(blocking=False):
+            self._report(PlannerState.REFUSED,
+                         reason=f'plan service: {PLAN_QUEUE_SIZE} requests are queued or '
+                                'running; request refused (empty path)')
+            response.plan = self._empty_path()
+            return response
+        try:
+            return self._answer_plan(request, response)
+        finally:
+            self._plan_slots.release()
+
+    def _answer_plan(self, request, response):
         try:
             goal = pose_from_pose_stamped(request.goal)
             start = self._request_start(request.start)
@@ -175,9 +224,18 @@ class PlannerNode(Node):
             box['outcome'] = outcome
             finished.set()
 
-        self._submit(self.query_worker, self.solvers['query'], start, goal, 'plan service',
-                     deliver)
-        finished.wait(SERVICE_WAIT_S)
+        with self._waiting_lock:
+            if self._closing:
+                response.plan = self._empty_path()
+                return response
+            self._waiting.add(finished)
+        try:
+            self._submit(self.query_worker, self.solvers['query'], start, goal,
+                         'plan service', deliver)
+            finished.wait(SERVICE_WAIT_S)
+        finally:
+            with self._waiting_lock:
+                self._waiting.discard(finished)
         outcome = box.get('outcome')
         response.plan = self._path_of(outcome) if outcome and outcome.plan else self._empty_path()
         return response
@@ -231,7 +289,7 @@ class PlannerNode(Node):
                                     outcome.plan.robot.joint_names)
         start_ns = self._now_ns() + int(self.params['planner.start_delay_s'] * NS_PER_S)
         message.header.stamp = time_msg(start_ns)
-        self.reference_pub.publish(message)
+        self._publish(self.reference_pub, message)
 
     def _path_of(self, outcome):
         if not outcome.plan.result.feasible:
@@ -276,6 +334,8 @@ class PlannerNode(Node):
                            'binding_constraint': result.binding_constraint,
                            'evaluations': result.evaluations})
         self.status = status
+        if not self.context.ok():
+            return  # shutting down: the log could not reach /rosout, nor the status anyone
         logger = self.get_logger()
         if state in (PlannerState.FAILED, PlannerState.REFUSED):
             logger.error(f'{state.value}: {reason}')
@@ -291,9 +351,19 @@ class PlannerNode(Node):
         message = self.status.get('reason') or state
         if state == PlannerState.PLANNED.value:
             message = f'planned T={self.status["T"]:.6f} s'
-        self.diagnostics_pub.publish(diagnostic_array(
+        self._publish(self.diagnostics_pub, diagnostic_array(
             self._now_ns(), f'{self.get_name()}: planner', self.get_namespace(), level,
             message, self.status))
+
+    def _publish(self, publisher, message):
+        """Publish unless the context is down (jobs may end during shutdown)."""
+        if not self.context.ok():
+            return
+        try:
+            publisher.publish(message)
+        except RuntimeError:
+            if self.context.ok():
+                raise
 
     def _now_ns(self):
         """
