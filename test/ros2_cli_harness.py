@@ -51,6 +51,8 @@ import sysconfig
 import tempfile
 import time
 
+import waiting
+
 PACKAGE = 'xr_planner_ros'
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 SHARED_ROS2CLI = PACKAGE_ROOT.parent / 'shared' / 'ros2cli'
@@ -336,15 +338,8 @@ def stop_group(process, timeout_s=STOP_TIMEOUT_S):
 
 
 def wait_until(condition, timeout_s, what):
-    """Poll ``condition`` until it returns something true; return it, or fail after timeout."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = condition()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f'timed out after {timeout_s:g} s waiting for {what}')
-        time.sleep(POLL_PERIOD_S)
+    """Poll ``condition`` every POLL_PERIOD_S until true (see :func:`waiting.wait_until`)."""
+    return waiting.wait_until(condition, timeout_s, what, POLL_PERIOD_S)
 
 
 def launch_exit_codes(text):

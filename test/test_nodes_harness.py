@@ -28,7 +28,6 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose2D
@@ -37,6 +36,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 import yaml
 
+from waiting import wait_until
 from xr_planner_ros.network import is_confined
 from xr_planner_ros.nodes.conversions import time_msg, to_ns
 from xr_planner_ros.nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS
@@ -45,7 +45,6 @@ PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 CONFIG_FILE = PACKAGE_ROOT / 'config' / 'ppr.yaml'
 PARAMS_FILE_ARGS = ['--ros-args', '--params-file', str(CONFIG_FILE)]
 NS_PER_S = 1_000_000_000
-POLL_PERIOD_S = 0.01
 PROCESS_STOP_TIMEOUT_S = 15.0
 
 PAPER_START = (0.5, 1.0, 0.0)
@@ -72,26 +71,6 @@ def assert_ros_isolated(settings):
     assert is_confined(os.environ)
     assert os.environ.get('ROS_DOMAIN_ID') == settings['ROS_DOMAIN_ID']
     assert os.environ['ROS_DOMAIN_ID'] not in ('', '0')
-
-
-def wait_until(condition, timeout_s, what):
-    """
-    Poll ``condition`` until it returns something true; return that value.
-
-    Raises
-    ------
-    AssertionError
-        If ``timeout_s`` passes first (the message says what was awaited).
-
-    """
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = condition()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f'timed out after {timeout_s:g} s waiting for {what}')
-        time.sleep(POLL_PERIOD_S)
 
 
 def unique_namespace(label):

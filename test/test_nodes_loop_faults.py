@@ -125,6 +125,15 @@ class Watch:
         wait_until(lambda: self.planner.clock_started() and self.controller.clock_started(),
                    DISCOVERY_TIMEOUT_S, 'planner and controller statuses with a clock')
 
+    def paper_motion_under_way(self, namespace):
+        """Send the paper's goal and wait until the motion has run a while; return it."""
+        self.wait_for_the_loop(namespace)
+        received = self.send_goal(PAPER_GOAL)
+        tracked_ns = received.start_ns + int(TRACKED_BEFORE_KILL_S * NS_PER_S)
+        wait_until(lambda: stamp_ns(self.states.last) >= tracked_ns, RUN_TIMEOUT_S,
+                   'the motion to be under way')
+        return received
+
     def send_goal(self, pose):
         """Publish a goal; return the reference it produces (a new one)."""
         count = len(self.references.messages)
@@ -137,11 +146,7 @@ def test_lockstep_controller_faults_when_the_plant_dies(node_processes, ros_cont
     """SIGKILL of the lockstep plant: fault within the wall timeout; diagnostics go on."""
     namespace, processes = node_processes('dead_plant', LOCKSTEP_PARAMETERS)
     watch = Watch(spinning(make_probe(ros_context, namespace)))
-    watch.wait_for_the_loop(namespace)
-    received = watch.send_goal(PAPER_GOAL)
-    tracked_ns = received.start_ns + int(TRACKED_BEFORE_KILL_S * NS_PER_S)
-    wait_until(lambda: stamp_ns(watch.states.last) >= tracked_ns, RUN_TIMEOUT_S,
-               'the motion to be under way')
+    watch.paper_motion_under_way(namespace)
     processes['plant'].kill()
     killed = time.monotonic()
     processes['plant'].wait()
@@ -185,11 +190,7 @@ def test_lockstep_plant_paused_past_the_wall_timeout_resumes_and_reaches_the_goa
     """
     namespace, processes = node_processes('paused_plant', LOCKSTEP_PARAMETERS)
     watch = Watch(spinning(make_probe(ros_context, namespace)))
-    watch.wait_for_the_loop(namespace)
-    received = watch.send_goal(PAPER_GOAL)
-    tracked_ns = received.start_ns + int(TRACKED_BEFORE_KILL_S * NS_PER_S)
-    wait_until(lambda: stamp_ns(watch.states.last) >= tracked_ns, RUN_TIMEOUT_S,
-               'the motion to be under way')
+    received = watch.paper_motion_under_way(namespace)
     seen = len(watch.controller.entries)
     processes['plant'].send_signal(signal.SIGSTOP)
     try:

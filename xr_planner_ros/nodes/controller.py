@@ -59,9 +59,10 @@ from .runner import exit_with, spin_node
 from ..core.config import controller_settings, robot_parameters
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.model import PPRRobot
-from ..core.params import CONTROLLER_PARAMS, ROBOT_PARAMS
+from ..core.params import NODE_PARAMS
 from ..core.stats import LoopTimer
 
+NODE_NAME = 'controller'
 NS_PER_S = 1_000_000_000
 ACTIVE_JOINTS = ('x', 'y')
 # A repeated lockstep state this long after our answer means the answer was
@@ -111,7 +112,7 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('controller', **kwargs)
-        self.params = DeclaredParameters(self, ROBOT_PARAMS + CONTROLLER_PARAMS,
+        self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME],
                                          check=controller_settings)
         self.core = DFLController(PPRRobot(robot_parameters(self.params.values)),
                                   controller_settings(self.params.values))
@@ -351,7 +352,7 @@ class ControllerNode(Node):
 
 def main(args=None):
     """Entry point: ``ros2 run xr_planner_ros controller``."""
-    exit_with(spin_node('controller', ControllerNode, args=args))
+    exit_with(spin_node(NODE_NAME, ControllerNode, args=args))
 
 
 if __name__ == '__main__':

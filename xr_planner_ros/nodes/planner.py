@@ -61,10 +61,11 @@ from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.config import planner_config
-from ..core.params import ALL_PLANNER_PARAMS, PLANNER_NODE_PARAMS
+from ..core.params import NODE_PARAMS
 from ..core.planner import Planner
 from ..core.optimize import Status
 
+NODE_NAME = 'planner'
 NS_PER_S = 1_000_000_000
 # Longest wait of a plan request for its answer [s]; every job ends well
 # before (cancel, the solver's watchdog), this only bounds a fault.
@@ -107,7 +108,7 @@ class PlannerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('planner', **kwargs)
-        self.params = DeclaredParameters(self, ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS,
+        self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME],
                                          check=_check_config)
         self.planner = Planner(planner_config(self.params.values))
         self.add_post_set_parameters_callback(self._on_parameters_set)
@@ -385,7 +386,7 @@ def _check_config(values):
 
 def main(args=None):
     """Entry point: ``ros2 run xr_planner_ros planner``."""
-    exit_with(spin_node('planner', PlannerNode, args=args, threads=PLANNER_THREADS))
+    exit_with(spin_node(NODE_NAME, PlannerNode, args=args, threads=PLANNER_THREADS))
 
 
 if __name__ == '__main__':

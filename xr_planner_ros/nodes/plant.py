@@ -48,9 +48,10 @@ from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.config import robot_parameters
 from ..core.model import PPRRobot
-from ..core.params import LIMIT_PARAMS, PLANT_PARAMS, ROBOT_PARAMS
+from ..core.params import NODE_PARAMS
 from ..core.plant import PPRPlant
 
+NODE_NAME = 'plant'
 NS_PER_S = 1_000_000_000
 ACTIVE_JOINTS = 2
 HANDSHAKE_PERIOD_S = 0.2
@@ -66,7 +67,7 @@ class PlantNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
-        self.params = DeclaredParameters(self, ROBOT_PARAMS + LIMIT_PARAMS + PLANT_PARAMS)
+        self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME])
         p = self.params
         robot = PPRRobot(robot_parameters(p.values).scaled(p['plant.mass_scale']))
         stops = p['plant.end_stops']
@@ -197,7 +198,7 @@ class PlantNode(Node):
 
 def main(args=None):
     """Entry point: ``ros2 run xr_planner_ros plant``."""
-    exit_with(spin_node('plant', PlantNode, args=args))
+    exit_with(spin_node(NODE_NAME, PlantNode, args=args))
 
 
 if __name__ == '__main__':

@@ -38,7 +38,7 @@ from .qos import PLANNED_PATH_QOS, REFERENCE_QOS, STATE_QOS, VISUALIZATION_QOS
 from .runner import exit_with, spin_node
 from ..core.config import robot_parameters
 from ..core.model import PPRRobot
-from ..core.params import FRAME_PARAMS, ROBOT_PARAMS, VISUALIZER_PARAMS
+from ..core.params import NODE_PARAMS
 from ..core.reference import EXTENDED_NAMES
 from ..core.visual import planned_paths, RateGate, RobotGeometry, Trace
 
@@ -51,7 +51,7 @@ class VisualizerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self.params = DeclaredParameters(self, ROBOT_PARAMS + FRAME_PARAMS + VISUALIZER_PARAMS)
+        self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME])
         robot = PPRRobot(robot_parameters(self.params.values))
         self.joint_names = robot.joint_names
         # Columns of the robot's joints in a reference (x, y, theta, xi).
