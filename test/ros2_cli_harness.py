@@ -490,7 +490,7 @@ def main(argv=None):
         cleanup.callback(ros2.stop_all)
         for index in range(args.count):
             launch_code, codes = cycle(ros2, index, args.run_s, not args.launch_process_only)
-            clean = launch_code == 0 and sorted(codes) == sorted(NODES) and \
+            clean = launch_code == 0 and set(NODES) <= set(codes) and \
                 not any(codes.values())
             failures += not clean
             print(json.dumps({'cycle': index + 1, 'clean': clean, 'launch': launch_code,

@@ -154,3 +154,14 @@ def test_a_moving_start_too_near_the_singularity_is_refused(planner, paper_plan)
     assert not plan.result.feasible
     assert plan.result.binding_constraint == 'rho'
     assert 'rho_min' in plan.result.message
+
+
+def test_fast_mode_keeps_the_measured_xi_of_a_start_at_rest(planner):
+    """A measured state with zero rates: fast mode keeps its xi (the controller's), not its own."""
+    config = planner.config
+    measured = MovingStart(rates=(0.0, 0.0, 0.0), xi=-0.3, eta=0.0)
+    plan = planner.plan(config.start, config.goal, mode=PlannerMode.FAST, moving=measured,
+                        winding='any', rng=np.random.default_rng(2))
+    assert plan.result.feasible, plan.result.message
+    assert plan.result.xi_s == measured.xi
+    assert plan.evaluate([0.0]).xi[0] == pytest.approx(measured.xi, abs=BOUNDARY_TOL)

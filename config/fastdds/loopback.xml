@@ -1,14 +1,16 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  xr_planner_ros: Fast DDS profile that keeps every socket on loopback.
+  xr_planner_ros: Fast DDS profile that keeps the sockets on loopback.
 
   Used by xr-demo, closed_loop.launch.py (loopback_only:=true) and the tests,
   through FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.x, ROS 2 Jazzy) and
-  FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x), together with
-  ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT: under LOCALHOST, rmw_fastrtps
-  adds its own UDPv4 transport without an interface allowlist beside these
-  ones, and that transport opens send sockets on 0.0.0.0 and on every
-  network interface. See docs/network.md.
+  FASTDDS_DEFAULT_PROFILES_FILE (Fast DDS 3.x), with
+  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: every receiving socket is then on
+  127.0.0.1, and rmw_fastrtps's own UDPv4 transport (which it adds under
+  LOCALHOST, without an interface allowlist) keeps only its send sockets on
+  0.0.0.0 and the interface addresses. With SYSTEM_DEFAULT instead
+  (XR_PLANNER_LOOPBACK_PROFILE=strict) the rmw adds nothing and every socket
+  is on 127.0.0.1. See docs/network.md.
 
   - Transports: shared memory, and UDPv4 on the loopback interface only
     (allowlist 127.0.0.1); no built-in transports, no UDPv6.

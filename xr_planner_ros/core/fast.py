@@ -336,12 +336,12 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
     started = time.perf_counter()
     start_evals = checker.evaluations
     task = checker.task
-    # A moving start is not a time-scaling of a shape, and its xi is given.
+    # A measured start keeps its xi, so the plan is no time-scaling of a shape.
     time_scaled = (checker.robot.link.g0 == 0.0 and task.eta_s == 0.0 and task.eta_g == 0.0
-                   and task.starts_at_rest)
+                   and not task.start_measured)
     space = DecisionSpace(fast, settings.T_min, settings.T_max, time_scaled,
                           rho_offsets=_gravity_offsets(checker.robot.link, task),
-                          start_xi=None if task.starts_at_rest else task.xi_s)
+                          start_xi=task.xi_s if task.start_measured else None)
     try:
         checker.cancel = cancel
         found = _search(checker, space, settings, fast, rng)

@@ -97,6 +97,10 @@ class RestToRestTask:
         Its rate at start and goal [m/s^3].
     start_rates : tuple of float
         ``(x', y', theta')`` at the start [m/s, m/s, rad/s]; zero at rest.
+    start_measured : bool
+        The start's ``xi_s`` and ``eta_s`` are a measured state (a plan from
+        the robot's state), not a choice: fast mode keeps them. Always true
+        when the start moves.
 
     """
 
@@ -107,6 +111,7 @@ class RestToRestTask:
     eta_s: float = 0.0
     eta_g: float = 0.0
     start_rates: tuple = (0.0, 0.0, 0.0)
+    start_measured: bool = False
 
     def __post_init__(self):
         """Reject non-finite compensator values and start rates."""
@@ -118,6 +123,7 @@ class RestToRestTask:
             raise ValueError('start rates must be three finite numbers (x_dot, y_dot, '
                              f'theta_dot), got {self.start_rates!r}')
         object.__setattr__(self, 'start_rates', rates)
+        object.__setattr__(self, 'start_measured', bool(self.start_measured or any(rates)))
 
     @property
     def starts_at_rest(self):

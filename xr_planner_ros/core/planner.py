@@ -178,7 +178,8 @@ class Planner:
             return RestToRestTask(start=start, goal=goal, xi_s=b['xi_s'], xi_g=b['xi_g'],
                                   eta_s=b['eta_s'], eta_g=b['eta_g'])
         return RestToRestTask(start=start, goal=goal, xi_s=moving.xi, xi_g=b['xi_g'],
-                              eta_s=moving.eta, eta_g=b['eta_g'], start_rates=moving.rates)
+                              eta_s=moving.eta, eta_g=b['eta_g'], start_rates=moving.rates,
+                              start_measured=True)
 
     def checker(self, task, winding=None, mode=None):
         """Constraint checker of a task, with the safety margin of the mode."""
@@ -231,10 +232,10 @@ class Planner:
         """
         check_pose('start', start)
         check_pose('goal', goal)
-        if moving is None and _same_pose(start, goal):
-            raise ValueError('start equals goal: there is no motion to plan')
         mode = PlannerMode(mode or self.config.mode)
         task = self.task(start, goal, moving)
+        if task.starts_at_rest and _same_pose(start, goal):
+            raise ValueError('start equals goal: there is no motion to plan')
         checker = self.checker(task, winding, mode)
         settings = self.config.optimizer
         if method is not None:
