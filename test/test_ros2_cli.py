@@ -121,9 +121,15 @@ def pose_filter(pose):
 
 
 def echo_state(ros2, namespace, condition, timeout_s):
-    """First ``joint_states`` of ``namespace`` meeting ``condition`` (ros2 topic echo)."""
+    """
+    First ``joint_states`` of ``namespace`` meeting ``condition`` (ros2 topic echo).
+
+    ``--no-lost-messages``: under load echo otherwise prints its "A message was
+    lost" report on stdout, in the middle of the YAML.
+    """
     done = ros2.run('topic', 'echo', f'{namespace}/joint_states', 'sensor_msgs/msg/JointState',
-                    '--once', '--no-daemon', '--filter', condition, timeout_s=timeout_s)
+                    '--once', '--no-daemon', '--no-lost-messages', '--filter', condition,
+                    timeout_s=timeout_s)
     assert done.returncode == 0, done.stdout
     return yaml.safe_load(done.stdout.split('\n---', 1)[0])
 
