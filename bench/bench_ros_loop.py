@@ -60,7 +60,7 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.utilities import get_rmw_implementation_identifier
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
-from xr_planner_ros.core.stats import LoopSummary, LoopTimer, summarise_periods
+from xr_planner_ros.core.loop_timing import LoopSummary, LoopTimer, summarise_periods
 from xr_planner_ros.demo_run import stop_processes
 from xr_planner_ros.nodes.qos import COMMAND_QOS, DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS
 

@@ -36,15 +36,13 @@ from launch.actions import (DeclareLaunchArgument, LogInfo, OpaqueFunction,
                             SetEnvironmentVariable, UnsetEnvironmentVariable)
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from xr_planner_ros.core.lockstep import LOCKSTEP_NODES, lockstep_parameters
+from xr_planner_ros.core.lockstep import write_node_overrides
 from xr_planner_ros.network import network_settings
-import yaml
 
-NODES = ('plant', 'controller', 'planner')
+NODES = LOCKSTEP_NODES
 # Markers and paths for RViz; needs no clock or lockstep override (it uses message stamps).
 VISUALIZER = 'visualizer'
-# Simulated time runs faster than real time in lockstep: give the reference
-# time to reach the controller before it starts.
-LOCKSTEP_START_DELAY_S = 3.0
 # robot_description:=true: this package, if installed, publishes TF from joint_states.
 ROBOT_STATE_PUBLISHER = 'robot_state_publisher'
 URDF_FILE = ('urdf', 'ppr.urdf')
@@ -57,17 +55,9 @@ def lockstep_overrides(lockstep):
     The ``/**/<node>`` sections of ``ppr.yaml`` take precedence over plain
     parameters, so the overrides use the same section names in a later file.
     """
-    document = {}
-    for name in NODES:
-        values = {'use_sim_time': lockstep}
-        if name != 'planner':
-            values[f'{name}.lockstep'] = lockstep
-        elif lockstep:
-            values['planner.start_delay_s'] = LOCKSTEP_START_DELAY_S
-        document[f'/**/{name}'] = {'ros__parameters': values}
     handle, path = tempfile.mkstemp(prefix='xr_planner_overrides_', suffix='.yaml')
-    with os.fdopen(handle, 'w') as stream:
-        yaml.safe_dump(document, stream)
+    os.close(handle)
+    write_node_overrides(path, {name: lockstep_parameters(name, lockstep) for name in NODES})
     return path
 
 

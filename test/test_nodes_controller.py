@@ -246,7 +246,7 @@ def publish_lockstep_states(rig, first_index, count):
               for index in range(first_index, first_index + count)]
     for stamp in stamps:
         rig.state_pub.publish(rest_state_message(PAPER_START, stamp))
-    wait_until(lambda: rig.node.last_stamp_ns == stamps[-1], STARTUP_TIMEOUT_S,
+    wait_until(lambda: rig.node.lockstep.last_stamp_ns == stamps[-1], STARTUP_TIMEOUT_S,
                f'the controller to answer the state stamped {stamps[-1]} ns')
 
 
@@ -262,5 +262,5 @@ def test_lockstep_controller_rejects_a_reference_older_than_its_states(start_con
     late_s = (SIM_START_NS - UNSTARTED_CLOCK_REFERENCE_NS) / NS_PER_S
     assert 'in the past' in rig.node.rejection, \
         f'accepted a reference starting {late_s:.1f} s before the first joint_states ' \
-        f'(mode {rig.node.core.mode.value})'
-    assert rig.node.core.mode.value == 'idle'
+        f'(mode {rig.node.controller.mode.value})'
+    assert rig.node.controller.mode.value == 'idle'

@@ -37,6 +37,8 @@ from sensor_msgs.msg import JointState
 import yaml
 
 from waiting import wait_until
+from xr_planner_ros.core.lockstep import LOCKSTEP_NODES, lockstep_parameters
+from xr_planner_ros.core.units import NS_PER_S
 from xr_planner_ros.network import is_confined
 from xr_planner_ros.nodes.conversions import time_msg, to_ns
 from xr_planner_ros.nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS
@@ -44,7 +46,6 @@ from xr_planner_ros.nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 CONFIG_FILE = PACKAGE_ROOT / 'config' / 'ppr.yaml'
 PARAMS_FILE_ARGS = ['--ros-args', '--params-file', str(CONFIG_FILE)]
-NS_PER_S = 1_000_000_000
 PROCESS_STOP_TIMEOUT_S = 15.0
 
 PAPER_START = (0.5, 1.0, 0.0)
@@ -56,13 +57,9 @@ HOLD_TIME_S = 2.0
 # samples, builds and publishes the 883-point reference and the controller receives it;
 # under load that took up to 1.8 s of simulated time, more than the configured
 # planner.start_delay_s (0.5 s), and the controller then rejects the reference as
-# starting in the past. The closed-loop tests give it a lead that survives the load.
-LOCKSTEP_START_DELAY_S = 3.0
-LOCKSTEP_PARAMETERS = {
-    'plant': {'use_sim_time': True, 'plant.lockstep': True},
-    'controller': {'use_sim_time': True, 'controller.lockstep': True},
-    'planner': {'use_sim_time': True, 'planner.start_delay_s': LOCKSTEP_START_DELAY_S},
-}
+# starting in the past. The closed-loop tests run with the launch file's and the
+# demo's lockstep parameters, whose start delay survives the load.
+LOCKSTEP_PARAMETERS = {name: lockstep_parameters(name, True) for name in LOCKSTEP_NODES}
 
 
 def assert_ros_isolated(settings):

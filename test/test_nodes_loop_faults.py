@@ -44,12 +44,14 @@ from test_nodes_harness import (assert_ros_isolated, first_state_at_or_after,
                                 write_override_file)
 from trajectory_msgs.msg import JointTrajectory
 
+from xr_planner_ros.core.lockstep import LOCKSTEP_NODES
+from xr_planner_ros.core.units import NS_PER_S
 from xr_planner_ros.nodes.conversions import (command_message, reference_from_message,
                                               state_from_joint_state)
 from xr_planner_ros.nodes.plant import PlantNode
 from xr_planner_ros.nodes.qos import COMMAND_QOS, REFERENCE_QOS, STATE_QOS
 
-NODES = ('plant', 'controller', 'planner')
+NODES = LOCKSTEP_NODES
 DISCOVERY_TIMEOUT_S = 60.0
 PLAN_TIMEOUT_S = 60.0
 RUN_TIMEOUT_S = 120.0
@@ -62,7 +64,6 @@ DIAGNOSTICS_PERIOD_S = 1.0
 STATUS_TIMEOUT_S = 20.0
 # Simulated time of tracking before the plant is killed.
 TRACKED_BEFORE_KILL_S = 1.0
-NS_PER_S = 1_000_000_000
 # Wall time: a start delay that survives a busy machine (plans start in the future).
 WALL_START_DELAY_S = 3.0
 WALL_DIAGNOSTICS_PERIOD_S = 0.1

@@ -84,19 +84,19 @@ def test_planner_rejects_an_invalid_parameter_at_run_time(start_node, name, valu
 def test_controller_rejects_an_invalid_parameter_at_run_time(start_node, name, value, reason):
     """Controller: unsuccessful result with a reason; value and gains unchanged."""
     node = start_node(ControllerNode, 'controller_parameters')
-    before, gains_before = node.get_parameter(name).value, list(node.core.gains)
+    before, gains_before = node.get_parameter(name).value, list(node.controller.gains)
     result = set_one(node, name, value)
     assert not result.successful
     assert reason in result.reason
     assert node.get_parameter(name).value == before
-    assert list(node.core.gains) == gains_before
+    assert list(node.controller.gains) == gains_before
 
 
 def test_controller_applies_a_valid_change_at_run_time(start_node):
     """Controller: poles at -2 are accepted and give the gains of (s + 2)^4."""
     node = start_node(ControllerNode, 'controller_new_poles')
     assert set_one(node, 'controller.poles', POLES_MINUS_TWO).successful
-    assert list(node.core.gains) == pytest.approx(GAINS_MINUS_TWO)
+    assert list(node.controller.gains) == pytest.approx(GAINS_MINUS_TWO)
 
 
 def test_parameter_service_rejects_an_invalid_value(start_node, ros_context, spinning):

@@ -31,12 +31,15 @@ from xr_planner_ros.core.config import load_values, robot_parameters
 from xr_planner_ros.core.model import PPRRobot
 from xr_planner_ros.core.params import ALL_PLANNER_PARAMS
 from xr_planner_ros.core.visual import RobotGeometry
-from xr_planner_ros.nodes.conversions import STATE_JOINTS
+from xr_planner_ros.nodes.conversions import joint_state_message
 
 yourdfpy = pytest.importorskip('yourdfpy', reason='yourdfpy is in the test extra: '
                                "pip install -e '.[test]'")
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+# The joints the plant's joint_states name for the PPR robot.
+STATE_JOINTS = tuple(joint_state_message((0.0,) * 3, (0.0,) * 3, (0.0,) * 2, 0,
+                                         PPRRobot.joint_names).name)
 URDF_FILE = PACKAGE_ROOT / 'urdf' / 'ppr.urdf'
 CONFIG_FILE = PACKAGE_ROOT / 'config' / 'ppr.yaml'
 ROOT_LINK = 'base_link'

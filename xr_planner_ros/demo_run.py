@@ -42,19 +42,19 @@ from trajectory_msgs.msg import JointTrajectory
 import yaml
 
 from .core.config import load_planner_config, parse_override
+from .core.lockstep import LOCKSTEP_NODES, lockstep_parameters, write_node_overrides
 from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
                           PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
+from .core.units import NS_PER_S
 from .network import network_settings
 from .nodes.conversions import reference_from_message, state_from_joint_state
 from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 
-NODES = ('plant', 'controller', 'planner')
+NODES = LOCKSTEP_NODES
 EVERY_NODE_PARAM = ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS + PLANT_PARAMS
-NS_PER_S = 1_000_000_000
 SPIN_STEP_S = 0.02
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
-LOCKSTEP_START_DELAY_S = 3.0
 
 
 @dataclass(frozen=True)
@@ -171,15 +171,7 @@ class DemoMonitor:
 
 def node_overrides(name, options):
     """Parameters the demo sets on one node, over the configuration file."""
-    values = {}
-    if options.lockstep:
-        values['use_sim_time'] = True
-        if name in ('plant', 'controller'):
-            values[f'{name}.lockstep'] = True
-        if name == 'planner':
-            # Simulated time runs faster than real time: leave the reference
-            # message time to reach the controller before it starts.
-            values['planner.start_delay_s'] = LOCKSTEP_START_DELAY_S
+    values = lockstep_parameters(name, True) if options.lockstep else {}
     if options.rate_hz and name in ('plant', 'controller'):
         values[f'{name}.rate_hz'] = float(options.rate_hz)
     if name == 'plant':
@@ -193,22 +185,20 @@ def write_override_file(options, folder):
 
     Node sections of the configuration file (``/**/<node>``) take precedence
     over plain ``-p`` arguments, so overrides go in a second file, with the
-    same section names, passed after the configuration.
+    same section names, passed after the configuration
+    (:func:`~xr_planner_ros.core.lockstep.write_node_overrides`).
     """
-    document = {f'/**/{name}': {'ros__parameters': node_overrides(name, options)}
-                for name in NODES}
+    values = {name: node_overrides(name, options) for name in NODES}
     table = spec_table(EVERY_NODE_PARAM)
     for text in options.overrides:
         key, value = parse_override(text)
         spec = table.get(key)
         typed = spec.validate(value) if spec is not None else yaml.safe_load(value)
-        for node, section in zip(NODES, document.values()):
+        for node in NODES:
             # A node refuses a parameter file naming what it does not declare.
             if spec is None or key in spec_table(NODE_PARAMS[node]):
-                section['ros__parameters'][key] = typed
-    path = Path(folder) / 'demo_overrides.yaml'
-    path.write_text(yaml.safe_dump(document), encoding='utf-8')
-    return path
+                values[node][key] = typed
+    return write_node_overrides(Path(folder) / 'demo_overrides.yaml', values)
 
 
 def node_command(name, options, override_file):

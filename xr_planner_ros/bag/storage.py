@@ -37,6 +37,8 @@ from rosbags.interfaces import (Connection, Qos, QosDurability, QosHistory, QosL
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_typestore, Stores
 
+from ..core.units import NS_PER_S as NANOSECONDS_PER_SECOND  # noqa: F401 (bag modules use it)
+
 BAG_VERSION = 9
 """Metadata version written by the bag tools (that of ROS 2 Jazzy)."""
 
@@ -46,7 +48,6 @@ TYPESTORE = Stores.ROS2_JAZZY
 CDR = 'cdr'
 DEFAULT_BAG_PREFIX = 'rosbag2_'
 DEFAULT_BAG_TIME_FORMAT = '%Y_%m_%d-%H_%M_%S'
-NANOSECONDS_PER_SECOND = 1_000_000_000
 
 INFINITE_QOS_TIME = QosTime(9223372036, 854775807)
 """How rosbag2 (Iron and later) writes an infinite duration (RMW_DURATION_INFINITE)."""

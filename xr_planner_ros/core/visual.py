@@ -29,7 +29,8 @@ import enum
 
 import numpy as np
 
-NS_PER_S = 1_000_000_000
+from .units import NS_PER_S
+
 # Sizes [m] of the URDF's visuals (x and y carriage boxes, the link's cross-section).
 X_CARRIAGE_SIZE = (0.2, 0.1, 0.05)
 Y_CARRIAGE_SIZE = (0.1, 0.2, 0.05)

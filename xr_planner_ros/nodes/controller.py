@@ -15,21 +15,28 @@
 """
 Controller node: dynamic feedback linearisation at a fixed rate.
 
-Subscribes ``reference`` (latched) and ``joint_states``; publishes the
-forces ``[f1, f2]`` on ``controller/commands`` (std_msgs/Float64MultiArray,
-the ros2_control effort-controller convention) and ``/diagnostics``.
+Subscribes ``reference`` (latched) and ``joint_states``; publishes one
+effort per active joint on ``controller/commands`` (std_msgs/Float64MultiArray,
+the ros2_control effort-controller convention, in the robot's active-joint
+order) and ``/diagnostics``. The robot is the URDF chain of
+``robot_description`` or ``robot.urdf_file``, else the PPR robot of
+``robot.*``; ``joint_states`` and the reference must name exactly its
+joints (a message naming others is refused with the reason, and counted on
+``/diagnostics``). The reference's joint samples are turned into the
+passive-axis reference the control law tracks.
 
 Tracking begins at the first control instant at or after the reference's
 ``header.stamp``; reference time is counted from that instant. With
 ``controller.lockstep`` every ``joint_states`` message is answered at once
-(deterministic runs with the plant's lockstep mode), otherwise a timer runs
+(deterministic runs with the plant's lockstep mode, the handshake of
+:mod:`xr_planner_ros.core.lockstep`), otherwise a timer runs
 at ``controller.rate_hz``. Loop statistics on ``/diagnostics`` are always
 measured on the steady (wall) clock: in lockstep they are the simulation's
 throughput.
 
 Watchdogs: joint_states older than ``controller.state_timeout_s`` on the
 node clock, or none for ``controller.wall_state_timeout_s`` on the steady
-clock (simulated time stops with a dead lockstep plant), send the core to
+clock (simulated time stops with a dead lockstep plant), send the controller to
 fault; fresh states start its recovery (see
 :class:`~xr_planner_ros.core.controller.Mode`). ``/diagnostics`` and the
 steady watchdog run on the steady clock, so they go on when sim time stops.
@@ -51,28 +58,23 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from .conversions import (command_message, diagnostic_array, reference_from_message,
-                          state_from_joint_state)
+from .conversions import (axis_samples, command_message, diagnostic_array,
+                          reference_from_message, state_from_joint_state)
 from .parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
-from ..core.config import controller_settings, robot_parameters
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
-from ..core.model import PPRRobot
+from ..core.lockstep import Answer, ControllerLockstep
+from ..core.loop_settings import configured_robot, ControllerNodeSettings
+from ..core.loop_timing import LoopTimer
 from ..core.params import NODE_PARAMS
-from ..core.stats import LoopTimer
+from ..core.units import NS_PER_S
 
 NODE_NAME = 'controller'
-NS_PER_S = 1_000_000_000
-ACTIVE_JOINTS = ('x', 'y')
-# A repeated lockstep state this long after our answer means the answer was
-# lost (the plant repeats its first state every 0.2 s until answered).
-LOCKSTEP_ANSWER_LOST_S = 1.0
-# A lockstep state at most this many periods after the last answered one
-# continues the simulation with no time lost.
-LOCKSTEP_NEXT_STEP_PERIODS = 1.5
 # The steady watchdog looks this many times per wall_state_timeout_s.
 WATCHDOG_CHECKS_PER_TIMEOUT = 4
+# Refused joint_states are logged at most this often [s] (all are counted).
+REFUSAL_LOG_PERIOD_S = 5.0
 MODE_LEVELS = {Mode.FAULT: 'error', Mode.RECOVERING: 'warn'}
 MODE_MESSAGES = {
     Mode.FAULT: '{mode}: {reason}; commanding zero force',
@@ -111,26 +113,29 @@ class ControllerNode(Node):
     """Thin adapter around :class:`~xr_planner_ros.core.controller.DFLController`."""
 
     def __init__(self, **kwargs):
-        super().__init__('controller', **kwargs)
+        super().__init__(NODE_NAME, **kwargs)
         self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME],
-                                         check=controller_settings)
-        self.core = DFLController(PPRRobot(robot_parameters(self.params.values)),
-                                  controller_settings(self.params.values))
+                                         check=ControllerNodeSettings.from_values)
+        self.settings = ControllerNodeSettings.from_values(self.params.values)
+        self.robot = configured_robot(self.params.values)
+        self.controller = DFLController(self.robot, self.settings.law)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        if self.params['controller.lockstep'] and not self.get_parameter('use_sim_time').value:
+        if self.settings.lockstep and not self.get_parameter('use_sim_time').value:
             raise ValueError('controller.lockstep needs use_sim_time: true (the lockstep plant '
                              'publishes the simulated /clock)')
-        self.period_s = 1.0 / self.params['controller.rate_hz']
+        self.period_s = self.settings.period_s
+        self.zero_effort = np.zeros(len(self.robot.active_joint_names))
         self.state = None
         self.state_received_ns = None
         self.state_received_steady_ns = None
         self.pending = None
         self.active_start_ns = None
-        self.last_stamp_ns = None
         self.last_output = None
         self.last_command = None
-        self.last_answer_ns = 0
+        self.lockstep = ControllerLockstep(self.period_s)
         self.rejection = ''
+        self.refused_states = 0
+        self.state_refusal = ''
         self.stats = TrackingStats()
         self.loop = LoopTimer()
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -143,20 +148,21 @@ class ControllerNode(Node):
         self.create_subscription(JointTrajectory, 'reference', self._on_reference,
                                  REFERENCE_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
-        if not self.params['controller.lockstep']:
+        if not self.settings.lockstep:
             self.create_timer(self.period_s, self._on_timer)
-        self.create_timer(self.params['controller.diagnostics_period_s'],
-                          self._publish_diagnostics, clock=self.steady)
-        self.create_timer(self.params['controller.wall_state_timeout_s']
-                          / WATCHDOG_CHECKS_PER_TIMEOUT, self._watchdog, clock=self.steady)
+        self.create_timer(self.settings.diagnostics_period_s, self._publish_diagnostics,
+                          clock=self.steady)
+        self.create_timer(self.settings.wall_state_timeout_s / WATCHDOG_CHECKS_PER_TIMEOUT,
+                          self._watchdog, clock=self.steady)
 
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):
-            self.core.update_settings(controller_settings(self.params.values))
+            self.settings = ControllerNodeSettings.from_values(self.params.values)
+            self.controller.update_settings(self.settings.law)
 
     def _on_reference(self, msg):
         try:
-            received = reference_from_message(msg)
+            received = reference_from_message(msg, self.robot)
             self._check_reference(received)
         except ValueError as exc:
             self.rejection = str(exc)
@@ -171,51 +177,55 @@ class ControllerNode(Node):
     def _check_reference(self, received):
         """Reject a reference that starts in the past or away from the robot."""
         late_s = (self._loop_now_ns() - received.start_ns) / NS_PER_S
-        if late_s > self.params['controller.past_tolerance_s']:
+        if late_s > self.settings.past_tolerance_s:
             raise ValueError(f'it starts {late_s:.3f} s in the past')
         self._check_start(received)
 
     def _check_start(self, received):
-        """Reject a reference whose first point is away from the robot."""
+        """Reject a reference whose first point is away from the robot (at the passive axis)."""
         if self.state is None:
             return
         first = received.reference.at(0.0).value
-        distance = float(np.hypot(*(first[:2] - self.state.q[:2])))
-        angle = abs(float(first[2] - self.state.q[2]))
-        if distance > self.params['controller.start_tolerance_m'] or \
-                angle > self.params['controller.start_tolerance_rad']:
+        here = axis_samples(self.robot, self.state.q).q[0]
+        distance = float(np.hypot(*(first[:2] - here[:2])))
+        angle = abs(float(first[2] - here[2]))
+        if distance > self.settings.start_tolerance_m or \
+                angle > self.settings.start_tolerance_rad:
             raise ValueError(f'it does not start where the robot is ({distance:.4f} m, '
                              f'{angle:.4f} rad away)')
 
     def _on_state(self, msg):
         try:
-            state = state_from_joint_state(msg)
+            state = state_from_joint_state(msg, self.robot)
         except ValueError as exc:
-            self.get_logger().warn(f'ignoring joint_states: {exc}', throttle_duration_sec=5.0)
+            self._refuse_state(str(exc))
             return
-        continuous = self._continues_lockstep(state)
+        continuous = self.settings.lockstep and self.lockstep.continues(state.stamp_ns)
         self.state = state
         self.state_received_ns = self._now_ns()
         self.state_received_steady_ns = self.steady.now().nanoseconds
-        if self.core.states_returned(continuous):
+        if self.controller.states_returned(continuous):
             what = 'the lockstep plant is back with the next step (simulated time stood ' \
                 'still): resumed' if continuous else 'joint_states are back: holding the ' \
                 'position'
-            self._mode_changed(f'{what} (after: {self.core.fault_reason})')
+            self._mode_changed(f'{what} (after: {self.controller.fault_reason})')
         if state.effort is not None:
             self.latency.measured(self._seconds(state.stamp_ns), state.effort)
             if self.active_start_ns is not None:
-                self.core.observe((state.stamp_ns - self.active_start_ns) / NS_PER_S,
-                                  state.q, state.qd, state.effort)
-        if self.params['controller.lockstep']:
+                self.controller.observe((state.stamp_ns - self.active_start_ns) / NS_PER_S,
+                                        state.q, state.qd, state.effort)
+        if self.settings.lockstep:
             self._control_lockstep()
 
-    def _continues_lockstep(self, state):
-        """Whether a lockstep state is the step after the last one answered (no time lost)."""
-        if not self.params['controller.lockstep'] or self.last_stamp_ns is None:
-            return False
-        step_s = (state.stamp_ns - self.last_stamp_ns) / NS_PER_S
-        return 0.0 < step_s <= LOCKSTEP_NEXT_STEP_PERIODS * self.period_s
+    def _refuse_state(self, reason):
+        """Count a refused joint_states message; log it (throttled) and report the first."""
+        self.refused_states += 1
+        first = reason != self.state_refusal
+        self.state_refusal = reason
+        self.get_logger().warn(f'ignoring joint_states: {reason}',
+                               throttle_duration_sec=REFUSAL_LOG_PERIOD_S)
+        if first:
+            self._publish_diagnostics()
 
     def _on_timer(self):
         now_ns = self._now_ns()
@@ -230,70 +240,56 @@ class ControllerNode(Node):
         reason = stale_reason(
             (self._now_ns() - self.state_received_ns) / NS_PER_S,
             (self.steady.now().nanoseconds - self.state_received_steady_ns) / NS_PER_S,
-            self.params['controller.state_timeout_s'],
-            self.params['controller.wall_state_timeout_s'])
-        if reason and self.core.states_stale(reason):
+            self.settings.state_timeout_s, self.settings.wall_state_timeout_s)
+        if reason and self.controller.states_stale(reason):
             self.get_logger().error(f'fault: {reason}; commanding zero force')
             self._publish_diagnostics()
 
     def _control_lockstep(self):
-        """
-        Answer each state once; re-send the answer only if it was lost.
-
-        The plant repeats its first state until a command arrives (the
-        handshake). A repeat soon after our answer crossed it on the way and
-        must be ignored (answering twice would make the plant step twice); a
-        repeat long after it means the answer was lost. A stamp that goes
-        back means the plant restarted: start counting again.
-        """
-        stamp = self.state.stamp_ns
+        """Answer the latest state as the lockstep handshake says (step, resend or ignore)."""
         now = self.steady.now().nanoseconds
-        if self.last_stamp_ns is not None and stamp < self.last_stamp_ns:
-            self.last_stamp_ns = None
-        if self.last_stamp_ns is not None and stamp == self.last_stamp_ns:
-            lost = (now - self.last_answer_ns) / NS_PER_S > LOCKSTEP_ANSWER_LOST_S
-            if lost and self.last_command is not None:
-                self.command_pub.publish(self.last_command)
-                self.last_answer_ns = now
-            return
-        self.last_stamp_ns = stamp
-        self.last_answer_ns = now
-        self.loop.tick(now)
-        self._control(stamp)
+        answer = self.lockstep.receive(self.state.stamp_ns, now,
+                                       can_resend=self.last_command is not None)
+        if answer is Answer.RESEND:
+            self.command_pub.publish(self.last_command)
+        elif answer is Answer.STEP:
+            self.loop.tick(now)
+            self._control(self.state.stamp_ns)
 
     def _control(self, now_ns):
         """One control step at time ``now_ns`` with the latest state."""
         if self.pending is not None and now_ns >= self.pending.start_ns:
             self._activate_pending(now_ns)
-        if self.state is None:
-            forces = np.zeros(2)
-        else:
-            origin = self.active_start_ns or now_ns
-            t = (now_ns - origin) / NS_PER_S
-            measured_t = (self.state.stamp_ns - origin) / NS_PER_S
-            latency = 0.0 if self.params['controller.lockstep'] else self.latency.estimate
-            mode = self.core.mode
-            output = self.core.step(t, self.state.q, self.state.qd, self.period_s,
-                                    measured_t=min(measured_t, t), latency=latency)
-            if self.core.mode is Mode.READY and mode is Mode.RECOVERING:
-                self._mode_changed('at rest: ready for a new goal')
-            self.stats.update(output)
-            self.last_output = output
-            forces = output.forces
-            if not np.all(np.isfinite(forces)):
-                self.core.fault('the control law diverged (non-finite force)')
-                forces = np.zeros(2)
-                self.get_logger().error('fault: the control law diverged (non-finite force); '
-                                        'commanding zero force')
-        self.latency.sent(self._seconds(now_ns), forces)
-        self.last_command = command_message(forces, ACTIVE_JOINTS)
+        efforts = self.zero_effort if self.state is None else self._step(now_ns)
+        self.latency.sent(self._seconds(now_ns), efforts)
+        self.last_command = command_message(efforts, self.robot.active_joint_names)
         self.command_pub.publish(self.last_command)
+
+    def _step(self, now_ns):
+        """Efforts of one control-law step at ``now_ns`` (zero, and a fault, if not finite)."""
+        origin = self.active_start_ns or now_ns
+        t = (now_ns - origin) / NS_PER_S
+        measured_t = (self.state.stamp_ns - origin) / NS_PER_S
+        latency = 0.0 if self.settings.lockstep else self.latency.estimate
+        mode = self.controller.mode
+        output = self.controller.step(t, self.state.q, self.state.qd, self.period_s,
+                                      measured_t=min(measured_t, t), latency=latency)
+        if self.controller.mode is Mode.READY and mode is Mode.RECOVERING:
+            self._mode_changed('at rest: ready for a new goal')
+        self.stats.update(output)
+        self.last_output = output
+        if np.all(np.isfinite(output.forces)):
+            return output.forces
+        self.controller.fault('the control law diverged (non-finite force)')
+        self.get_logger().error('fault: the control law diverged (non-finite force); '
+                                'commanding zero force')
+        return self.zero_effort
 
     def _activate_pending(self, now_ns):
         """Start the pending reference, unless a motion is under way or the robot moved."""
         pending, self.pending = self.pending, None
         try:
-            refusal = self.core.start_refusal()
+            refusal = self.controller.start_refusal()
             if refusal:
                 raise ValueError(refusal)
             self._check_start(pending)
@@ -301,29 +297,33 @@ class ControllerNode(Node):
             self.rejection = str(exc)
             self.get_logger().error(f'rejected reference at its start: {exc}')
             return
-        self.core.start(pending.reference)
+        self.controller.start(pending.reference)
         self.active_start_ns = now_ns
         self.stats = TrackingStats()
 
     def _mode_changed(self, what):
         """Log a recovery step and report it at once."""
-        self.get_logger().warn(f'{self.core.mode.value}: {what}')
+        self.get_logger().warn(f'{self.controller.mode.value}: {what}')
         self._publish_diagnostics()
 
     def _publish_diagnostics(self):
-        mode = self.core.mode
+        controller = self.controller
+        mode = controller.mode
         level = MODE_LEVELS.get(mode, 'warn' if self.rejection else 'ok')
         summary = self.loop.summary()
-        hold = self.core.hold_point
+        hold = controller.hold_point
         values = {'mode': mode.value, **self.stats.__dict__,
                   **summary.as_dict(prefix='loop_'), 'rejected_reference': self.rejection,
                   'latency_ms': 1e3 * self.latency.estimate,
-                  'disturbance_n': ' '.join(f'{f:.4g}' for f in self.core.correction),
-                  'poles': ' '.join(f'{p:.4g}' for p in self.core.poles),
-                  'fault_reason': self.core.fault_reason, 'faults': self.core.faults,
-                  'hold_point': '' if hold is None else ' '.join(f'{v:.6g}' for v in hold)}
+                  'disturbance_n': ' '.join(f'{f:.4g}' for f in controller.correction),
+                  'poles': ' '.join(f'{p:.4g}' for p in controller.poles),
+                  'fault_reason': controller.fault_reason, 'faults': controller.faults,
+                  'hold_point': '' if hold is None else ' '.join(f'{v:.6g}' for v in hold),
+                  'refused_joint_states': self.refused_states,
+                  'joint_states_refusal': self.state_refusal,
+                  'joints': ' '.join(self.robot.joint_names)}
         template = MODE_MESSAGES.get(mode, '{mode}')
-        message = template.format(mode=mode.value, reason=self.core.fault_reason)
+        message = template.format(mode=mode.value, reason=controller.fault_reason)
         if self.rejection:
             message = f'{message}; {self.rejection}'
         self.diagnostics_pub.publish(diagnostic_array(
@@ -341,7 +341,7 @@ class ControllerNode(Node):
         not have received ``/clock`` yet: the latest stamp is then the time.
         """
         now = self._now_ns()
-        if self.params['controller.lockstep'] and self.state is not None:
+        if self.settings.lockstep and self.state is not None:
             now = max(now, self.state.stamp_ns)
         return now
 

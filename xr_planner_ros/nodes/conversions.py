@@ -28,11 +28,13 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.flatness import Pose2D
+from ..core.model import PPRRobot
 from ..core.reference import EXTENDED_NAMES, SampledReference
+from ..core.units import NS_PER_S
 from ..core.visual import PlanarPath, Shape
 
-NS_PER_S = 1_000_000_000
-STATE_JOINTS = ('x', 'y', 'theta')
+# The compensator state's column in a reference, after the robot's joints.
+XI_NAME = EXTENDED_NAMES[-1]
 LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
           'error': DiagnosticStatus.ERROR, 'stale': DiagnosticStatus.STALE}
 # A goal's quaternion may differ from unit norm by this much, and its z axis
@@ -175,28 +177,75 @@ def reference_message(table, start_ns, frame_id, joint_names=None):
 
 @dataclass(frozen=True)
 class ReceivedReference:
-    """A reference taken from a message: absolute start time and the samples."""
+    """A reference taken from a message: absolute start time and the axis samples."""
 
     start_ns: int
     reference: SampledReference
 
 
-def reference_from_message(msg):
+@dataclass(frozen=True)
+class AxisSamples:
+    """Passive-axis coordinates ``(x, y, theta)`` and rates of joint samples, ``(N, 3)``."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def axis_samples(robot, q, qd=None, qdd=None):
+    """
+    Passive-axis state of joint samples (rows in ``robot.joint_names`` order).
+
+    Missing rates are zero. The identity for the PPR robot; a chain maps
+    through ``robot.to_axis``.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    qd, qdd = (np.zeros_like(q) if a is None else np.atleast_2d(np.asarray(a, dtype=float))
+               for a in (qd, qdd))
+    to_axis = getattr(robot, 'to_axis', None)
+    if to_axis is None:
+        if tuple(robot.joint_names) != PPRRobot.joint_names:
+            raise ValueError(f'robot with joints {robot.joint_names} has no to_axis')
+        return AxisSamples(q=q, qd=qd, qdd=qdd)
+    axis = to_axis(q.T, qd.T, qdd.T)
+    return AxisSamples(q=np.asarray(axis.q, dtype=float).T,
+                       qd=np.asarray(axis.qd, dtype=float).T,
+                       qdd=np.asarray(axis.qdd, dtype=float).T)
+
+
+def _columns(names, wanted, what):
+    """Return the indices of ``wanted`` in ``names``; ValueError names missing and extra ones."""
+    missing = [name for name in wanted if name not in names]
+    extra = [name for name in names if name not in wanted]
+    if missing or extra or len(set(names)) != len(names):
+        details = [f'missing {missing}' if missing else '',
+                   f'extra {extra}' if extra else '',
+                   'repeated names' if len(set(names)) != len(names) else '']
+        raise ValueError(f'{what} must name the joints {list(wanted)}, got {list(names)} '
+                         f'({", ".join(d for d in details if d)})')
+    return [names.index(name) for name in wanted]
+
+
+def reference_from_message(msg, robot=None):
     """
     Rebuild the sampled reference from a ``JointTrajectory``.
+
+    The message names the robot's joints (``robot.joint_names``, the
+    passive one last) and ``xi``; the samples are turned into passive-axis
+    coordinates ``(x, y, theta, xi)`` (:func:`axis_samples`). Without
+    ``robot``, the PPR robot's joints.
 
     Raises
     ------
     ValueError
-        If joints are missing, arrays do not match, or times do not increase.
+        If joints are missing or extra, arrays do not match, or times do not
+        increase; the message says which.
 
     """
+    robot = robot or PPRRobot
     names = list(msg.joint_names)
-    try:
-        order = [names.index(name) for name in EXTENDED_NAMES]
-    except ValueError as exc:
-        raise ValueError(f'reference joints must include {EXTENDED_NAMES}, got {names}') \
-            from exc
+    joints = tuple(robot.joint_names)
+    order = _columns(names, joints + (XI_NAME,), 'the reference')
     if len(msg.points) < 2:
         raise ValueError('reference has fewer than two points')
     t = np.array([duration_s(p.time_from_start) for p in msg.points])
@@ -207,10 +256,15 @@ def reference_from_message(msg):
             raise ValueError(f'reference {field} do not match joint_names')
         arrays.append(np.asarray(rows, dtype=float)[:, order])
     forces = None
+    active = len(robot.active_joint_names)
     if all(len(p.effort) == len(names) for p in msg.points):
-        forces = np.asarray([p.effort for p in msg.points], dtype=float)[:, order[:2]]
+        forces = np.asarray([p.effort for p in msg.points], dtype=float)[:, order[:active]]
+    count = len(joints)
+    axis = axis_samples(robot, *(a[:, :count] for a in arrays))
+    value, rate, accel = (np.column_stack([a, full[:, count]])
+                          for a, full in zip((axis.q, axis.qd, axis.qdd), arrays))
     return ReceivedReference(start_ns=to_ns(msg.header.stamp),
-                             reference=SampledReference(t, *arrays, forces=forces))
+                             reference=SampledReference(t, value, rate, accel, forces=forces))
 
 
 def path_message(table, start_ns, frame_id):
@@ -262,20 +316,26 @@ def marker_array_message(parts, frame_id, stamp_ns):
     return msg
 
 
-def joint_state_message(q, qd, forces, stamp_ns):
-    """``sensor_msgs/JointState`` of the PPR robot (effort of theta is 0)."""
+def joint_state_message(q, qd, effort, stamp_ns, joint_names):
+    """
+    ``sensor_msgs/JointState`` of every joint of the robot.
+
+    ``joint_names`` are the robot's (URDF order, the passive joint last);
+    ``effort`` holds the active joints' efforts, the passive joint's is 0.
+    """
     msg = JointState()
     msg.header.stamp = time_msg(stamp_ns)
-    msg.name = list(STATE_JOINTS)
+    msg.name = list(joint_names)
     msg.position = [float(v) for v in q]
     msg.velocity = [float(v) for v in qd]
-    msg.effort = [float(forces[0]), float(forces[1]), 0.0]
+    passive = len(joint_names) - len(effort)
+    msg.effort = [float(f) for f in effort] + [0.0] * passive
     return msg
 
 
 @dataclass(frozen=True)
 class MeasuredState:
-    """Joint state taken from a message (``effort``: active forces, or None)."""
+    """Joint state taken from a message (``effort``: active efforts, or None)."""
 
     stamp_ns: int
     q: np.ndarray
@@ -283,21 +343,25 @@ class MeasuredState:
     effort: np.ndarray = None
 
 
-def state_from_joint_state(msg):
+def state_from_joint_state(msg, robot=None):
     """
-    Take ``(x, y, theta)`` and rates from a ``JointState`` by joint name.
+    Take the robot's joint positions and rates from a ``JointState`` by name.
+
+    The message must name exactly the robot's joints (``robot.joint_names``;
+    without ``robot`` the PPR robot's); positions and rates come in that
+    order, ``effort`` holds the active joints' efforts (None when the
+    message has none, or a non-finite one: "not measured").
 
     Raises
     ------
     ValueError
-        If a joint or a velocity is missing or a value is not finite.
+        If a joint is missing, extra or repeated, a position or velocity is
+        missing, or a value is not finite; the message says which.
 
     """
+    robot = robot or PPRRobot
     names = list(msg.name)
-    try:
-        index = [names.index(name) for name in STATE_JOINTS]
-    except ValueError as exc:
-        raise ValueError(f'joint_states must name {STATE_JOINTS}, got {names}') from exc
+    index = _columns(names, tuple(robot.joint_names), 'joint_states')
     if len(msg.position) != len(names) or len(msg.velocity) != len(names):
         raise ValueError('joint_states need a position and a velocity for every joint')
     q = np.array([msg.position[i] for i in index])
@@ -306,7 +370,7 @@ def state_from_joint_state(msg):
         raise ValueError('joint_states contain non-finite values')
     effort = None
     if len(msg.effort) == len(names):
-        effort = np.array([msg.effort[i] for i in index[:2]])
+        effort = np.array([msg.effort[i] for i in index[:len(robot.active_joint_names)]])
         if not np.all(np.isfinite(effort)):
             effort = None     # "not measured": the observer then uses the last command
     return MeasuredState(stamp_ns=to_ns(msg.header.stamp), q=q, qd=qd, effort=effort)
@@ -346,18 +410,27 @@ def joint_positions(msg, names):
 
 
 def command_message(forces, joints):
-    """``Float64MultiArray`` of forces, ordered like the ``joints`` names."""
+    """``Float64MultiArray`` of efforts, ordered like the ``joints`` names (the active ones)."""
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label='joints', size=len(joints), stride=len(joints))]
     msg.data = [float(f) for f in forces]
     return msg
 
 
-def forces_from_command(msg, count):
-    """Return the forces of a command message (raises ValueError if malformed)."""
+def efforts_from_command(msg, joints):
+    """
+    Return the efforts of a command message, one per name of ``joints``.
+
+    Raises
+    ------
+    ValueError
+        If the message holds another number of efforts, or a non-finite one.
+
+    """
     data = np.asarray(msg.data, dtype=float)
-    if data.shape != (count,) or not np.all(np.isfinite(data)):
-        raise ValueError(f'command must hold {count} finite forces, got {list(msg.data)}')
+    if data.shape != (len(joints),) or not np.all(np.isfinite(data)):
+        raise ValueError(f'command must hold {len(joints)} finite efforts (for '
+                         f'{", ".join(joints)}), got {list(msg.data)}')
     return data
 
 

@@ -64,9 +64,9 @@ from ..core.config import planner_config
 from ..core.params import NODE_PARAMS
 from ..core.planner import Planner
 from ..core.optimize import Status
+from ..core.units import NS_PER_S
 
 NODE_NAME = 'planner'
-NS_PER_S = 1_000_000_000
 # Longest wait of a plan request for its answer [s]; every job ends well
 # before (cancel, the solver's watchdog), this only bounds a fault.
 SERVICE_WAIT_S = 600.0

@@ -1,0 +1,135 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Typed settings of the loop's nodes (controller, plant), and the robot they run.
+
+Each snapshot is built from the validated flat parameter values (the table
+:data:`~xr_planner_ros.core.params.NODE_PARAMS` holds the defaults, ranges
+and descriptions); a node keeps one snapshot and rebuilds it when a
+parameter changes. :func:`configured_robot` is the robot of a
+configuration: the URDF chain of ``robot_description`` or
+``robot.urdf_file``, else the PPR robot of ``robot.m1..I3``.
+"""
+
+from dataclasses import dataclass
+
+from .config import controller_settings, robot_parameters
+from .controller import ControllerSettings
+from .model import PPRRobot
+from .robots.configured import chain_limits, configured_chain
+
+
+def configured_robot(values, search_dirs=None):
+    """
+    Return the planning robot a configuration names.
+
+    Parameters
+    ----------
+    values : dict
+        Validated flat parameter values (``robot.*``, ``robot_description``).
+    search_dirs : iterable of path, optional
+        Where a relative ``robot.urdf_file`` is looked up after the working
+        directory (default: the package share).
+
+    Returns
+    -------
+    PPRRobot or ChainRobot
+        The URDF chain, or the PPR robot when no URDF is given.
+
+    """
+    if search_dirs is None:
+        from ..resources import share_directory
+        search_dirs = (share_directory(),)
+    chain = configured_chain(values, search_dirs)
+    return PPRRobot(robot_parameters(values)) if chain is None else chain
+
+
+@dataclass(frozen=True)
+class ControllerNodeSettings:
+    """
+    Everything the controller node reads from its parameters.
+
+    Attributes
+    ----------
+    law : ControllerSettings
+        Gains and guards of the control law.
+    rate_hz : float
+        Control rate [Hz].
+    lockstep : bool
+        Answer every ``joint_states`` message instead of running a timer.
+    state_timeout_s, wall_state_timeout_s : float
+        Watchdogs on the node clock and on the steady clock [s].
+    start_tolerance_m, start_tolerance_rad : float
+        Largest distance and angle between robot and reference start.
+    past_tolerance_s : float
+        How far in the past a reference may start [s].
+    diagnostics_period_s : float
+        Period of ``/diagnostics`` [s].
+
+    """
+
+    law: ControllerSettings
+    rate_hz: float
+    lockstep: bool
+    state_timeout_s: float
+    wall_state_timeout_s: float
+    start_tolerance_m: float
+    start_tolerance_rad: float
+    past_tolerance_s: float
+    diagnostics_period_s: float
+
+    @property
+    def period_s(self):
+        """Control period [s]."""
+        return 1.0 / self.rate_hz
+
+    @classmethod
+    def from_values(cls, values):
+        """Build the snapshot from validated flat parameter values."""
+        v = values
+        return cls(law=controller_settings(v), rate_hz=v['controller.rate_hz'],
+                   lockstep=v['controller.lockstep'],
+                   state_timeout_s=v['controller.state_timeout_s'],
+                   wall_state_timeout_s=v['controller.wall_state_timeout_s'],
+                   start_tolerance_m=v['controller.start_tolerance_m'],
+                   start_tolerance_rad=v['controller.start_tolerance_rad'],
+                   past_tolerance_s=v['controller.past_tolerance_s'],
+                   diagnostics_period_s=v['controller.diagnostics_period_s'])
+
+
+def joint_units(robot):
+    """Units of the active joints' positions (``m`` prismatic, ``rad`` revolute)."""
+    return getattr(robot, 'joint_units', ('m',) * len(robot.active_joint_names))
+
+
+def end_stops(robot, values):
+    """
+    End stops ``(position_min, position_max)`` of the active joints.
+
+    A chain's come from its URDF ``<limit>``; the PPR robot's from
+    ``limits.position_min`` and ``limits.position_max``.
+    """
+    if getattr(robot, 'description', None) is not None:
+        limits = chain_limits(robot, values)
+        return tuple(limits.position_min), tuple(limits.position_max)
+    return tuple(values['limits.position_min']), tuple(values['limits.position_max'])
+
+
+def plant_robot(robot, values):
+    """Return the plant's own model: ``robot``, every link's mass times ``plant.mass_scale``."""
+    scale = values['plant.mass_scale']
+    if hasattr(robot, 'scaled'):
+        return robot.scaled(scale)
+    return PPRRobot(robot.params.scaled(scale))
