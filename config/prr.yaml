@@ -3,7 +3,8 @@
 # The robot's masses, lengths, ranges, velocity and torque limits are in the
 # URDF; acceleration limits and the regularity bound are here.
 # Units: m, rad, s, kg, N m. Angles are in RADIANS here (the xr-plan command
-# line takes degrees). The closed loop (controller, plant) is PPR only.
+# line takes degrees). The closed loop: xr-demo --config config/prr.yaml, or
+# ros2 launch xr_planner_ros closed_loop.launch.py robot:=prr.
 /**:
   ros__parameters:
     robot:
@@ -34,3 +35,12 @@
       T_max: 60.0
       boundary_resolution: 1.0e-6
       seed: 0
+
+/**/plant:
+  ros__parameters:
+    plant:
+      # Joint positions (URDF order) that put the passive axis at task.start:
+      # q1 [m] q2 [rad] theta [rad].
+      initial_state: [-0.30000000000000004, 0.6435011087932843, -0.6435011087932843]
+      force_limit: 120.0                # actuator saturation [N, N m]
+      end_stops: true                   # active joints stop at the URDF's limits

@@ -15,14 +15,18 @@
 """
 Planner, controller and simulated plant in one namespace.
 
-``ros2 launch xr_planner_ros closed_loop.launch.py [namespace:=/arm1]
-[lockstep:=true] [params_file:=...] [visualizer:=false] [loopback_only:=true]``; then
-publish a goal, e.g.
+``ros2 launch xr_planner_ros closed_loop.launch.py [robot:=ppr|rrr|prr|rpr]
+[namespace:=/arm1] [lockstep:=true] [params_file:=...] [visualizer:=false]
+[loopback_only:=true]``; then publish a goal, e.g.
 ``ros2 topic pub --once /arm1/goal geometry_msgs/msg/Pose2D
 "{x: 1.5, y: 2.0, theta: 0.7854}"``.
 
+``robot:=<name>`` runs the preset ``config/<name>.yaml`` (its robot is
+``urdf/<name>.urdf``; ``ppr``, the default, is the PPR robot of ``robot.*``);
+``params_file:=`` replaces the preset's file.
+
 ``robot_description:=true`` also starts ``robot_state_publisher`` with
-``urdf/ppr.urdf`` when that package is installed; without it the launch logs
+``urdf/<robot>.urdf`` when that package is installed; without it the launch logs
 that it is not installed and runs without it.
 """
 
@@ -45,7 +49,28 @@ NODES = LOCKSTEP_NODES
 VISUALIZER = 'visualizer'
 # robot_description:=true: this package, if installed, publishes TF from joint_states.
 ROBOT_STATE_PUBLISHER = 'robot_state_publisher'
-URDF_FILE = ('urdf', 'ppr.urdf')
+# robot:= presets: config/<robot>.yaml, whose robot is urdf/<robot>.urdf.
+ROBOTS = ('ppr', 'rrr', 'prr', 'rpr')
+DEFAULT_ROBOT = 'ppr'
+
+
+def share_file(*parts):
+    """Path of a file in the package's share directory."""
+    return os.path.join(get_package_share_directory('xr_planner_ros'), *parts)
+
+
+def robot_name(context):
+    """The ``robot:=`` preset; ValueError naming the choices for another one."""
+    robot = LaunchConfiguration('robot').perform(context).strip().lower()
+    if robot not in ROBOTS:
+        raise ValueError(f"robot:={robot!r} is not a preset; choose one of {', '.join(ROBOTS)}")
+    return robot
+
+
+def params_file(context):
+    """``params_file:=`` if given, else the preset ``config/<robot>.yaml``."""
+    given = LaunchConfiguration('params_file').perform(context).strip()
+    return given or share_file('config', f'{robot_name(context)}.yaml')
 
 
 def lockstep_overrides(lockstep):
@@ -74,7 +99,7 @@ def robot_state_publisher(context):
     """
     With ``robot_description:=true``: robot_state_publisher, or a message why not.
 
-    It publishes ``urdf/ppr.urdf`` as ``robot_description`` and the TF of
+    It publishes ``urdf/<robot>.urdf`` as ``robot_description`` and the TF of
     the namespace's ``joint_states``, on the same clock as the other nodes.
     """
     if LaunchConfiguration('robot_description').perform(context).lower() not in ('true', '1'):
@@ -83,7 +108,7 @@ def robot_state_publisher(context):
         return [LogInfo(msg=f'robot_description:=true but {ROBOT_STATE_PUBLISHER} is not '
                         'installed: starting without it (sudo apt install '
                         'ros-jazzy-robot-state-publisher)')]
-    urdf_path = os.path.join(get_package_share_directory('xr_planner_ros'), *URDF_FILE)
+    urdf_path = share_file('urdf', f'{robot_name(context)}.urdf')
     with open(urdf_path, encoding='utf-8') as stream:
         description = stream.read()
     lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
@@ -94,7 +119,7 @@ def robot_state_publisher(context):
 
 def launch_nodes(context):
     """Create the three nodes once the launch arguments are known."""
-    params_file = LaunchConfiguration('params_file').perform(context)
+    parameters_file = params_file(context)
     namespace = LaunchConfiguration('namespace').perform(context)
     lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
     overrides = lockstep_overrides(lockstep)
@@ -102,7 +127,7 @@ def launch_nodes(context):
     if LaunchConfiguration('visualizer').perform(context).lower() in ('true', '1'):
         names += (VISUALIZER,)
     return [Node(package='xr_planner_ros', executable=name, name=name, namespace=namespace,
-                 parameters=[params_file, overrides], output='screen') for name in names]
+                 parameters=[parameters_file, overrides], output='screen') for name in names]
 
 
 def network_environment(context):
@@ -120,11 +145,12 @@ def network_environment(context):
 
 def generate_launch_description():
     """Describe the three nodes sharing one parameter file and namespace."""
-    default_params = os.path.join(get_package_share_directory('xr_planner_ros'), 'config',
-                                  'ppr.yaml')
     return LaunchDescription([
-        DeclareLaunchArgument('params_file', default_value=default_params,
-                              description='ROS parameter file'),
+        DeclareLaunchArgument('robot', default_value=DEFAULT_ROBOT, choices=list(ROBOTS),
+                              description='preset: config/<robot>.yaml and urdf/<robot>.urdf'),
+        DeclareLaunchArgument('params_file', default_value='',
+                              description='ROS parameter file (default: the preset '
+                              'config/<robot>.yaml)'),
         DeclareLaunchArgument('namespace', default_value='',
                               description='namespace of the three nodes'),
         DeclareLaunchArgument('lockstep', default_value='true',
@@ -137,6 +163,7 @@ def generate_launch_description():
         OpaqueFunction(function=network_environment),
         OpaqueFunction(function=launch_nodes),
         DeclareLaunchArgument('robot_description', default_value='false',
-                              description='also robot_state_publisher with urdf/ppr.urdf'),
+                              description='also robot_state_publisher with '
+                              'urdf/<robot>.urdf'),
         OpaqueFunction(function=robot_state_publisher),
     ])

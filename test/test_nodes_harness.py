@@ -34,10 +34,10 @@ from geometry_msgs.msg import Pose2D
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-import yaml
 
 from waiting import wait_until
 from xr_planner_ros.core.lockstep import LOCKSTEP_NODES, lockstep_parameters
+from xr_planner_ros.core.lockstep import write_node_overrides
 from xr_planner_ros.core.units import NS_PER_S
 from xr_planner_ros.network import is_confined
 from xr_planner_ros.nodes.conversions import time_msg, to_ns
@@ -238,10 +238,7 @@ def write_override_file(path, overrides):
     ``-p`` arguments, so node parameters are overridden with a second
     parameter file with the same section names, given after the first.
     """
-    document = {f'/**/{node}': {'ros__parameters': dict(values)}
-                for node, values in overrides.items()}
-    Path(path).write_text(yaml.safe_dump(document), encoding='utf-8')
-    return Path(path)
+    return write_node_overrides(path, overrides)
 
 
 def node_process_command(name, namespace, override_file=None, extra_args=()):

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-``xr-demo``: the closed-loop demo on the paper's task, one command.
+``xr-demo``: the closed-loop demo on a preset's task (the paper's by default), one command.
 
 Starts the planner, controller and plant as separate processes with the
 configuration file, publishes the goal, waits until the motion and the
@@ -44,7 +44,8 @@ def build_parser():
     """Command-line parser of ``xr-demo``."""
     parser = argparse.ArgumentParser(prog='xr-demo', description=__doc__.split('\n\n')[1])
     parser.add_argument('--config', default=None, help='ROS parameter file '
-                        '(default: the installed config/ppr.yaml)')
+                        '(default: the installed config/ppr.yaml; the chain presets are '
+                        'config/rrr.yaml, prr.yaml, rpr.yaml)')
     parser.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'THETA_DEG'),
                         help='goal pose (default: task.goal of the config)')
     timing = parser.add_mutually_exclusive_group()

@@ -19,7 +19,9 @@ Each node runs in its own process (``python -m xr_planner_ros.nodes.<name>``
 with the parameter file); an in-process monitor node publishes the goal and
 measures the run from ``reference``, ``joint_states`` and ``/diagnostics``.
 The monitor and the nodes run with :func:`~xr_planner_ros.network.network_settings`:
-by default the loopback-only Fast DDS profile.
+by default the loopback-only Fast DDS profile. The robot is the configuration's
+(a URDF chain or the PPR robot): the monitor reads ``joint_states`` by its
+joint names and measures every error at the passive axis and the link angle.
 """
 
 from dataclasses import dataclass
@@ -43,11 +45,12 @@ import yaml
 
 from .core.config import load_planner_config, parse_override
 from .core.lockstep import LOCKSTEP_NODES, lockstep_parameters, write_node_overrides
+from .core.model import PPRRobot
 from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
                           PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
 from .core.units import NS_PER_S
 from .network import network_settings
-from .nodes.conversions import reference_from_message, state_from_joint_state
+from .nodes.conversions import axis_samples, reference_from_message, state_from_joint_state
 from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 
 NODES = LOCKSTEP_NODES
@@ -113,7 +116,8 @@ class DemoOptions:
 class DemoMonitor:
     """In-process node that sends the goal and watches the run."""
 
-    def __init__(self, namespace, use_sim_time):
+    def __init__(self, namespace, use_sim_time, robot):
+        self.robot = robot
         self.node = rclpy.create_node(
             'xr_demo_monitor', namespace=namespace,
             parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
@@ -131,11 +135,11 @@ class DemoMonitor:
                                       DIAGNOSTICS_QOS)
 
     def _on_state(self, msg):
-        self.states.append(state_from_joint_state(msg))
+        self.states.append(state_from_joint_state(msg, self.robot))
 
     def _on_reference(self, msg):
         self.reference_msg = msg
-        self.reference = reference_from_message(msg)
+        self.reference = reference_from_message(msg, self.robot)
 
     def _on_diagnostics(self, msg):
         namespace = self.node.get_namespace()
@@ -238,15 +242,21 @@ def stop_processes(processes):
     return codes
 
 
-def tracking_errors(states, received, T):
-    """Position errors of the states against the reference during ``[0, T]``."""
+def tracking_errors(states, received, T, robot=PPRRobot):
+    """Passive-axis position errors of the joint states against the reference during ``[0, T]``."""
     errors = []
     for state in states:
         t = (state.stamp_ns - received.start_ns) / NS_PER_S
         if 0.0 <= t <= T:
             desired = received.reference.at(t).value
-            errors.append(math.hypot(*(desired[:2] - state.q[:2])))
+            axis = axis_samples(robot, state.q).q[0]
+            errors.append(math.hypot(*(desired[:2] - axis[:2])))
     return np.array(errors)
+
+
+def demo_robot(config):
+    """The robot of a :class:`~xr_planner_ros.core.config.PlannerConfig`."""
+    return PPRRobot(config.robot) if config.chain is None else config.chain
 
 
 def run_demo(options):
@@ -262,7 +272,8 @@ def run_demo(options):
     network = network_settings(os.environ, options.loopback_profile)
     network.apply(os.environ)
     rclpy.init()
-    monitor = DemoMonitor(options.namespace, options.lockstep)
+    robot = demo_robot(config)
+    monitor = DemoMonitor(options.namespace, options.lockstep, robot)
     recorder = _start_recorder(monitor, log_dir, options)
     processes = start_processes(options, log_dir)
     summary = {'logs': str(log_dir), 'mode': 'lockstep' if options.lockstep else 'wall time',
@@ -277,8 +288,8 @@ def run_demo(options):
         summary['exit_codes'] = stop_processes(processes)
         rclpy.try_shutdown()
     if summary['bag'] and summary.get('error') is None:
-        summary.update(_final_error(last_recorded_state(summary['bag'], options.namespace),
-                                    goal))
+        summary.update(_final_error(
+            last_recorded_state(summary['bag'], options.namespace, robot), goal, robot))
     if any(code != 0 for code in summary['exit_codes'].values()) and not summary.get('error'):
         summary['error'] = f"a node exited with an error: {summary['exit_codes']}"
     return summary
@@ -310,7 +321,7 @@ def _drive(monitor, processes, goal, options):
     return _measure(monitor, received, goal, T)
 
 
-def last_recorded_state(bag, namespace):
+def last_recorded_state(bag, namespace, robot=PPRRobot):
     """Return the last ``joint_states`` message of the recorded bag as a MeasuredState."""
     from rclpy.serialization import deserialize_message
     from .bag.storage import BagSource
@@ -321,27 +332,34 @@ def last_recorded_state(bag, namespace):
             last = message
     if last is None:
         raise ValueError(f'the bag has no {topic} message')
-    return state_from_joint_state(deserialize_message(last.data, JointState))
+    return state_from_joint_state(deserialize_message(last.data, JointState), robot)
 
 
-def _final_error(final, goal):
-    """Final-state figures: signed angle error, actual minus goal."""
+def _final_error(final, goal, robot=PPRRobot):
+    """
+    Final-state figures at the passive axis: signed link-angle error, actual minus goal.
+
+    ``final_state`` is the passive-axis pose ``(x, y, theta)``,
+    ``final_joints`` the joint positions (the same for the PPR robot).
+    """
+    axis = axis_samples(robot, final.q).q[0]
     return {
-        'final_state': [float(v) for v in final.q],
-        'final_position_error_m': float(math.hypot(final.q[0] - goal[0], final.q[1] - goal[1])),
-        'final_angle_error_rad': float(final.q[2] - goal[2]),
+        'final_state': [float(v) for v in axis],
+        'final_joints': [float(v) for v in final.q],
+        'final_position_error_m': float(math.hypot(axis[0] - goal[0], axis[1] - goal[1])),
+        'final_angle_error_rad': float(axis[2] - goal[2]),
     }
 
 
 def _measure(monitor, received, goal, T):
     """Figures of a finished run."""
-    errors = tracking_errors(monitor.states, received, T)
+    errors = tracking_errors(monitor.states, received, T, monitor.robot)
     planner = monitor.planner_status or {}
     controller = monitor.controller_status or {}
     return {
         'T': T, 'method': planner.get('method', ''),
         'goal': [float(g) for g in goal],
-        **_final_error(monitor.states[-1], goal),
+        **_final_error(monitor.states[-1], goal, monitor.robot),
         'max_tracking_error_m': float(errors.max()) if errors.size else float('nan'),
         'rms_tracking_error_m': float(np.sqrt(np.mean(errors ** 2))) if errors.size else
         float('nan'),

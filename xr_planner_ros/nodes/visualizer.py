@@ -23,6 +23,12 @@ passive link, centre of percussion), ``planned_path`` and
 the latest plan). Markers and executed paths carry the frame and stamp of the
 ``joint_states`` they show (the ``frame_id`` parameter when the states have
 none); planned paths carry the reference's.
+
+The robot is the URDF chain of ``robot_description`` or ``robot.urdf_file``,
+else the PPR robot of ``robot.*``: ``joint_states`` and the reference name
+its joints, and are drawn at the passive axis they put the link at. For a
+chain the markers are the passive link and the CP (the carriages are the
+PPR robot's; the arm's links are not drawn).
 """
 
 from nav_msgs.msg import Path
@@ -31,19 +37,22 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from .conversions import (joint_positions, marker_array_message, planar_path_message,
-                          reference_from_message, to_ns)
+from .conversions import (axis_samples, joint_positions, marker_array_message,
+                          planar_path_message, reference_from_message, to_ns)
 from .parameters import DeclaredParameters
 from .qos import PLANNED_PATH_QOS, REFERENCE_QOS, STATE_QOS, VISUALIZATION_QOS
 from .runner import exit_with, spin_node
-from ..core.config import robot_parameters
+from ..core.loop_settings import configured_robot
 from ..core.model import PPRRobot
 from ..core.params import NODE_PARAMS
-from ..core.reference import EXTENDED_NAMES
 from ..core.visual import planned_paths, RateGate, RobotGeometry, Trace
 
 NODE_NAME = 'visualizer'
 WARN_PERIOD_S = 5.0
+# The parts a chain's markers show (the others are the PPR robot's carriages).
+CHAIN_PARTS = ('passive_link', 'cp')
+# Columns of the passive-axis pose (x, y, theta) in a reference's samples.
+AXIS_POSE = slice(0, 3)
 
 
 class VisualizerNode(Node):
@@ -52,11 +61,10 @@ class VisualizerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME])
-        robot = PPRRobot(robot_parameters(self.params.values))
-        self.joint_names = robot.joint_names
-        # Columns of the robot's joints in a reference (x, y, theta, xi).
-        self.reference_columns = [EXTENDED_NAMES.index(name) for name in robot.joint_names]
-        self.geometry = RobotGeometry.of(robot)
+        self.robot = configured_robot(self.params.values)
+        self.joint_names = self.robot.joint_names
+        self.geometry = _geometry(self.robot)
+        self.parts = None if isinstance(self.robot, PPRRobot) else CHAIN_PARTS
         self.gate = RateGate(self.params['visualizer.rate_hz'])
         self.trace = Trace(self.params['visualizer.executed_path_length'])
         self.markers_pub = self.create_publisher(MarkerArray, 'robot_markers',
@@ -85,29 +93,43 @@ class VisualizerNode(Node):
         if not self.gate.due(state.stamp_ns):
             return
         frame = self._frame(state.frame_id)
-        self.markers_pub.publish(marker_array_message(self.geometry.parts(state.q), frame,
-                                                      state.stamp_ns))
+        pose = axis_samples(self.robot, state.q).q[0]
+        parts = [part for part in self.geometry.parts(pose)
+                 if self.parts is None or part.name in self.parts]
+        self.markers_pub.publish(marker_array_message(parts, frame, state.stamp_ns))
         if self.trace.enabled:
-            self.trace.append(state.stamp_ns, state.q)
+            self.trace.append(state.stamp_ns, pose)
             paths = self.trace.paths(self.geometry.K)
             self.executed_pub.publish(planar_path_message(paths.axis, frame, state.stamp_ns))
             self.executed_cp_pub.publish(planar_path_message(paths.cp, frame, state.stamp_ns))
 
     def _on_reference(self, msg):
         try:
-            received = reference_from_message(msg)
+            received = reference_from_message(msg, self.robot)
         except ValueError as exc:
             self.get_logger().warn(f'ignoring reference: {exc}',
                                    throttle_duration_sec=WARN_PERIOD_S)
             return
         reference = received.reference
         paths = planned_paths(self.geometry.K, received.start_ns, reference.t,
-                              reference.value[:, self.reference_columns])
+                              reference.value[:, AXIS_POSE])
         frame = self._frame(msg.header.frame_id)
         stamp_ns = to_ns(msg.header.stamp)
         self.planned_pub.publish(planar_path_message(paths.axis, frame, stamp_ns))
         self.planned_cp_pub.publish(planar_path_message(paths.cp, frame, stamp_ns))
         self.trace.clear()
+
+
+def _geometry(robot):
+    """
+    What the markers need of the robot.
+
+    A chain's passive link is drawn as a bar twice the length from its joint
+    to its centre of mass (a uniform bar, as in the package's URDFs).
+    """
+    if isinstance(robot, PPRRobot):
+        return RobotGeometry.of(robot)
+    return RobotGeometry(K=float(robot.K), l3=2.0 * float(robot.passive_offset))
 
 
 def main(args=None):
