@@ -87,3 +87,19 @@ def test_the_planner_node_publishes_the_chains_reference(start_planner):  # noqa
     robot = Planner(config).robot
     end = robot.chain.axis_position(np.array(msg.points[-1].positions[:2]))
     assert math.hypot(end[0] - config.goal.x, end[1] - config.goal.y) < 1e-9
+
+
+def test_reference_times_increase_at_nanosecond_resolution():
+    """RPR's dense grid has two samples 5e-14 s apart: the message keeps one of them."""
+    _, table = table_of(ROOT / 'config' / 'rpr.yaml')
+    msg = reference_message(table, 0, 'world', ('q1', 'q2', 'theta'))
+    stamps = [p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
+              for p in msg.points]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert table.t.size - len(msg.points) == int(np.sum(np.diff(table.t) < 1e-9))
+
+
+def test_the_ppr_reference_keeps_every_sample():
+    """The paper's plan has no samples closer than a nanosecond: all of them are sent."""
+    _, table = table_of(ROOT / 'config' / 'ppr.yaml')
+    assert len(reference_message(table, 0, 'world').points) == table.t.size

@@ -339,6 +339,9 @@ def _final_error(final, goal, robot=PPRRobot):
     """
     Final-state figures at the passive axis: signed link-angle error, actual minus goal.
 
+    The angle error is taken modulo whole turns (``optimizer.passive_winding:
+    any`` ends the link at the goal angle plus turns).
+
     ``final_state`` is the passive-axis pose ``(x, y, theta)``,
     ``final_joints`` the joint positions (the same for the PPR robot).
     """
@@ -347,7 +350,7 @@ def _final_error(final, goal, robot=PPRRobot):
         'final_state': [float(v) for v in axis],
         'final_joints': [float(v) for v in final.q],
         'final_position_error_m': float(math.hypot(axis[0] - goal[0], axis[1] - goal[1])),
-        'final_angle_error_rad': float(axis[2] - goal[2]),
+        'final_angle_error_rad': float(math.remainder(axis[2] - goal[2], math.tau)),
     }
 
 

@@ -167,12 +167,28 @@ def reference_message(table, start_ns, frame_id, joint_names=None):
     rate = np.column_stack([qd, table.eta])
     accel = np.column_stack([qdd, table.sigma1])
     effort = np.column_stack([table.forces, np.zeros((table.t.size, 2))])
-    for i, t in enumerate(table.t):
+    for i in increasing_at_ns(table.t):
         msg.points.append(JointTrajectoryPoint(
             positions=value[i].tolist(), velocities=rate[i].tolist(),
             accelerations=accel[i].tolist(), effort=effort[i].tolist(),
-            time_from_start=duration_msg(t)))
+            time_from_start=duration_msg(table.t[i])))
     return msg
+
+
+def increasing_at_ns(t):
+    """
+    Indices of the sample times that still increase once rounded to nanoseconds.
+
+    ``time_from_start`` has nanosecond resolution: a sample closer than that
+    to the one before (the planner's dense grid near a singular instant can
+    place two 1e-13 s apart) would repeat its time; it is left out.
+    """
+    kept, last_ns = [], None
+    for i, ns in enumerate(np.round(np.asarray(t, dtype=float) * NS_PER_S).astype(np.int64)):
+        if last_ns is None or ns > last_ns:
+            kept.append(i)
+            last_ns = ns
+    return kept
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from .conversions import (diagnostic_array, goal_from_pose_stamped, path_message,
+from .conversions import (axis_samples, diagnostic_array, goal_from_pose_stamped, path_message,
                           pose2d_message, pose_from_pose2d, pose_from_pose_stamped,
                           reference_message, state_from_joint_state, time_msg)
 from .parameters import DeclaredParameters
@@ -168,7 +168,7 @@ class PlannerNode(Node):
 
     def _on_state(self, msg):
         try:
-            self.latest_state = state_from_joint_state(msg)
+            self.latest_state = state_from_joint_state(msg, self.planner.robot)
         except ValueError as exc:
             self.get_logger().warn(f'ignoring joint_states: {exc}', throttle_duration_sec=5.0)
             return
@@ -315,7 +315,7 @@ class PlannerNode(Node):
         if speed > self.params['planner.rest_velocity_tol']:
             raise ValueError(f'the robot is moving (|velocity| up to {speed:.3g}): plans '
                              'start at rest')
-        q = self.latest_state.q
+        q = axis_samples(self.planner.robot, self.latest_state.q).q[0]
         return type(self.planner.config.start)(float(q[0]), float(q[1]), float(q[2]))
 
     def _request_start(self, pose_stamped):
