@@ -60,7 +60,7 @@ def share_file(*parts):
 
 
 def robot_name(context):
-    """The ``robot:=`` preset; ValueError naming the choices for another one."""
+    """Return the ``robot:=`` preset; ValueError naming the choices for another one."""
     robot = LaunchConfiguration('robot').perform(context).strip().lower()
     if robot not in ROBOTS:
         raise ValueError(f"robot:={robot!r} is not a preset; choose one of {', '.join(ROBOTS)}")

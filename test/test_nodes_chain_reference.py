@@ -90,7 +90,7 @@ def test_the_planner_node_publishes_the_chains_reference(start_planner):  # noqa
 
 
 def test_reference_times_increase_at_nanosecond_resolution():
-    """RPR's dense grid has two samples 5e-14 s apart: the message keeps one of them."""
+    """Two samples of the RPR plan 5e-14 s apart: the message keeps one of them."""
     _, table = table_of(ROOT / 'config' / 'rpr.yaml')
     msg = reference_message(table, 0, 'world', ('q1', 'q2', 'theta'))
     stamps = [p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec

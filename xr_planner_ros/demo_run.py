@@ -255,7 +255,7 @@ def tracking_errors(states, received, T, robot=PPRRobot):
 
 
 def demo_robot(config):
-    """The robot of a :class:`~xr_planner_ros.core.config.PlannerConfig`."""
+    """Return the robot of a :class:`~xr_planner_ros.core.config.PlannerConfig`."""
     return PPRRobot(config.robot) if config.chain is None else config.chain
 
 

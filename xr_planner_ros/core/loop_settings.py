@@ -24,6 +24,7 @@ configuration: the URDF chain of ``robot_description`` or
 """
 
 from dataclasses import dataclass
+import math
 
 from .config import controller_settings, robot_parameters
 from .controller import ControllerSettings
@@ -118,9 +119,13 @@ def end_stops(robot, values):
     """
     End stops ``(position_min, position_max)`` of the active joints.
 
-    A chain's come from its URDF ``<limit>``; the PPR robot's from
-    ``limits.position_min`` and ``limits.position_max``.
+    With ``plant.end_stops`` a chain's come from its URDF ``<limit>``, the
+    PPR robot's from ``limits.position_min`` and ``limits.position_max``;
+    without, the joints are unbounded.
     """
+    count = len(robot.active_joint_names)
+    if not values['plant.end_stops']:
+        return (-math.inf,) * count, (math.inf,) * count
     if getattr(robot, 'description', None) is not None:
         limits = chain_limits(robot, values)
         return tuple(limits.position_min), tuple(limits.position_max)

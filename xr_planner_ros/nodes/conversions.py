@@ -177,7 +177,7 @@ def reference_message(table, start_ns, frame_id, joint_names=None):
 
 def increasing_at_ns(t):
     """
-    Indices of the sample times that still increase once rounded to nanoseconds.
+    Return the indices of the sample times that increase once rounded to nanoseconds.
 
     ``time_from_start`` has nanosecond resolution: a sample closer than that
     to the one before (the planner's dense grid near a singular instant can

@@ -83,7 +83,7 @@ class PlantNode(Node):
         self.joint_names = tuple(model.joint_names)
         self.active_joints = tuple(model.active_joint_names)
         self.units = joint_units(model)
-        stops = end_stops(model, p.values) if p['plant.end_stops'] else (None, None)
+        stops = end_stops(model, p.values)
         self.plant = PPRPlant(plant_robot(model, p.values), p['plant.initial_state'],
                               substeps=p['plant.substeps'],
                               position_noise=p['plant.position_noise'],

@@ -122,7 +122,7 @@ class VisualizerNode(Node):
 
 def _geometry(robot):
     """
-    What the markers need of the robot.
+    Return what the markers need of the robot.
 
     A chain's passive link is drawn as a bar twice the length from its joint
     to its centre of mass (a uniform bar, as in the package's URDFs).
