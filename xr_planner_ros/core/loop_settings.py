@@ -138,3 +138,62 @@ def plant_robot(robot, values):
     if hasattr(robot, 'scaled'):
         return robot.scaled(scale)
     return PPRRobot(robot.params.scaled(scale))
+
+
+@dataclass(frozen=True)
+class PlantNodeSettings:
+    """
+    Everything the plant node reads from its parameters.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Integration and ``joint_states`` rate [Hz].
+    lockstep : bool
+        Advance one step per controller command.
+    initial_state : tuple
+        Initial joint positions (URDF order, the passive joint last).
+    substeps : int
+        RK4 sub-steps per step.
+    position_noise, velocity_noise : float
+        Measurement noise standard deviations.
+    noise_seed : int
+        Seed of the noise.
+    force_limit : float
+        Actuator saturation [N or N m].
+    end_stops : bool
+        Whether the active joints stop at their ranges.
+    command_timeout_s : float
+        Older commands mean zero effort [s].
+    max_step_s : float
+        Longest integration step after a stall [s].
+    diagnostics_period_s : float
+        Period of ``/diagnostics`` [s].
+
+    """
+
+    rate_hz: float
+    lockstep: bool
+    initial_state: tuple
+    substeps: int
+    position_noise: float
+    velocity_noise: float
+    noise_seed: int
+    force_limit: float
+    end_stops: bool
+    command_timeout_s: float
+    max_step_s: float
+    diagnostics_period_s: float
+
+    @classmethod
+    def from_values(cls, values):
+        """Build the snapshot from validated flat parameter values."""
+        v = values
+        return cls(rate_hz=v['plant.rate_hz'], lockstep=v['plant.lockstep'],
+                   initial_state=tuple(v['plant.initial_state']),
+                   substeps=v['plant.substeps'], position_noise=v['plant.position_noise'],
+                   velocity_noise=v['plant.velocity_noise'], noise_seed=v['plant.noise_seed'],
+                   force_limit=v['plant.force_limit'], end_stops=v['plant.end_stops'],
+                   command_timeout_s=v['plant.command_timeout_s'],
+                   max_step_s=v['plant.max_step_s'],
+                   diagnostics_period_s=v['plant.diagnostics_period_s'])

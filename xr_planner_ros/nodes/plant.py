@@ -60,7 +60,8 @@ from .parameters import DeclaredParameters
 from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.lockstep import HANDSHAKE_PERIOD_S, PlantLockstep, SIM_START_NS
-from ..core.loop_settings import configured_robot, end_stops, joint_units, plant_robot
+from ..core.loop_settings import (configured_robot, end_stops, joint_units, plant_robot,
+                                  PlantNodeSettings)
 from ..core.params import NODE_PARAMS
 from ..core.plant import PPRPlant
 from ..core.units import NS_PER_S
@@ -77,30 +78,30 @@ class PlantNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME])
-        p = self.params
-        model = configured_robot(p.values)
+        self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME],
+                                         check=PlantNodeSettings.from_values)
+        self.settings = p = PlantNodeSettings.from_values(self.params.values)
+        model = configured_robot(self.params.values)
         self.joint_names = tuple(model.joint_names)
         self.active_joints = tuple(model.active_joint_names)
         self.units = joint_units(model)
-        stops = end_stops(model, p.values)
-        self.plant = PPRPlant(plant_robot(model, p.values), p['plant.initial_state'],
-                              substeps=p['plant.substeps'],
-                              position_noise=p['plant.position_noise'],
-                              velocity_noise=p['plant.velocity_noise'],
-                              rng=np.random.default_rng(p['plant.noise_seed']),
-                              force_limit=p['plant.force_limit'],
+        stops = end_stops(model, self.params.values)
+        self.plant = PPRPlant(plant_robot(model, self.params.values), p.initial_state,
+                              substeps=p.substeps, position_noise=p.position_noise,
+                              velocity_noise=p.velocity_noise,
+                              rng=np.random.default_rng(p.noise_seed),
+                              force_limit=p.force_limit,
                               position_min=stops[0], position_max=stops[1])
         self.zero_effort = np.zeros(len(self.active_joints))
         self.contacts = 0
         self.last_contact = ''
         self.refused_commands = 0
         self.command_refusal = ''
-        self.add_post_set_parameters_callback(self.params.refresh)
-        self.lockstep = PlantLockstep() if p['plant.lockstep'] else None
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.lockstep = PlantLockstep() if p.lockstep else None
         self.publish_clock = self.lockstep is not None or \
             self.get_parameter('use_sim_time').value
-        self.period_ns = int(round(NS_PER_S / p['plant.rate_hz']))
+        self.period_ns = int(round(NS_PER_S / p.rate_hz))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.sim_ns = SIM_START_NS
         self.command = self.zero_effort
@@ -110,7 +111,7 @@ class PlantNode(Node):
         self.state_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
-        self.create_timer(p['plant.diagnostics_period_s'], self._publish_status,
+        self.create_timer(p.diagnostics_period_s, self._publish_status,
                           clock=self.steady)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS) \
             if self.publish_clock else None
@@ -121,6 +122,10 @@ class PlantNode(Node):
         else:
             self.create_timer(self.period_ns / NS_PER_S, self._on_timer, clock=self.steady)
         self._publish_state()
+
+    def _on_parameters_set(self, parameters):
+        if self.params.refresh(parameters):
+            self.settings = PlantNodeSettings.from_values(self.params.values)
 
     def _on_command(self, msg):
         try:
@@ -161,7 +166,7 @@ class PlantNode(Node):
         if self.last_step_ns is None:
             self.last_step_ns = now_ns
             return
-        step_ns = min(now_ns - self.last_step_ns, int(self.params['plant.max_step_s'] * NS_PER_S))
+        step_ns = min(now_ns - self.last_step_ns, int(self.settings.max_step_s * NS_PER_S))
         self.last_step_ns = now_ns
         if step_ns > 0:
             self._advance(self._current_command(now_ns), step_ns)
@@ -171,7 +176,7 @@ class PlantNode(Node):
         if self.command_received_ns is None:
             return self.zero_effort
         age_s = (now_ns - self.command_received_ns) / NS_PER_S
-        if age_s > self.params['plant.command_timeout_s']:
+        if age_s > self.settings.command_timeout_s:
             self.get_logger().warn('commands are stale: applying zero effort',
                                    throttle_duration_sec=WARN_PERIOD_S)
             return self.zero_effort
@@ -202,7 +207,7 @@ class PlantNode(Node):
         message = event or (f'at end stop: {at_stop}' if at_stop else 'ok')
         values = {'at_end_stop': at_stop, 'end_stop_contacts': self.contacts,
                   'last_contact': self.last_contact,
-                  'end_stops': 'on' if self.params['plant.end_stops'] else 'off',
+                  'end_stops': 'on' if self.settings.end_stops else 'off',
                   'refused_commands': self.refused_commands,
                   'command_refusal': self.command_refusal,
                   'joints': ' '.join(self.joint_names)}
