@@ -252,6 +252,15 @@ def sockets_after_talking(process, timeout_s=STARTUP_TIMEOUT_S):
     return seen
 
 
+def talker_sockets(name, environ):
+    """Start a talker child in ``environ``, collect its sockets, stop it."""
+    talker = start_child(name, 'talker', environ)
+    try:
+        return sockets_after_talking(talker)
+    finally:
+        stop(talker)
+
+
 @pytest.fixture
 def environments(ros_isolation):
     """Environments of a child with the profile and with plain LOCALHOST."""
@@ -267,22 +276,14 @@ def environments(ros_isolation):
 @needs_proc
 def test_localhost_alone_binds_sockets_outside_loopback(environments):
     """The defect: LOCALHOST confines the traffic, not the sockets (0.0.0.0, eth0)."""
-    talker = start_child('xr_network_localhost', 'talker', environments['localhost'])
-    try:
-        sockets = sockets_after_talking(talker)
-    finally:
-        stop(talker)
+    sockets = talker_sockets('xr_network_localhost', environments['localhost'])
     assert any(not found.loopback for found in sockets), sorted(sockets)
 
 
 @needs_proc
 def test_profile_binds_every_receiving_socket_to_loopback(environments):
     """With the profile, every socket of a bare node is in 127.0.0.0/8 but the rmw's send ones."""
-    talker = start_child('xr_network_profile', 'talker', environments['profile'])
-    try:
-        sockets = sockets_after_talking(talker)
-    finally:
-        stop(talker)
+    sockets = talker_sockets('xr_network_profile', environments['profile'])
     assert sockets, 'no socket found: the /proc scan is broken'
     assert any(found.loopback for found in sockets)
     outside = outside_loopback(sockets)
