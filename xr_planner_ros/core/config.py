@@ -578,7 +578,8 @@ def controller_settings(values):
         pole_time_product=v['controller.pole_time_product'],
         recovery_ramp_s=v['controller.recovery_ramp_s'],
         rest_velocity_tol=v['controller.rest_velocity_tol'],
-        rest_time_s=v['controller.rest_time_s'])
+        rest_time_s=v['controller.rest_time_s'],
+        singularity_min=v['controller.singularity_min'])
 
 
 def load_values(path, specs, node_name, overrides=()):

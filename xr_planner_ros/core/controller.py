@@ -15,6 +15,19 @@
 """
 Dynamic feedback linearisation of the passive-link dynamics (paper Eq. 15-21).
 
+The controller takes joint states of any robot of the seam
+(:class:`~xr_planner_ros.core.model.ActiveChain`: the PPR robot or a URDF
+chain) and commands one effort per active joint. The law below works in
+the coordinates of the passive axis ``(x, y, theta)``: the measured joint
+state is mapped to them (``robot.to_axis``), the law gives the axis
+acceleration and, from the passive link's equation, ``theta''``; the
+joint accelerations follow from ``q_a'' = J^-1 (p'' - Jdot q_a')`` and the
+efforts from the chain's inverse dynamics (``robot.joint_accelerations``
+and ``robot.active_efforts``). For the PPR robot every map is the
+identity. Near a kinematic singularity (``|det J|`` below
+``singularity_min``) the controller faults with zero effort instead of
+inverting ``J``.
+
 The compensator states ``(xi, eta)`` are integrated by the controller
 (``xi' = eta``, ``eta' = sigma1``). With the flat outputs ``Y`` (CP
 position) computed from the measured state and the compensator, the law
@@ -26,8 +39,9 @@ makes each CP coordinate a chain of four integrators, so the tracking error
 obeys ``e'''' + k3 e''' + k2 e'' + k1 e' + k0 e = 0`` with the configured
 poles. ``A`` is singular at ``rho = 0``: the division uses
 ``max(|rho|, rho_floor)``. After the reference ends the controller holds
-the goal with a PD law on the active joints (the law above needs
-``rho != 0``, which rest does not allow).
+the goal's active joint positions with a computed-torque PD law, the
+passive joint free (the law above needs ``rho != 0``, which rest does not
+allow).
 
 Two additions make the sampled loop robust near the singularity, where a
 force error of a fraction of a newton moves the CP acceleration by more
@@ -38,14 +52,16 @@ than ``|rho|``:
   nominal closed loop, predicted with one RK4 step, and the compensator is
   advanced along the same prediction.
 - *Disturbance observer*: between two consecutive measurements the plant
-  held a known force (it reports it as ``effort``). The nominal model
-  predicts the active velocities under that force; the shortfall of the
-  measured ones, times the reduced inertia ``B_a`` (paper Eq. 8) over the
-  interval, estimates the force the model misses (mismatch); it is
-  low-pass filtered (``disturbance_gain``) and added to the command. It
-  needs no assumption on actuation latency.
+  held a known effort (it reports it as ``effort``). The nominal model
+  predicts the active joint rates under that effort (joint space, RK4);
+  the shortfall of the measured ones, times the reduced inertia ``B_a``
+  (paper Eq. 8: effort per unit active joint acceleration with the passive
+  joint free) over the interval, estimates the effort per active joint the
+  model misses (mismatch); it is low-pass filtered (``disturbance_gain``)
+  and added to the command. It needs no assumption on actuation latency.
 - *Delay compensation*: a measurement older than the control instant is
-  carried forward to it with the nominal model under the force being applied.
+  carried forward to it with the nominal model (joint space) under the
+  effort being applied.
 
 Faults and recovery (:class:`Mode`): stale measurements or a diverged law
 put the controller in ``FAULT`` (zero force). When fresh measurements
@@ -66,7 +82,9 @@ import enum
 
 import numpy as np
 
-from .reference import decoupling_terms, flat_from_compensated_state, flat_reference, rotation
+from .integrate import rk4_step, simpson_average
+from .reference import (decoupling_terms, flat_from_compensated_state, flat_reference,
+                        passive_acceleration, rotation)
 
 # The observer trusts measurement intervals up to this long [s].
 OBSERVER_MAX_INTERVAL_S = 0.05
@@ -154,6 +172,10 @@ class ControllerSettings:
         Largest ``|joint velocity|`` that counts as at rest [m/s, rad/s].
     rest_time_s : float
         Time the robot must stay at rest before the controller is ready [s].
+    singularity_min : float
+        Smallest ``|det J|`` of the passive axis' Jacobian at which the
+        controller tracks [m^2 for two revolute joints, m for one, 1 for
+        none]; below it the controller faults (zero effort).
 
     """
 
@@ -168,6 +190,7 @@ class ControllerSettings:
     recovery_ramp_s: float = 0.5
     rest_velocity_tol: float = 1e-3
     rest_time_s: float = 0.2
+    singularity_min: float = 1e-3
 
     def __post_init__(self):
         """Reject poles that are not stable or not four, and bad guards."""
@@ -181,7 +204,7 @@ class ControllerSettings:
             raise ValueError('controller disturbance_gain must be in [0, 1]')
         if not (np.isfinite(self.pole_time_product) and self.pole_time_product >= 0.0):
             raise ValueError('controller pole_time_product must be >= 0')
-        for name in ('recovery_ramp_s', 'rest_velocity_tol', 'rest_time_s'):
+        for name in ('recovery_ramp_s', 'rest_velocity_tol', 'rest_time_s', 'singularity_min'):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f'controller {name} must be >= 0, got {value}')
@@ -216,17 +239,21 @@ class ControlOutput:
     Attributes
     ----------
     forces : numpy.ndarray
-        Commanded ``(f1, f2)`` [N].
+        Commanded effort per active joint (``robot.active_joint_names``
+        order) [N or N m].
     mode : Mode
         Mode during the step.
     rho : float
         Regularity index of the compensator ``xi + g0 sin(theta)`` [m/s^2].
     position_error_m, angle_error_rad : float
-        Tracking error of ``(x, y)`` and of ``theta`` against the reference.
+        Tracking error of the passive axis ``(x, y)`` and of ``theta``
+        against the reference.
     rho_limited : bool
         Whether ``|rho|`` was below the floor (the division was guarded).
     saturated : bool
         Whether a force hit the saturation.
+    det : float
+        ``det J`` at the measured state while tracking (NaN otherwise).
 
     """
 
@@ -237,6 +264,7 @@ class ControlOutput:
     angle_error_rad: float
     rho_limited: bool = False
     saturated: bool = False
+    det: float = float('nan')
 
 
 class LatencyEstimator:
@@ -291,16 +319,32 @@ class _LawOutput:
     forces: np.ndarray
     rho: float
     rho_limited: bool
+    axis: np.ndarray
+    det: float
+
+
+class SingularityError(ArithmeticError):
+    """The passive axis' Jacobian is (nearly) singular: ``J^-1`` is not taken."""
+
+    def __init__(self, det, limit):
+        super().__init__(f'kinematic singularity: |det J| = {abs(det):.3g} is below '
+                         f'controller.singularity_min = {limit:g} (the active joints cannot '
+                         'move the passive axis in every direction)')
+        self.det = det
 
 
 class DFLController:
     """
     Dynamic feedback linearisation controller with hold and fault modes.
 
+    States are joint positions and rates in ``robot.joint_names`` order
+    (passive joint last); efforts are one per active joint.
+
     Parameters
     ----------
-    robot : PPRRobot
-        The controller's model of the robot.
+    robot : PPRRobot or ChainRobot
+        The controller's model of the robot (see
+        :class:`~xr_planner_ros.core.model.ActiveChain`).
     settings : ControllerSettings
         Gains and guards.
 
@@ -309,18 +353,20 @@ class DFLController:
     def __init__(self, robot, settings):
         self.robot = robot
         self.link = robot.link
+        self.active_count = robot.active_count
         self.settings = settings
         self.gains = settings.gains
         self.reference = None
         self.mode = Mode.IDLE
         self.xi = 0.0
         self.eta = 0.0
-        self.correction = np.zeros(2)
+        self.correction = np.zeros(self.active_count)
         self.fault_reason = ''
         self.faults = 0
         self.hold_point = None
+        self.goal_joints = None
         self._previous = None
-        self._applied = np.zeros(2)
+        self._applied = np.zeros(self.active_count)
         self._recovery_start = None
         self._rest_since = None
         self._suspended = None
@@ -339,12 +385,19 @@ class DFLController:
                       else settings.gains)
 
     def start(self, reference):
-        """Begin tracking a :class:`SampledReference` (time 0 is its start)."""
+        """
+        Begin tracking a :class:`SampledReference` (time 0 is its start).
+
+        The reference is in passive-axis coordinates ``(x, y, theta, xi)``;
+        the hold after it aims at the joint positions of its final pose.
+        """
         first = reference.at(0.0)
         self.reference = reference
         self.gains = self.settings.gains_for(reference.duration)
         self.xi, self.eta = float(first.value[3]), float(first.rate[3])
-        self.correction = np.zeros(2)
+        self.goal_joints = np.asarray(self.robot.joint_positions(
+            reference.at(reference.duration).value[:3]), dtype=float)
+        self.correction = np.zeros(self.active_count)
         self._previous = None
         self._suspended = None
         self.mode = Mode.TRACKING
@@ -375,7 +428,7 @@ class DFLController:
         self.fault_reason = reason
         self.faults += 1
         self._previous = None
-        self._applied = np.zeros(2)
+        self._applied = np.zeros(self.active_count)
 
     def states_stale(self, reason):
         """Stale measurements: fault if driving the robot; return whether it faulted."""
@@ -421,10 +474,19 @@ class DFLController:
         measured_t : float
             Time of the measurement, on the scale of :meth:`step`'s ``t``.
         q, qd : numpy.ndarray
-            Measured state.
+            Measured joint positions and rates (``robot.joint_names`` order).
         applied : numpy.ndarray, optional
-            Force the plant held since the previous measurement (its
-            reported effort); default: the last commanded force.
+            Efforts the plant held since the previous measurement (its
+            reported effort); default: the last commanded efforts.
+
+        Notes
+        -----
+        The estimate is in joint space: the nominal model predicts the
+        active joint rates from the previous measurement under the held
+        effort; the shortfall of the measured rates, times the reduced
+        inertia ``B_a(q)`` (effort per unit active joint acceleration with
+        the passive joint free) over the interval, is the effort per active
+        joint the model misses.
 
         """
         q, qd = np.asarray(q, float), np.asarray(qd, float)
@@ -435,10 +497,11 @@ class DFLController:
         interval = measured_t - previous[0]
         if not 0.0 < interval <= OBSERVER_MAX_INTERVAL_S:
             return
-        force = self._applied if applied is None else np.asarray(applied, float)[:2]
+        n = self.active_count
+        force = self._applied if applied is None else np.asarray(applied, float)[:n]
         _, predicted_rate = self._predict(previous[1], previous[2], force, interval)
-        shortfall = predicted_rate[:2] - qd[:2]
-        estimate = self._reduced_inertia(q, qd) @ shortfall / interval
+        shortfall = predicted_rate[:n] - qd[:n]
+        estimate = self.robot.reduced_inertia(q, qd) @ shortfall / interval
         if np.all(np.isfinite(estimate)):
             self.correction = (1.0 - gain) * self.correction + gain * estimate
 
@@ -451,7 +514,8 @@ class DFLController:
         t : float
             Time since the reference start [s].
         q, qd : numpy.ndarray
-            Measured ``(x, y, theta)`` and rates.
+            Measured joint positions and rates (``robot.joint_names`` order;
+            ``(x, y, theta)`` for the PPR robot).
         dt : float
             Control period [s], positive.
         measured_t : float, optional
@@ -465,7 +529,8 @@ class DFLController:
         Returns
         -------
         ControlOutput
-            Forces and status.
+            Efforts and status. Near a kinematic singularity the controller
+            faults (:attr:`fault_reason` says why) and the efforts are zero.
 
         """
         if not dt > 0.0:
@@ -475,8 +540,7 @@ class DFLController:
             self._applied = output.forces
             return output
         if self.mode in (Mode.IDLE, Mode.FAULT) or self.reference is None:
-            return ControlOutput(forces=np.zeros(2), mode=self.mode, rho=float('nan'),
-                                 position_error_m=float('nan'), angle_error_rad=float('nan'))
+            return self._idle_output()
         if t >= self.reference.duration:
             self.mode = Mode.HOLDING
         q, qd = np.asarray(q, float), np.asarray(qd, float)
@@ -487,9 +551,19 @@ class DFLController:
             lag = acting_t - (t if measured_t is None else float(measured_t))
             if lag > 0.0:
                 q, qd = self._predict(q, qd, self._applied, lag)
-            output = self._track(acting_t, q, qd, dt)
+            try:
+                output = self._track(acting_t, q, qd, dt)
+            except SingularityError as error:
+                self.fault(str(error))
+                return self._idle_output()
         self._applied = output.forces
         return output
+
+    def _idle_output(self):
+        """Zero effort, no law: idle or in fault."""
+        nan = float('nan')
+        return ControlOutput(forces=np.zeros(self.active_count), mode=self.mode, rho=nan,
+                             position_error_m=nan, angle_error_rad=nan)
 
     def _track(self, t, q, qd, dt):
         """One sampled step of the linearising law, with ZOH and mismatch compensation."""
@@ -504,45 +578,48 @@ class DFLController:
         self.xi, self.eta = float(predicted[6]), float(predicted[7])
         forces, saturated = self._saturate(forces + self.correction)
         desired = self.reference.at(t).value
+        axis = first.axis
         return ControlOutput(
             forces=forces, mode=Mode.TRACKING, rho=first.rho,
-            position_error_m=float(np.hypot(*(desired[:2] - q[:2]))),
-            angle_error_rad=float(desired[2] - q[2]), rho_limited=first.rho_limited,
-            saturated=saturated)
+            position_error_m=float(np.hypot(*(desired[:2] - axis[:2]))),
+            angle_error_rad=float(desired[2] - axis[2]), rho_limited=first.rho_limited,
+            saturated=saturated, det=first.det)
 
     def _interval_average(self, t, state, first, dt):
-        """Simpson average of the law's force along an RK4 prediction over ``dt``."""
-        k1 = first
-        k2 = self._law(t + 0.5 * dt, state + 0.5 * dt * k1.derivative)
-        k3 = self._law(t + 0.5 * dt, state + 0.5 * dt * k2.derivative)
-        k4 = self._law(t + dt, state + dt * k3.derivative)
-        predicted = state + (dt / 6.0) * (k1.derivative + 2.0 * k2.derivative
-                                          + 2.0 * k3.derivative + k4.derivative)
-        forces = (k1.forces + 2.0 * k2.forces + 2.0 * k3.forces + k4.forces) / 6.0
-        return forces, predicted
+        """Simpson average of the law's effort along an RK4 prediction over ``dt``."""
+        step = rk4_step(self._law, state, dt, t=t, first=first,
+                        derivative=_law_derivative)
+        return simpson_average([k.forces for k in step.stages]), step.state
 
     def _predict(self, q, qd, force, lag):
-        """Nominal state ``lag`` seconds later under a constant force (one RK4 step)."""
-        state = np.concatenate([q, qd])
+        """Nominal joint state ``lag`` seconds later under a constant effort (one RK4 step)."""
+        n = len(q)
 
-        def rate(x):
-            return np.concatenate([x[3:], self.robot.forward_dynamics(x[:3], x[3:], force)])
+        def rate(_, x):
+            return np.concatenate([x[n:], self.robot.forward_dynamics(x[:n], x[n:], force)])
 
-        k1 = rate(state)
-        k2 = rate(state + 0.5 * lag * k1)
-        k3 = rate(state + 0.5 * lag * k2)
-        k4 = rate(state + lag * k3)
-        state = state + (lag / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return state[:3], state[3:]
-
-    def _reduced_inertia(self, q, qd):
-        """``B_a``: force per unit active acceleration with the passive joint free."""
-        base = self._forces(q, qd, np.zeros(2))
-        return np.column_stack([self._forces(q, qd, unit) - base for unit in np.eye(2)])
+        state = rk4_step(rate, np.concatenate([q, qd]), lag).state
+        return state[:n], state[n:]
 
     def _law(self, t, state):
-        """Continuous-time closed loop (nominal model) at an extended state."""
-        q, qd, xi, eta = state[:3], state[3:6], state[6], state[7]
+        """
+        Continuous-time closed loop (nominal model) at an extended joint state.
+
+        ``state`` is ``(q, q', xi, eta)`` with joint positions and rates;
+        the law works on their passive-axis state and returns joint rates.
+
+        Raises
+        ------
+        SingularityError
+            When ``|det J|`` is below ``singularity_min``.
+
+        """
+        q_joint, qd_joint, xi, eta = state[:3], state[3:6], state[6], state[7]
+        axis = self.robot.to_axis(q_joint, qd_joint)
+        det = float(axis.det)
+        if not abs(det) >= self.settings.singularity_min:
+            raise SingularityError(det, self.settings.singularity_min)
+        q, qd = axis.q, axis.qd
         desired = self.reference.at(t)
         flat_d = flat_reference(self.link, desired)
         error = flat_d[:4] - flat_from_compensated_state(self.link, q, qd, xi, eta)
@@ -557,22 +634,35 @@ class DFLController:
             A[1, 1] = -np.copysign(self.settings.rho_floor, branch) / self.link.K
         sigma = np.linalg.solve(A, rotation(theta).T @ v - b)
         accel = rotation(theta) @ np.array([xi + self.link.K * theta_d ** 2, sigma[1]])
-        qdd = self._accelerations(q, accel)
-        derivative = np.concatenate([qd, qdd, [eta, sigma[0]]])
-        return _LawOutput(derivative=derivative, forces=self._forces(q, qd, accel),
-                          rho=float(rho), rho_limited=bool(limited))
+        theta_dd = passive_acceleration(self.link, theta, accel)
+        qdd = self.robot.joint_accelerations(q_joint, qd_joint,
+                                             np.array([accel[0], accel[1], theta_dd]))
+        derivative = np.concatenate([qd_joint, qdd, [eta, sigma[0]]])
+        return _LawOutput(derivative=derivative,
+                          forces=self.robot.active_efforts(q_joint, qd_joint, qdd),
+                          rho=float(rho), rho_limited=bool(limited), axis=q, det=det)
 
     def _hold(self, q, qd):
-        """PD hold of the active joints at the reference's final pose."""
+        """Computed-torque PD hold of the active joints at the goal's joint positions."""
         goal = self.reference.at(self.reference.duration).value
         s = self.settings
-        accel = s.hold_kp * (goal[:2] - q[:2]) - s.hold_kd * qd[:2]
-        forces, saturated = self._saturate(self._forces(q, qd, accel))
-        rho = float(self.xi + self.link.g0 * np.sin(q[2]))
+        n = self.active_count
+        accel = s.hold_kp * self._joint_error(self.goal_joints[:n], q) - s.hold_kd * qd[:n]
+        forces, saturated = self._saturate(self.robot.free_passive_efforts(q, qd, accel))
+        axis = self.robot.to_axis(q, qd).q
+        rho = float(self.xi + self.link.g0 * np.sin(axis[2]))
         return ControlOutput(
             forces=forces, mode=Mode.HOLDING, rho=rho,
-            position_error_m=float(np.hypot(*(goal[:2] - q[:2]))),
-            angle_error_rad=float(goal[2] - q[2]), saturated=saturated)
+            position_error_m=float(np.hypot(*(goal[:2] - axis[:2]))),
+            angle_error_rad=float(goal[2] - axis[2]), saturated=saturated)
+
+    def _joint_error(self, target, q):
+        """Active joint error ``target - q``; a revolute joint's is taken within a half turn."""
+        error = target - q[:self.active_count]
+        for index, revolute in enumerate(self.robot.active_revolute):
+            if revolute:
+                error[index] = np.remainder(error[index] + np.pi, 2.0 * np.pi) - np.pi
+        return error
 
     def _recover(self, t, q, qd):
         """
@@ -584,21 +674,24 @@ class DFLController:
         velocity has stayed within ``rest_velocity_tol`` for ``rest_time_s``.
         """
         s = self.settings
+        n = self.active_count
         if self.hold_point is None:
-            self.hold_point = q[:2].copy()
+            self.hold_point = q[:n].copy()
             self._recovery_start = t
         elapsed = t - self._recovery_start
         ramp = min(max(elapsed / s.recovery_ramp_s, 0.0), 1.0) if s.recovery_ramp_s > 0.0 \
             else 1.0
-        inertia = np.diag(self.robot.mass_matrix(q[2]))[:2]
-        accel = s.hold_kp * (self.hold_point - q[:2]) - s.hold_kd * qd[:2]
+        inertia = np.diag(self.robot.joint_mass_matrix(q))[:n]
+        accel = s.hold_kp * self._joint_error(self.hold_point, q) - s.hold_kd * qd[:n]
         forces, saturated = self._saturate(
-            ramp * (self.robot.static_forces(q[2]) + inertia * accel))
+            ramp * (self.robot.static_efforts(q) + inertia * accel))
         if self.mode is Mode.RECOVERING:
             self._check_rest(t, ramp, qd)
+        zero = np.zeros_like(q)
+        held = self.robot.to_axis(np.concatenate([self.hold_point, q[n:]]), zero).q
         return ControlOutput(
             forces=forces, mode=self.mode, rho=float('nan'),
-            position_error_m=float(np.hypot(*(self.hold_point - q[:2]))),
+            position_error_m=float(np.hypot(*(held[:2] - self.robot.to_axis(q, zero).q[:2]))),
             angle_error_rad=float('nan'), saturated=saturated)
 
     def _check_rest(self, t, ramp, qd):
@@ -612,20 +705,14 @@ class DFLController:
         if t - self._rest_since >= s.rest_time_s:
             self.mode = Mode.READY
 
-    def _accelerations(self, q, accel):
-        """Joint accelerations for active accelerations ``accel`` (Eq. 11)."""
-        theta = q[2]
-        theta_dd = (np.sin(theta) * accel[0]
-                    - np.cos(theta) * (accel[1] + self.link.g0)) / self.link.K
-        return np.array([accel[0], accel[1], theta_dd])
-
-    def _forces(self, q, qd, accel):
-        """Model forces that give the active accelerations ``accel`` (Eq. 7)."""
-        return self.robot.inverse_dynamics(q, qd, self._accelerations(q, accel)).forces
-
     def _saturate(self, forces):
         """Clip to the force limit, if one is set."""
         limit = self.settings.force_limit
         if limit > 0.0 and np.any(np.abs(forces) > limit):
             return np.clip(forces, -limit, limit), True
         return forces, False
+
+
+def _law_derivative(law):
+    """Return the state derivative of a law output (for the RK4 step)."""
+    return law.derivative

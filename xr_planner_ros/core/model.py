@@ -29,6 +29,8 @@ from typing import Protocol
 
 import numpy as np
 
+from .reference import passive_acceleration
+
 
 @dataclass(frozen=True)
 class PassiveLink:
@@ -102,19 +104,103 @@ class PPRParameters:
                              I3=self.I3 * mass_factor, g0=self.g0)
 
 
+@dataclass(frozen=True)
+class AxisState:
+    """
+    Passive-axis state of a joint state (see :meth:`ActiveChain.to_axis`).
+
+    Attributes
+    ----------
+    q, qd : numpy.ndarray
+        ``(x, y, theta)`` of the passive axis and its rates, ``(3, ...)``;
+        ``theta`` is continuous in the joint angles (a whole turn of the
+        joints is a whole turn of ``theta``).
+    qdd : numpy.ndarray or None
+        Accelerations, ``(3, ...)``, when joint accelerations were given.
+    det : numpy.ndarray
+        ``det J`` of the passive axis' Jacobian ``dk/dq_a``, ``(...)``
+        (1 for the PPR robot, whose joints are the axis coordinates).
+
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray = None
+    det: np.ndarray = None
+
+
+@dataclass(frozen=True)
+class JointRange:
+    """
+    Position range of the active joints (the end stops).
+
+    Attributes
+    ----------
+    lower, upper : numpy.ndarray
+        ``(active_count,)``; infinite for an unbounded joint [m or rad].
+
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+
 class ActiveChain(Protocol):
-    """What an active chain must provide on top of the passive-link plan."""
+    """
+    What a robot provides to the planner, the controller and the plant.
+
+    Joint quantities are in ``joint_names`` order (the active joints, then
+    the passive one), component first: ``(3, ...)``. Efforts are for the
+    active joints only, ``(active_count, ...)``. Passive-axis quantities are
+    ``(x, y, theta)``. :class:`PPRRobot` and
+    :class:`~xr_planner_ros.core.robots.chain.ChainRobot` implement it; for
+    the PPR robot the joints are the axis coordinates (every map is the
+    identity).
+    """
 
     joint_names: tuple
+    active_joint_names: tuple
+    active_count: int
+    active_revolute: tuple
 
     def joint_trajectory(self, q):
         """Map passive-axis positions ``(3, ...)`` to active joint positions."""
 
+    def joint_positions(self, q):
+        """Map passive-axis positions ``(3, ...)`` to all joint positions."""
+
     def inverse_dynamics(self, q, qd, qdd, direction=None):
-        """Return active forces and the passive-joint residual."""
+        """Return active efforts and the passive residual of a passive-axis motion."""
+
+    def to_axis(self, q, qd, qdd=None):
+        """Return the :class:`AxisState` of a joint state."""
+
+    def joint_accelerations(self, q, qd, axis_qdd):
+        """Joint accelerations that give the passive-axis accelerations ``axis_qdd``."""
+
+    def active_efforts(self, q, qd, qdd):
+        """Active efforts of a joint motion (the passive joint's residual dropped)."""
+
+    def free_passive_efforts(self, q, qd, qdd_active):
+        """Active efforts that give the active accelerations with the passive joint free."""
+
+    def reduced_inertia(self, q, qd):
+        """Return the effort per unit active joint acceleration, passive joint free."""
 
     def forward_dynamics(self, q, qd, forces):
-        """Return joint accelerations for given active forces."""
+        """Return joint accelerations for given active efforts (passive joint free)."""
+
+    def joint_mass_matrix(self, q):
+        """Return the joint-space mass matrix at joint positions ``q``."""
+
+    def static_efforts(self, q):
+        """Return the active efforts that hold the joints at rest (gravity)."""
+
+    def active_limits(self):
+        """Return the :class:`JointRange` of the active joints."""
+
+    def scaled(self, mass_factor):
+        """Return a copy with every link's mass and inertia times a factor."""
 
 
 @dataclass(frozen=True)
@@ -178,6 +264,8 @@ class PPRRobot:
 
     joint_names = ('x', 'y', 'theta')
     active_joint_names = ('x', 'y')
+    active_count = 2
+    active_revolute = (False, False)
 
     def __init__(self, params):
         self.params = params
@@ -191,6 +279,74 @@ class PPRRobot:
     def K(self):
         """Distance from the passive axis to the centre of percussion [m]."""
         return self.link.K
+
+    def scaled(self, mass_factor):
+        """Return the robot with masses and inertia times a factor (model mismatch)."""
+        return PPRRobot(self.params.scaled(mass_factor))
+
+    def to_axis(self, q, qd, qdd=None):
+        """
+        Passive-axis state of a joint state: the identity for the PPR robot.
+
+        Parameters
+        ----------
+        q, qd : array_like
+            ``(x, y, theta)`` and rates, ``(3, ...)``.
+        qdd : array_like, optional
+            Accelerations, ``(3, ...)``.
+
+        Returns
+        -------
+        AxisState
+            The same values, and ``det J = 1``.
+
+        """
+        q = np.asarray(q, dtype=float)
+        return AxisState(q=q, qd=np.asarray(qd, dtype=float),
+                         qdd=None if qdd is None else np.asarray(qdd, dtype=float),
+                         det=np.ones(q.shape[1:]))
+
+    def joint_accelerations(self, q, qd, axis_qdd):
+        """Return the joint accelerations of axis accelerations (the identity)."""
+        return axis_qdd
+
+    def active_efforts(self, q, qd, qdd):
+        """Return the forces ``(f1, f2)`` of a joint motion (the passive residual dropped)."""
+        return self.inverse_dynamics(q, qd, qdd).forces
+
+    def free_passive_efforts(self, q, qd, qdd_active):
+        """
+        Return the forces that give carriage accelerations with the passive link free.
+
+        The link's acceleration follows from its own equation
+        (:func:`~xr_planner_ros.core.reference.passive_acceleration`).
+        """
+        theta_dd = passive_acceleration(self.link, q[2], qdd_active)
+        qdd = np.array([qdd_active[0], qdd_active[1], theta_dd])
+        return self.inverse_dynamics(q, qd, qdd).forces
+
+    def reduced_inertia(self, q, qd):
+        """
+        Return ``B_a``: force per unit carriage acceleration with the passive link free.
+
+        Columns of :meth:`free_passive_efforts` for unit accelerations, less
+        the efforts at zero acceleration (paper Eq. 8).
+        """
+        base = self.free_passive_efforts(q, qd, np.zeros(2))
+        return np.column_stack([self.free_passive_efforts(q, qd, unit) - base
+                                for unit in np.eye(2)])
+
+    def joint_mass_matrix(self, q):
+        """Return the mass matrix at joint positions ``q`` (see :meth:`mass_matrix`)."""
+        return self.mass_matrix(q[2])
+
+    def static_efforts(self, q):
+        """Return :meth:`static_forces` at joint positions ``q``."""
+        return self.static_forces(q[2])
+
+    def active_limits(self):
+        """Return an unbounded :class:`JointRange`: the PPR model has no end stops."""
+        return JointRange(lower=np.full(2, -np.inf), upper=np.full(2, np.inf))
 
     def joint_trajectory(self, q):
         """Return the active joint positions ``(2, ...)`` (identity for PPR)."""

@@ -266,6 +266,10 @@ CONTROLLER_PARAMS = (
               '[m/s, rad/s]', 0.0, BIG),
     ParamSpec('controller.rest_time_s', 0.2,
               'time at rest after a fault before the controller is ready [s]', 0.0, 60.0),
+    ParamSpec('controller.singularity_min', 1e-3,
+              'smallest |det J| of the passive axis\' Jacobian the controller tracks at; '
+              'below it the controller faults with zero effort [m^2 for two revolute '
+              'active joints, m for one, 1 for none]', 0.0, BIG),
     ParamSpec('controller.start_tolerance_m', 0.01,
               'largest distance between robot and reference start [m]', 0.0, BIG),
     ParamSpec('controller.start_tolerance_rad', 0.02,

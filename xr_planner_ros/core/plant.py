@@ -13,14 +13,20 @@
 # limitations under the License.
 
 """
-Simulated PPR robot: RK4 integration of the forward dynamics, with end stops.
+Simulated robot in joint space: RK4 of ``M(q) q'' + h(q, q') = (tau; 0)``, with end stops.
 
-The active joints stop at their joint ranges as a real robot's end stops
-do: a carriage that reaches a stop is held at it, and its velocity into
-the stop is removed by a plastic impact. The impact's impulse acts on the
-stopped joints only, so the generalized momentum of the other joints
-(``M(q) qd`` along them) is kept: the passive link goes on turning with
-the rate the impact leaves it.
+One plant for every robot of the seam (:class:`~xr_planner_ros.core.model.ActiveChain`):
+the PPR robot or a URDF chain. Its state is the joint positions and rates
+in ``robot.joint_names`` order (the passive joint last); it holds one
+effort per active joint over each step (zero-order hold), saturated at
+``force_limit``.
+
+The active joints stop at their joint ranges (a chain's URDF limits, prismatic
+or revolute) as a real robot's end stops do: a joint that reaches a stop
+is held at it, and its velocity into the stop is removed by a plastic
+impact. The impact's impulse acts on the stopped joints only, so the
+generalized momentum of the other joints (``M(q) qd`` along them) is kept:
+the passive link goes on turning with the rate the impact leaves it.
 """
 
 from dataclasses import dataclass
@@ -28,8 +34,7 @@ import enum
 
 import numpy as np
 
-# The end stops act on the active joints (x, y); the passive joint turns freely.
-ACTIVE_JOINTS = 2
+from .integrate import rk4_step
 
 
 @dataclass(frozen=True)
@@ -40,9 +45,10 @@ class Measurement:
     Attributes
     ----------
     q, qd : numpy.ndarray
-        ``(x, y, theta)`` [m, m, rad] and rates.
+        Joint positions and rates (``robot.joint_names`` order; ``(x, y,
+        theta)`` [m, m, rad] for the PPR robot).
     forces : numpy.ndarray
-        Forces applied during the last step [N].
+        Efforts applied during the last step, one per active joint [N or N m].
 
     """
 
@@ -66,14 +72,14 @@ class EndStopEvent:
     Attributes
     ----------
     joint : int
-        Index of the active joint (0: x, 1: y).
+        Index of the active joint (0: the first, e.g. x).
     side : StopSide
         The end of the range it reached.
     position : float
-        The stop's position [m].
+        The stop's position [m or rad].
     velocity : float
-        Velocity the stop removed [m/s] (into the stop, so its sign is the
-        side's: negative at the lower stop).
+        Velocity the stop removed [m/s or rad/s] (into the stop, so its
+        sign is the side's: negative at the lower stop).
 
     """
 
@@ -83,66 +89,101 @@ class EndStopEvent:
     velocity: float
 
 
-class PPRPlant:
+class Plant:
     """
-    PPR forward dynamics under zero-order-hold forces.
+    Joint-space forward dynamics of a robot under zero-order-hold efforts.
 
     Parameters
     ----------
-    robot : PPRRobot
-        The plant's own model (may differ from the controller's: mismatch).
+    robot : PPRRobot or ChainRobot
+        The plant's own model (may differ from the controller's: mismatch,
+        e.g. ``robot.scaled(1.01)``).
     q0, qd0 : array_like
-        Initial state.
+        Initial joint positions and rates (``qd0`` default: at rest).
     substeps : int
         RK4 sub-steps per :meth:`step`.
     position_noise, velocity_noise : float
         Standard deviation of the measurement noise [m or rad, per second].
     rng : numpy.random.Generator, optional
         Randomness of the noise (seeded by the caller).
-    force_limit : float
-        Actuator saturation [N].
+    force_limit : float or array_like
+        Actuator saturation, one for all or one per active joint [N or N m].
     position_min, position_max : array_like, optional
-        End stops of the active joints ``(x, y)`` [m]; none by default.
+        End stops of the active joints [m or rad]; default: the robot's
+        range (``robot.active_limits()``: a chain's URDF limits, none for
+        the PPR model).
 
     Raises
     ------
     ValueError
-        For bad settings, or an initial state outside the end stops.
+        For bad settings, a state of the wrong length, or an initial state
+        outside the end stops.
 
     """
 
-    def __init__(self, robot, q0, qd0=(0.0, 0.0, 0.0), substeps=4, position_noise=0.0,
+    def __init__(self, robot, q0, qd0=None, substeps=4, position_noise=0.0,
                  velocity_noise=0.0, rng=None, force_limit=float('inf'), position_min=None,
                  position_max=None):
         if substeps < 1:
             raise ValueError('plant substeps must be at least 1')
-        self.position_min = _stops(position_min, -np.inf, 'position_min')
-        self.position_max = _stops(position_max, np.inf, 'position_max')
+        self.active_count = robot.active_count
+        joints = len(robot.joint_names)
+        limits = robot.active_limits()
+        self.position_min = _stops(position_min, limits.lower, 'position_min',
+                                   self.active_count)
+        self.position_max = _stops(position_max, limits.upper, 'position_max',
+                                   self.active_count)
         if np.any(self.position_min > self.position_max):
             raise ValueError(f'plant end stops: position_min {self.position_min} is above '
                              f'position_max {self.position_max}')
-        active = np.asarray(q0, dtype=float)[:ACTIVE_JOINTS]
+        self.q = _joint_vector(q0, joints, 'initial position', robot)
+        self.qd = np.zeros(joints) if qd0 is None else _joint_vector(
+            qd0, joints, 'initial rate', robot)
+        active = self.q[:self.active_count]
         if np.any(active < self.position_min) or np.any(active > self.position_max):
             raise ValueError(f'plant initial position {active} is outside the end stops '
                              f'[{self.position_min}, {self.position_max}]')
         self.robot = robot
-        self.q = np.array(q0, dtype=float)
-        self.qd = np.array(qd0, dtype=float)
-        self.forces = np.zeros(2)
+        self.forces = np.zeros(self.active_count)
+        self._held = self.forces
         self.substeps = int(substeps)
         self.position_noise = float(position_noise)
         self.velocity_noise = float(velocity_noise)
         self.rng = np.random.default_rng(0) if rng is None else rng
-        self.force_limit = float(force_limit)
+        self.force_limit = np.broadcast_to(np.asarray(force_limit, dtype=float),
+                                           (self.active_count,))
         self.at_stop = {}
 
-    def _derivative(self, state, forces):
-        q, qd = state[:3], state[3:]
-        return np.concatenate([qd, self.robot.forward_dynamics(q, qd, forces)])
+    def _derivative(self, _, state):
+        """Joint rates and accelerations under the held efforts."""
+        joints = self.q.size
+        q, qd = state[:joints], state[joints:]
+        return np.concatenate([qd, self.robot.forward_dynamics(q, qd, self._held)])
+
+    def check_effort(self, forces):
+        """
+        Return ``forces`` as an array of one finite effort per active joint.
+
+        Raises
+        ------
+        ValueError
+            When the length is not the robot's active joint count or a value
+            is not finite, with the reason.
+
+        """
+        forces = np.asarray(forces, dtype=float)
+        names = ', '.join(self.robot.active_joint_names)
+        if forces.shape != (self.active_count,):
+            raise ValueError(f'plant efforts must be {self.active_count} finite numbers, '
+                             f'one per active joint ({names}); got {forces.size}: {forces}')
+        if not np.all(np.isfinite(forces)):
+            raise ValueError(f'plant efforts must be {self.active_count} finite numbers, '
+                             f'one per active joint ({names}); got {forces}')
+        return forces
 
     def step(self, forces, dt):
         """
-        Advance by ``dt`` seconds with constant ``forces``.
+        Advance by ``dt`` seconds with constant efforts (one per active joint).
 
         Returns
         -------
@@ -150,25 +191,26 @@ class PPRPlant:
             The stops joints reached during the step (a joint that rests at
             a stop is reported once, when it reaches it).
 
+        Raises
+        ------
+        ValueError
+            For ``dt <= 0`` or efforts of the wrong length (see
+            :meth:`check_effort`).
+
         """
         if not dt > 0.0:
             raise ValueError(f'plant step needs dt > 0, got {dt}')
-        forces = np.asarray(forces, dtype=float)
-        if forces.shape != (2,) or not np.all(np.isfinite(forces)):
-            raise ValueError(f'plant forces must be two finite numbers, got {forces}')
-        forces = np.clip(forces, -self.force_limit, self.force_limit)
+        forces = np.clip(self.check_effort(forces), -self.force_limit, self.force_limit)
         self.forces = forces
+        self._held = forces
         state = np.concatenate([self.q, self.qd])
         events = []
         h = dt / self.substeps
         for _ in range(self.substeps):
-            k1 = self._derivative(state, forces)
-            k2 = self._derivative(state + 0.5 * h * k1, forces)
-            k3 = self._derivative(state + 0.5 * h * k2, forces)
-            k4 = self._derivative(state + h * k3, forces)
-            state = state + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            state = rk4_step(self._derivative, state, h).state
             events += self._enforce_stops(state)
-        self.q, self.qd = state[:3], state[3:]
+        joints = self.q.size
+        self.q, self.qd = state[:joints], state[joints:]
         return events
 
     def _enforce_stops(self, state):
@@ -179,9 +221,10 @@ class PPRPlant:
         the velocities into the stops acts on those joints only:
         ``M dqd = E lambda`` with ``(E^T M^-1 E) lambda = -qd_stopped``.
         """
-        q, qd = state[:3], state[3:]
+        joints = self.q.size
+        q, qd = state[:joints], state[joints:]
         stopped, events = [], []
-        for joint in range(ACTIVE_JOINTS):
+        for joint in range(self.active_count):
             side = self._side(joint, q[joint])
             if side is None:
                 self.at_stop.pop(joint, None)
@@ -196,7 +239,7 @@ class PPRPlant:
             if into:
                 stopped.append(joint)
         if stopped:
-            inverse = np.linalg.inv(self.robot.mass_matrix(q[2]))
+            inverse = np.linalg.inv(self.robot.joint_mass_matrix(q))
             columns = inverse[:, stopped]
             impulse = np.linalg.solve(columns[stopped, :], -qd[stopped])
             qd += columns @ impulse
@@ -213,18 +256,32 @@ class PPRPlant:
 
     def measure(self):
         """Return the state, with noise if configured."""
-        q = self.q + self.rng.normal(0.0, self.position_noise, 3) if self.position_noise \
-            else self.q.copy()
-        qd = self.qd + self.rng.normal(0.0, self.velocity_noise, 3) if self.velocity_noise \
-            else self.qd.copy()
+        joints = self.q.size
+        q = self.q + self.rng.normal(0.0, self.position_noise, joints) \
+            if self.position_noise else self.q.copy()
+        qd = self.qd + self.rng.normal(0.0, self.velocity_noise, joints) \
+            if self.velocity_noise else self.qd.copy()
         return Measurement(q=q, qd=qd, forces=self.forces.copy())
 
 
-def _stops(values, unbounded, name):
-    """End stops of the active joints as an array (``unbounded`` when not given)."""
+# The name of the plant before it took any robot (its PPR use is unchanged).
+PPRPlant = Plant
+
+
+def _stops(values, default, name, count):
+    """End stops of the active joints as an array (``default`` when not given)."""
     if values is None:
-        return np.full(ACTIVE_JOINTS, unbounded)
+        return np.array(default, dtype=float)
     stops = np.asarray(values, dtype=float)
-    if stops.shape != (ACTIVE_JOINTS,) or np.any(np.isnan(stops)):
-        raise ValueError(f'plant {name} must be {ACTIVE_JOINTS} numbers, got {values}')
+    if stops.shape != (count,) or np.any(np.isnan(stops)):
+        raise ValueError(f'plant {name} must be {count} numbers, got {values}')
     return stops
+
+
+def _joint_vector(values, joints, name, robot):
+    """Return a joint vector of the right length, or raise ValueError naming the joints."""
+    vector = np.array(values, dtype=float)
+    if vector.shape != (joints,) or not np.all(np.isfinite(vector)):
+        raise ValueError(f'plant {name} must be {joints} finite numbers '
+                         f'({", ".join(robot.joint_names)}), got {values}')
+    return vector

@@ -122,6 +122,33 @@ def rotation(theta):
     return np.array([[c, -s], [s, c]])
 
 
+def passive_acceleration(link, theta, axis_accel):
+    """
+    Angular acceleration of the passive link for an acceleration of its axis.
+
+    The link's own equation (no torque at the passive joint):
+    ``K theta'' = sin(theta) x'' - cos(theta) (y'' + g0)``; it holds for any
+    chain, since only the axis' motion acts on the link.
+
+    Parameters
+    ----------
+    link : PassiveLink
+        ``K`` and ``g0``.
+    theta : float or numpy.ndarray
+        Link angle [rad].
+    axis_accel : array_like
+        ``(x'', y'')`` of the passive axis [m/s^2], component first.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``theta''`` [rad/s^2].
+
+    """
+    return (np.sin(theta) * axis_accel[0]
+            - np.cos(theta) * (axis_accel[1] + link.g0)) / link.K
+
+
 def decoupling_terms(link, theta, theta_d, xi, eta):
     """Matrix ``A`` and vector ``b`` of ``Y'''' = R(theta) (A sigma + b)`` (Eq. 19)."""
     K, g0 = link.K, link.g0

@@ -16,7 +16,10 @@
 Lockstep closed-loop simulation of a plan, without ROS.
 
 The same sequence the nodes run in lockstep mode: measure, observe, control,
-integrate one period under the held force.
+integrate one period under the held effort. It works for every robot of the
+seam (the PPR robot or a URDF chain): the plant and the controller exchange
+joint states and active efforts; the errors are measured at the passive
+axis and the link angle.
 """
 
 from dataclasses import dataclass
@@ -25,7 +28,7 @@ import math
 import numpy as np
 
 from .controller import DFLController, Mode
-from .plant import PPRPlant
+from .plant import Plant
 from .reference import SampledReference
 
 
@@ -37,13 +40,20 @@ class ClosedLoopResult:
     Attributes
     ----------
     final_position_error_m, final_angle_error_rad : float
-        Error at the end of the hold, against the goal.
+        Error of the passive axis and of the link angle at the end of the
+        hold, against the goal.
     max_tracking_error_m, rms_tracking_error_m : float
-        Position error against the reference while tracking.
+        Position error of the passive axis against the reference while
+        tracking.
     peak_force_n : float
-        Largest commanded |force|.
+        Largest commanded |effort| [N or N m].
     diverged : bool
         Whether the simulation blew up (the figures are then NaN).
+    max_tracking_angle_rad : float
+        Largest |link angle error| against the reference while tracking.
+    fault_reason : str
+        Why the controller faulted (e.g. a kinematic singularity); empty
+        when it did not.
 
     """
 
@@ -53,6 +63,8 @@ class ClosedLoopResult:
     rms_tracking_error_m: float
     peak_force_n: float
     diverged: bool = False
+    max_tracking_angle_rad: float = float('nan')
+    fault_reason: str = ''
 
 
 def simulate_closed_loop(plan, plant_robot, settings, rate_hz=200.0, hold_s=2.0,
@@ -64,8 +76,9 @@ def simulate_closed_loop(plan, plant_robot, settings, rate_hz=200.0, hold_s=2.0,
     ----------
     plan : Plan
         A feasible plan (its robot is the controller's model).
-    plant_robot : PPRRobot
-        The plant's own model (mismatch allowed).
+    plant_robot : PPRRobot or ChainRobot
+        The plant's own model (mismatch allowed, e.g.
+        ``plan.robot.scaled(1.01)``).
     settings : ControllerSettings
         Controller gains and guards.
     rate_hz : float
@@ -88,10 +101,11 @@ def simulate_closed_loop(plan, plant_robot, settings, rate_hz=200.0, hold_s=2.0,
     reference = SampledReference.from_table(plan.table())
     controller = DFLController(plan.robot, settings)
     controller.start(reference)
-    plant = PPRPlant(plant_robot, plan.task.start.as_array(), substeps=substeps,
-                     position_noise=position_noise, velocity_noise=velocity_noise, rng=rng)
+    start = plan.robot.joint_positions(plan.task.start.as_array())
+    plant = Plant(plant_robot, start, substeps=substeps, position_noise=position_noise,
+                  velocity_noise=velocity_noise, rng=rng)
     dt = 1.0 / rate_hz
-    errors, peak = [], 0.0
+    errors, angle_errors, peak = [], [], 0.0
     try:
         with np.errstate(all='raise'):
             for k in range(int(round((reference.duration + hold_s) * rate_hz))):
@@ -100,6 +114,7 @@ def simulate_closed_loop(plan, plant_robot, settings, rate_hz=200.0, hold_s=2.0,
                 output = controller.step(k * dt, measured.q, measured.qd, dt)
                 if output.mode is Mode.TRACKING:
                     errors.append(output.position_error_m)
+                    angle_errors.append(abs(output.angle_error_rad))
                 peak = max(peak, float(np.max(np.abs(output.forces))))
                 plant.step(output.forces, dt)
     except (FloatingPointError, ValueError, np.linalg.LinAlgError):
@@ -107,9 +122,12 @@ def simulate_closed_loop(plan, plant_robot, settings, rate_hz=200.0, hold_s=2.0,
         return ClosedLoopResult(nan, nan, nan, nan, nan, diverged=True)
     goal = plan.task.goal.as_array()
     goal[2] += 2.0 * math.pi * plan.result.turns
-    errors = np.array(errors)
+    final = plan.robot.to_axis(plant.q, plant.qd).q
+    errors = np.array(errors) if errors else np.full(1, np.nan)
     return ClosedLoopResult(
-        final_position_error_m=float(np.hypot(*(plant.q[:2] - goal[:2]))),
-        final_angle_error_rad=float(plant.q[2] - goal[2]),
+        final_position_error_m=float(np.hypot(*(final[:2] - goal[:2]))),
+        final_angle_error_rad=float(final[2] - goal[2]),
         max_tracking_error_m=float(errors.max()),
-        rms_tracking_error_m=float(math.sqrt(np.mean(errors ** 2))), peak_force_n=peak)
+        rms_tracking_error_m=float(math.sqrt(np.mean(errors ** 2))), peak_force_n=peak,
+        max_tracking_angle_rad=float(max(angle_errors, default=float('nan'))),
+        fault_reason=controller.fault_reason)

@@ -40,12 +40,13 @@ I_i alpha_i dphi_i/dq_j``: ``e_j . sum F_i`` for a prismatic joint along
 revolute joint at ``o_j`` with axis sign ``s_j``.
 """
 
+import dataclasses
 from dataclasses import dataclass
 import math
 
 import numpy as np
 
-from ..model import DynamicsResult, JointMotion, PassiveLink
+from ..model import AxisState, DynamicsResult, JointMotion, JointRange, PassiveLink
 from .urdf import JointKind
 
 TWO_PI = 2.0 * math.pi
@@ -111,6 +112,25 @@ def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
 
+def _cos_sin(angle):
+    """Return ``(cos, sin)`` of an angle: Python floats for a float, else arrays."""
+    if isinstance(angle, float):
+        return math.cos(angle), math.sin(angle)
+    return np.cos(angle), np.sin(angle)
+
+
+def _single(*vectors):
+    """
+    Return one state's joint vectors as lists of Python floats, or None for a batch.
+
+    A single state is computed in Python floats: the same arithmetic, without
+    the per-operation cost of NumPy scalars (the loop calls it every step).
+    """
+    if all(np.ndim(v) == 1 for v in vectors):
+        return [np.asarray(v, dtype=float).tolist() for v in vectors]
+    return None
+
+
 class PlanarChain:
     """
     Joint-space kinematics and dynamics of a validated planar chain.
@@ -159,7 +179,7 @@ class PlanarChain:
             jc, js = c * yc - s * ys, s * yc + c * ys
             if joint.kind is JointKind.REVOLUTE:
                 angle = joint.sign * q[index]
-                qc, qs = np.cos(angle), np.sin(angle)
+                qc, qs = _cos_sin(angle)
                 c, s = jc * qc - js * qs, js * qc + jc * qs
                 px, py = ox, oy
                 frames.directions.append(None)
@@ -270,20 +290,66 @@ class PlanarChain:
             ``(tau1, tau2, passive residual)``, ``(3, ...)``.
 
         """
+        single = _single(q, qd, qdd)
+        if single is not None:
+            q, qd, qdd = single
         frames = self.frames(q)
         loads = self.body_loads(frames, self.motion(frames, qd, qdd), gravity=gravity)
-        return np.stack(np.broadcast_arrays(*self.generalised_forces(frames, loads)))
+        forces = self.generalised_forces(frames, loads)
+        if single is not None:
+            return np.array(forces)
+        return np.stack(np.broadcast_arrays(*forces))
 
     def mass_matrix(self, q):
-        """Mass matrix ``M(q)``, ``(..., 3, 3)`` (symmetric positive definite)."""
+        """
+        Mass matrix ``M(q)``, ``(..., 3, 3)`` (symmetric positive definite).
+
+        ``M = sum_i m_i Jv_i^T Jv_i + I_i Jw_i^T Jw_i`` with the Jacobians of
+        each body's centre of mass (``Jv_i``) and angle (``Jw_i``): a
+        revolute joint ``j`` moves the centre as ``s_j perp(c_i - o_j)`` and
+        turns the body by ``s_j``; a prismatic one moves it along ``e_j``.
+        """
+        single = _single(q)
         q = np.asarray(q, dtype=float)
-        zero = np.zeros_like(q)
+        entries = self._mass_entries(self.frames(q if single is None else single[0]))
+        shape = q.shape[1:]
+        if single is not None:
+            return np.array(entries, dtype=float)
+        return np.moveaxis(np.array([[np.broadcast_to(e, shape) for e in row]
+                                     for row in entries]), (0, 1), (-2, -1))
+
+    def _mass_entries(self, frames):
+        """Entries ``M_jk`` (nested lists) of the mass matrix at the given frames."""
         columns = []
-        for k in range(3):
-            unit = zero.copy()
-            unit[k] = 1.0
-            columns.append(self.inverse_dynamics(q, zero, unit, gravity=False))
-        return np.moveaxis(np.stack(columns, axis=1), (0, 1), (-2, -1))
+        for index in range(3):
+            body, (c, s) = self.bodies[index], frames.angles[index]
+            rx, ry = _rotate(c, s, *body.com)
+            px, py = frames.origins[index]
+            cx, cy = px + rx, py + ry
+            linear, angular = [], []
+            for j in range(3):
+                joint = self.joints[j]
+                if j > index:
+                    linear.append((0.0, 0.0))
+                    angular.append(0.0)
+                elif joint.kind is JointKind.REVOLUTE:
+                    ox, oy = frames.points[j]
+                    linear.append((-joint.sign * (cy - oy), joint.sign * (cx - ox)))
+                    angular.append(joint.sign)
+                else:
+                    linear.append(frames.directions[j])
+                    angular.append(0.0)
+            columns.append((body.mass, body.inertia, linear, angular))
+        entries = [[None] * 3 for _ in range(3)]
+        for j in range(3):
+            for k in range(j, 3):
+                total = 0.0
+                for mass, inertia, linear, angular in columns:
+                    total = total + mass * (linear[j][0] * linear[k][0]
+                                            + linear[j][1] * linear[k][1]) \
+                        + inertia * angular[j] * angular[k]
+                entries[j][k] = entries[k][j] = total
+        return entries
 
     def forward_dynamics(self, q, qd, effort):
         """
@@ -295,9 +361,18 @@ class PlanarChain:
             ``q''``, ``(3, ...)``.
 
         """
+        effort = np.asarray(effort, dtype=float)
+        single = _single(q, qd)
+        if single is not None:
+            q, qd = single
+            frames = self.frames(q)
+            zero = [0.0, 0.0, 0.0]
+            loads = self.body_loads(frames, self.motion(frames, qd, zero))
+            bias = self.generalised_forces(frames, loads)
+            rhs = np.array([effort[0] - bias[0], effort[1] - bias[1], -bias[2]])
+            return np.linalg.solve(np.array(self._mass_entries(frames)), rhs)
         q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
         bias = self.inverse_dynamics(q, qd, np.zeros_like(q))
-        effort = np.asarray(effort, dtype=float)
         rhs = np.stack([effort[0], effort[1], np.zeros_like(effort[0])]) - bias
         mass = self.mass_matrix(q)
         solved = np.linalg.solve(mass, np.moveaxis(rhs, 0, -1)[..., None])[..., 0]
@@ -307,9 +382,8 @@ class PlanarChain:
         """Forward kinematics ``k(q_a)`` of the passive axis, ``(2, ...)``."""
         return np.stack(np.broadcast_arrays(*self.frames(q_active, count=2).points[2]))
 
-    def jacobian(self, q_active, frames=None):
-        """Jacobian ``dk/dq_a``, ``(2, 2, ...)`` (rows x, y; columns q1, q2)."""
-        frames = self.frames(q_active, count=2) if frames is None else frames
+    def jacobian_entries(self, frames):
+        """``((J11, J12), (J21, J22))`` of the frames of the active joints (``count=2``)."""
         kx, ky = frames.points[2]
         columns = []
         for index in range(2):
@@ -320,6 +394,12 @@ class PlanarChain:
             else:
                 columns.append(frames.directions[index])
         (a, c), (b, d) = columns
+        return (a, b), (c, d)
+
+    def jacobian(self, q_active, frames=None):
+        """Jacobian ``dk/dq_a``, ``(2, 2, ...)`` (rows x, y; columns q1, q2)."""
+        frames = self.frames(q_active, count=2) if frames is None else frames
+        (a, b), (c, d) = self.jacobian_entries(frames)
         shape = np.broadcast(a, b, c, d, np.asarray(q_active[0])).shape
         return np.array([np.broadcast_to(v, shape) for v in (a, b, c, d)]).reshape(
             (2, 2) + shape)
@@ -366,7 +446,14 @@ class ChainRobot:
         joints = description.joints
         self.joint_names = tuple(j.name for j in joints)
         self.active_joint_names = self.joint_names[:2]
+        self.active_count = len(self.active_joint_names)
         self.kinds = description.kinds[:2]
+        self.active_revolute = tuple(j.kind is JointKind.REVOLUTE for j in joints[:2])
+        # theta = offset + sum of the revolute joints' signed angles (passive included).
+        com = description.bodies[2].com
+        self._theta_offset = sum(j.origin[2] for j in joints) + math.atan2(com[1], com[0])
+        self._angle_signs = tuple(j.sign if j.kind is JointKind.REVOLUTE else 0.0
+                                  for j in joints)
         self.effort_labels = tuple('force' if k == 'P' else 'torque' for k in self.kinds)
         self.joint_units = tuple('m' if k == 'P' else 'rad' for k in self.kinds)
         self.extra_constraints = () if self.kinds == 'PP' else (REACHABILITY, SINGULARITY)
@@ -486,15 +573,187 @@ class ChainRobot:
         return self.inverse_kinematics(q[0], q[1]).position
 
     def joint_positions(self, q):
-        """All three joint positions ``(3, ...)``: active ones and the passive joint angle."""
+        """
+        All three joint positions ``(3, ...)``: active ones and the passive joint angle.
+
+        The passive angle is the one for which :meth:`to_axis` gives
+        ``theta`` back exactly, whole turns included.
+        """
         active = self.joint_trajectory(q)
-        frames = self.chain.frames(active, count=2)
-        c, s = frames.angles[1]
-        yc, ys = self.chain.origin_yaw[2]
-        com = self.description.bodies[2].com
-        axis_angle = np.arctan2(s * yc + c * ys, c * yc - s * ys)
-        passive = self.passive_sign * (q[2] - axis_angle - math.atan2(com[1], com[0]))
+        passive = self.passive_sign * (q[2] - self._link_angle(active))
         return np.concatenate([active, np.asarray(passive, dtype=float)[None]])
+
+    def scaled(self, mass_factor):
+        """
+        Return the robot with every link's mass and inertia times a factor.
+
+        The kinematics, ``K`` (a ratio of inertia to mass moment) and the
+        limits are unchanged: a model mismatch of the masses only.
+        """
+        bodies = tuple(dataclasses.replace(b, mass=b.mass * mass_factor,
+                                           inertia=b.inertia * mass_factor)
+                       for b in self.description.bodies)
+        description = dataclasses.replace(self.description, bodies=bodies)
+        return ChainRobot(description, g0=self.g0, branch=self.branch)
+
+    def to_axis(self, q, qd, qdd=None):
+        """
+        Passive-axis state of a joint state.
+
+        ``(x, y) = k(q_a)``, ``(x', y') = J q_a'``, ``(x'', y'') = J q_a'' +
+        Jdot q_a'``; ``theta`` is the sum of the revolute joints' signed
+        angles plus the fixed offsets, so its rates are the sums of the
+        revolute rates.
+
+        Parameters
+        ----------
+        q, qd : array_like
+            Joint positions and rates, ``(3, ...)`` (URDF order).
+        qdd : array_like, optional
+            Joint accelerations, ``(3, ...)``.
+
+        Returns
+        -------
+        AxisState
+            ``(x, y, theta)`` and derivatives, and ``det J``.
+
+        """
+        vectors = (q, qd) if qdd is None else (q, qd, qdd)
+        single = _single(*vectors)
+        if single is None:
+            vectors = [np.asarray(v, dtype=float) for v in vectors]
+            stack = _stack
+        else:
+            vectors, stack = single, np.array
+        q, qd = vectors[:2]
+        chain = self.chain
+        frames = chain.frames(q[:2], count=2)
+        (j11, j12), (j21, j22) = chain.jacobian_entries(frames)
+        kx, ky = frames.points[2]
+        theta = self._link_angle(q[:2]) + self.passive_sign * q[2]
+        position = stack([kx + 0.0 * theta, ky + 0.0 * theta, theta])
+        rate = stack([j11 * qd[0] + j12 * qd[1], j21 * qd[0] + j22 * qd[1],
+                      self._angle_rate(qd)])
+        accel = None
+        if qdd is not None:
+            qdd = vectors[2]
+            _, _, bx, by = chain.motion(frames, qd[:2], (0.0 * qd[0], 0.0 * qd[0]),
+                                        count=2)[2]
+            accel = stack([j11 * qdd[0] + j12 * qdd[1] + bx, j21 * qdd[0] + j22 * qdd[1] + by,
+                           self._angle_rate(qdd)])
+        det = j11 * j22 - j12 * j21
+        return AxisState(q=position, qd=rate, qdd=accel,
+                         det=np.asarray(det * np.ones_like(theta)))
+
+    def _link_angle(self, q_active):
+        """``theta`` at a zero passive joint angle, continuous in the joint angles."""
+        return self._theta_offset + sum(self._angle_signs[i] * q_active[i] for i in range(2))
+
+    def _angle_rate(self, rates):
+        """``theta'`` (or ``theta''``) of joint rates (or accelerations)."""
+        return sum(self._angle_signs[i] * rates[i] for i in range(3))
+
+    def joint_accelerations(self, q, qd, axis_qdd):
+        """
+        Joint accelerations that give passive-axis accelerations.
+
+        ``q_a'' = J^-1 ((x'', y'') - Jdot q_a')`` and the passive joint's
+        acceleration from ``theta''``. The caller keeps ``|det J|`` away from
+        zero (the controller faults near a singularity).
+
+        Parameters
+        ----------
+        q, qd : array_like
+            Joint positions and rates, ``(3, ...)``.
+        axis_qdd : array_like
+            ``(x'', y'', theta'')``, ``(3, ...)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint accelerations, ``(3, ...)``.
+
+        """
+        single = _single(q, qd, axis_qdd)
+        if single is None:
+            q, qd, axis_qdd = (np.asarray(v, dtype=float) for v in (q, qd, axis_qdd))
+            stack = _stack
+        else:
+            (q, qd, axis_qdd), stack = single, np.array
+        chain = self.chain
+        frames = chain.frames(q[:2], count=2)
+        (j11, j12), (j21, j22) = chain.jacobian_entries(frames)
+        zero = 0.0 * qd[0]
+        _, _, bx, by = chain.motion(frames, qd[:2], (zero, zero), count=2)[2]
+        rx, ry = axis_qdd[0] - bx, axis_qdd[1] - by
+        det = j11 * j22 - j12 * j21
+        a1, a2 = (j22 * rx - j12 * ry) / det, (j11 * ry - j21 * rx) / det
+        passive = self.passive_sign * (axis_qdd[2] - self._angle_signs[0] * a1
+                                       - self._angle_signs[1] * a2)
+        return stack([a1, a2, passive])
+
+    def active_efforts(self, q, qd, qdd):
+        """Active efforts ``(2, ...)`` of a joint motion (the passive residual dropped)."""
+        return self.chain.inverse_dynamics(q, qd, qdd)[:2]
+
+    def free_passive_efforts(self, q, qd, qdd_active):
+        """
+        Active efforts that give active accelerations with the passive joint free.
+
+        The passive joint's equation ``M_pa q_a'' + M_pp q_p'' + h_p = 0``
+        gives its acceleration; the efforts are then the active rows of
+        ``M q'' + h``.
+
+        Parameters
+        ----------
+        q, qd : array_like
+            Joint positions and rates, length 3.
+        qdd_active : array_like
+            Active joint accelerations, length 2.
+
+        Returns
+        -------
+        numpy.ndarray
+            Active efforts, length 2.
+
+        """
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        zero = np.zeros(3)
+        locked = self.chain.inverse_dynamics(q, qd, np.array([qdd_active[0], qdd_active[1],
+                                                              0.0]))
+        passive = self.chain.inverse_dynamics(q, zero, np.array([0.0, 0.0, 1.0]),
+                                              gravity=False)
+        return locked[:2] - passive[:2] * (locked[2] / passive[2])
+
+    def reduced_inertia(self, q, qd):
+        """
+        Effort per unit active joint acceleration with the passive joint free.
+
+        The Schur complement ``M_aa - M_ap M_pa / M_pp`` of the passive joint
+        in the joint mass matrix (paper Eq. 8); ``(2, 2)`` for one state.
+        """
+        mass = self.chain.mass_matrix(q)
+        return mass[:2, :2] - np.outer(mass[:2, 2], mass[2, :2]) / mass[2, 2]
+
+    def forward_dynamics(self, q, qd, forces):
+        """Joint accelerations ``(3, ...)`` under active efforts (passive joint free)."""
+        return self.chain.forward_dynamics(q, qd, forces)
+
+    def joint_mass_matrix(self, q):
+        """Return the joint-space mass matrix ``M(q)``, ``(..., 3, 3)``."""
+        return self.chain.mass_matrix(q)
+
+    def static_efforts(self, q):
+        """Return the active efforts that hold the chain at rest at ``q`` (gravity)."""
+        q = np.asarray(q, dtype=float)
+        zero = np.zeros_like(q)
+        return self.chain.inverse_dynamics(q, zero, zero)[:2]
+
+    def active_limits(self):
+        """Return the URDF position range of the active joints (the end stops)."""
+        joints = self.description.joints[:2]
+        return JointRange(lower=np.array([j.lower for j in joints], dtype=float),
+                          upper=np.array([j.upper for j in joints], dtype=float))
 
     def motion(self, q, qd, qdd, direction=None):
         """
@@ -590,3 +849,8 @@ def _rot_vec(angle, vector):
     """Return a 2-vector rotated by ``angle``."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array(_rotate(c, s, float(vector[0]), float(vector[1])))
+
+
+def _stack(components):
+    """Stack components of a batch (broadcast to one shape) on a leading axis."""
+    return np.stack(np.broadcast_arrays(*components))
