@@ -112,6 +112,21 @@ def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
 
+def _solve_spd3(m, r):
+    """Solve ``m x = r`` for a symmetric positive-definite 3x3 ``m`` (Cholesky, floats)."""
+    l11 = math.sqrt(m[0][0])
+    l21, l31 = m[1][0] / l11, m[2][0] / l11
+    l22 = math.sqrt(m[1][1] - l21 * l21)
+    l32 = (m[2][1] - l31 * l21) / l22
+    l33 = math.sqrt(m[2][2] - l31 * l31 - l32 * l32)
+    y1 = r[0] / l11
+    y2 = (r[1] - l21 * y1) / l22
+    y3 = (r[2] - l31 * y1 - l32 * y2) / l33
+    x3 = y3 / l33
+    x2 = (y2 - l32 * x3) / l22
+    return ((y1 - l21 * x2 - l31 * x3) / l11, x2, x3)
+
+
 def _cos_sin(angle):
     """Return ``(cos, sin)`` of an angle: Python floats for a float, else arrays."""
     if isinstance(angle, float):
@@ -320,35 +335,28 @@ class PlanarChain:
 
     def _mass_entries(self, frames):
         """Entries ``M_jk`` (nested lists) of the mass matrix at the given frames."""
-        columns = []
+        entries = [[0.0] * 3 for _ in range(3)]
         for index in range(3):
             body, (c, s) = self.bodies[index], frames.angles[index]
             rx, ry = _rotate(c, s, *body.com)
             px, py = frames.origins[index]
             cx, cy = px + rx, py + ry
-            linear, angular = [], []
-            for j in range(3):
+            moved = []
+            for j in range(index + 1):
                 joint = self.joints[j]
-                if j > index:
-                    linear.append((0.0, 0.0))
-                    angular.append(0.0)
-                elif joint.kind is JointKind.REVOLUTE:
+                if joint.kind is JointKind.REVOLUTE:
                     ox, oy = frames.points[j]
-                    linear.append((-joint.sign * (cy - oy), joint.sign * (cx - ox)))
-                    angular.append(joint.sign)
+                    moved.append((j, -joint.sign * (cy - oy), joint.sign * (cx - ox),
+                                  joint.sign))
                 else:
-                    linear.append(frames.directions[j])
-                    angular.append(0.0)
-            columns.append((body.mass, body.inertia, linear, angular))
-        entries = [[None] * 3 for _ in range(3)]
+                    moved.append((j, *frames.directions[j], 0.0))
+            for a, (j, ax, ay, aw) in enumerate(moved):
+                for k, bx, by, bw in moved[a:]:
+                    entries[j][k] = entries[j][k] + body.mass * (ax * bx + ay * by) \
+                        + body.inertia * aw * bw
         for j in range(3):
-            for k in range(j, 3):
-                total = 0.0
-                for mass, inertia, linear, angular in columns:
-                    total = total + mass * (linear[j][0] * linear[k][0]
-                                            + linear[j][1] * linear[k][1]) \
-                        + inertia * angular[j] * angular[k]
-                entries[j][k] = entries[k][j] = total
+            for k in range(j):
+                entries[j][k] = entries[k][j]
         return entries
 
     def forward_dynamics(self, q, qd, effort):
@@ -369,8 +377,8 @@ class PlanarChain:
             zero = [0.0, 0.0, 0.0]
             loads = self.body_loads(frames, self.motion(frames, qd, zero))
             bias = self.generalised_forces(frames, loads)
-            rhs = np.array([effort[0] - bias[0], effort[1] - bias[1], -bias[2]])
-            return np.linalg.solve(np.array(self._mass_entries(frames)), rhs)
+            rhs = (float(effort[0]) - bias[0], float(effort[1]) - bias[1], -bias[2])
+            return np.array(_solve_spd3(self._mass_entries(frames), rhs))
         q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
         bias = self.inverse_dynamics(q, qd, np.zeros_like(q))
         rhs = np.stack([effort[0], effort[1], np.zeros_like(effort[0])]) - bias
