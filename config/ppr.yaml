@@ -104,6 +104,7 @@
       recovery_ramp_s: 0.5              # after a fault: hold effort ramped up over this
       rest_velocity_tol: 0.001          # |velocity| that counts as at rest after a fault
       rest_time_s: 0.2                  # at rest this long: ready for a new goal
+      singularity_min: 0.001            # |det J| below this (URDF chain): fault, zero effort
       start_tolerance_m: 0.01
       start_tolerance_rad: 0.02
       past_tolerance_s: 0.05
