@@ -29,7 +29,7 @@ import math
 from .config import controller_settings, robot_parameters
 from .controller import ControllerSettings
 from .model import PPRRobot
-from .robots.configured import chain_limits, configured_chain
+from .robots.configured import configured_chain
 
 
 def configured_robot(values, search_dirs=None):
@@ -112,32 +112,29 @@ class ControllerNodeSettings:
 
 def joint_units(robot):
     """Units of the active joints' positions (``m`` prismatic, ``rad`` revolute)."""
-    return getattr(robot, 'joint_units', ('m',) * len(robot.active_joint_names))
+    return tuple('rad' if revolute else 'm' for revolute in robot.active_revolute)
 
 
 def end_stops(robot, values):
     """
     End stops ``(position_min, position_max)`` of the active joints.
 
-    With ``plant.end_stops`` a chain's come from its URDF ``<limit>``, the
-    PPR robot's from ``limits.position_min`` and ``limits.position_max``;
-    without, the joints are unbounded.
+    With ``plant.end_stops`` a chain's come from its URDF ``<limit>``
+    (``robot.active_limits()``), the PPR robot's from ``limits.position_min``
+    and ``limits.position_max``; without, the joints are unbounded.
     """
-    count = len(robot.active_joint_names)
+    count = robot.active_count
     if not values['plant.end_stops']:
         return (-math.inf,) * count, (math.inf,) * count
-    if getattr(robot, 'description', None) is not None:
-        limits = chain_limits(robot, values)
-        return tuple(limits.position_min), tuple(limits.position_max)
-    return tuple(values['limits.position_min']), tuple(values['limits.position_max'])
+    if isinstance(robot, PPRRobot):
+        return tuple(values['limits.position_min']), tuple(values['limits.position_max'])
+    limits = robot.active_limits()
+    return tuple(limits.lower), tuple(limits.upper)
 
 
 def plant_robot(robot, values):
     """Return the plant's own model: ``robot``, every link's mass times ``plant.mass_scale``."""
-    scale = values['plant.mass_scale']
-    if hasattr(robot, 'scaled'):
-        return robot.scaled(scale)
-    return PPRRobot(robot.params.scaled(scale))
+    return robot.scaled(values['plant.mass_scale'])
 
 
 @dataclass(frozen=True)

@@ -212,18 +212,13 @@ def axis_samples(robot, q, qd=None, qdd=None):
     """
     Passive-axis state of joint samples (rows in ``robot.joint_names`` order).
 
-    Missing rates are zero. The identity for the PPR robot; a chain maps
-    through ``robot.to_axis``.
+    Missing rates are zero. Rows here, ``robot.to_axis`` takes columns; the
+    identity for the PPR robot.
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     qd, qdd = (np.zeros_like(q) if a is None else np.atleast_2d(np.asarray(a, dtype=float))
                for a in (qd, qdd))
-    to_axis = getattr(robot, 'to_axis', None)
-    if to_axis is None:
-        if tuple(robot.joint_names) != PPRRobot.joint_names:
-            raise ValueError(f'robot with joints {robot.joint_names} has no to_axis')
-        return AxisSamples(q=q, qd=qd, qdd=qdd)
-    axis = to_axis(q.T, qd.T, qdd.T)
+    axis = robot.to_axis(q.T, qd.T, qdd.T)
     return AxisSamples(q=np.asarray(axis.q, dtype=float).T,
                        qd=np.asarray(axis.qd, dtype=float).T,
                        qdd=np.asarray(axis.qdd, dtype=float).T)

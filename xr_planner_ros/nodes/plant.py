@@ -63,7 +63,7 @@ from ..core.lockstep import HANDSHAKE_PERIOD_S, PlantLockstep, SIM_START_NS
 from ..core.loop_settings import (configured_robot, end_stops, joint_units, plant_robot,
                                   PlantNodeSettings)
 from ..core.params import NODE_PARAMS
-from ..core.plant import PPRPlant
+from ..core.plant import Plant
 from ..core.units import NS_PER_S
 
 NODE_NAME = 'plant'
@@ -74,7 +74,7 @@ WARN_PERIOD_S = 5.0
 
 
 class PlantNode(Node):
-    """Thin adapter around :class:`~xr_planner_ros.core.plant.PPRPlant`."""
+    """Thin adapter around :class:`~xr_planner_ros.core.plant.Plant`."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
@@ -86,12 +86,11 @@ class PlantNode(Node):
         self.active_joints = tuple(model.active_joint_names)
         self.units = joint_units(model)
         stops = end_stops(model, self.params.values)
-        self.plant = PPRPlant(plant_robot(model, self.params.values), p.initial_state,
-                              substeps=p.substeps, position_noise=p.position_noise,
-                              velocity_noise=p.velocity_noise,
-                              rng=np.random.default_rng(p.noise_seed),
-                              force_limit=p.force_limit,
-                              position_min=stops[0], position_max=stops[1])
+        self.plant = Plant(plant_robot(model, self.params.values), p.initial_state,
+                           substeps=p.substeps, position_noise=p.position_noise,
+                           velocity_noise=p.velocity_noise,
+                           rng=np.random.default_rng(p.noise_seed), force_limit=p.force_limit,
+                           position_min=stops[0], position_max=stops[1])
         self.zero_effort = np.zeros(len(self.active_joints))
         self.contacts = 0
         self.last_contact = ''
