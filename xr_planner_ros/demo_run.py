@@ -242,7 +242,7 @@ def stop_processes(processes):
     return codes
 
 
-def tracking_errors(states, received, T, robot=PPRRobot):
+def tracking_errors(states, received, T, robot=None):
     """Passive-axis position errors of the joint states against the reference during ``[0, T]``."""
     errors = []
     for state in states:
@@ -321,7 +321,7 @@ def _drive(monitor, processes, goal, options):
     return _measure(monitor, received, goal, T)
 
 
-def last_recorded_state(bag, namespace, robot=PPRRobot):
+def last_recorded_state(bag, namespace, robot=None):
     """Return the last ``joint_states`` message of the recorded bag as a MeasuredState."""
     from rclpy.serialization import deserialize_message
     from .bag.storage import BagSource
@@ -335,7 +335,7 @@ def last_recorded_state(bag, namespace, robot=PPRRobot):
     return state_from_joint_state(deserialize_message(last.data, JointState), robot)
 
 
-def _final_error(final, goal, robot=PPRRobot):
+def _final_error(final, goal, robot=None):
     """
     Final-state figures at the passive axis: signed link-angle error, actual minus goal.
 

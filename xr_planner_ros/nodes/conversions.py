@@ -213,11 +213,14 @@ def axis_samples(robot, q, qd=None, qdd=None):
     Passive-axis state of joint samples (rows in ``robot.joint_names`` order).
 
     Missing rates are zero. Rows here, ``robot.to_axis`` takes columns; the
-    identity for the PPR robot.
+    identity for the PPR robot, and for ``robot`` None (the PPR robot's
+    joints).
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     qd, qdd = (np.zeros_like(q) if a is None else np.atleast_2d(np.asarray(a, dtype=float))
                for a in (qd, qdd))
+    if robot is None:
+        return AxisSamples(q=q, qd=qd, qdd=qdd)
     axis = robot.to_axis(q.T, qd.T, qdd.T)
     return AxisSamples(q=np.asarray(axis.q, dtype=float).T,
                        qd=np.asarray(axis.qd, dtype=float).T,
@@ -253,9 +256,8 @@ def reference_from_message(msg, robot=None):
         increase; the message says which.
 
     """
-    robot = robot or PPRRobot
     names = list(msg.joint_names)
-    joints = tuple(robot.joint_names)
+    joints = tuple((robot or PPRRobot).joint_names)
     order = _columns(names, joints + (XI_NAME,), 'the reference')
     if len(msg.points) < 2:
         raise ValueError('reference has fewer than two points')
@@ -267,7 +269,7 @@ def reference_from_message(msg, robot=None):
             raise ValueError(f'reference {field} do not match joint_names')
         arrays.append(np.asarray(rows, dtype=float)[:, order])
     forces = None
-    active = len(robot.active_joint_names)
+    active = len((robot or PPRRobot).active_joint_names)
     if all(len(p.effort) == len(names) for p in msg.points):
         forces = np.asarray([p.effort for p in msg.points], dtype=float)[:, order[:active]]
     count = len(joints)
