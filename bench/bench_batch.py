@@ -37,7 +37,7 @@ from _common import default_planner, median_p90_ms, output
 import numpy as np
 
 from xr_planner_ros.core.flatness import Pose2D
-from xr_planner_ros.core.optimize import Method, Status
+from xr_planner_ros.core.result import Method, Status
 
 OUTCOMES = ('feasible', 'infeasible', 'rejected')
 

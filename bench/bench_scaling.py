@@ -46,7 +46,7 @@ from _common import (default_config, default_planner, loglog_slope, median_p90_m
                      use_precision)
 import numpy as np
 
-from xr_planner_ros.core.optimize import Method
+from xr_planner_ros.core.result import Method
 
 SAMPLES = (50, 100, 200, 400, 800)
 PARTICLES = (6, 12, 24, 48, 96)

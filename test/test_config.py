@@ -31,7 +31,7 @@ from xr_planner_ros.core.config import (degrees_pose, load_planner_config, parse
                                         read_parameter_file)
 from xr_planner_ros.core.constraints import Winding
 from xr_planner_ros.core.model import PPRRobot
-from xr_planner_ros.core.optimize import Method
+from xr_planner_ros.core.result import Method
 from xr_planner_ros.core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS,
                                         PLANNER_NODE_PARAMS, PLANNER_PARAMS, PLANT_PARAMS,
                                         SHARED_PARAMS,

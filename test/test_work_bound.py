@@ -33,7 +33,7 @@ import pytest
 from xr_planner_ros.core import constraints, work_bound
 from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.constraints import FINAL_PRECISION, SamplingSettings
-from xr_planner_ros.core.optimize import Method
+from xr_planner_ros.core.result import Method
 from xr_planner_ros.core.planner import Planner
 
 # T of the paper's task per method before the bound existed (main at a53c469).

@@ -33,7 +33,7 @@ import sys
 import numpy as np
 
 from .core.config import check_package_parameter_file, degrees_pose, load_planner_config
-from .core.optimize import Method, PlannerMode
+from .core.result import Method, PlannerMode
 from .core.params import NODE_PARAMS
 
 CSV_COLUMNS = ('t', 'x', 'y', 'theta', 'x_dot', 'y_dot', 'theta_dot', 'x_ddot', 'y_ddot',

@@ -34,11 +34,12 @@ from .controller import ControllerSettings
 from .fast import FastSettings, XiSign
 from .flatness import Pose2D
 from .model import PPRParameters
-from .optimize import (EvolutionarySettings, Method, OptimizerSettings, PlannerMode,
-                       PSOSettings, ScanSettings, SQPSettings)
 from .params import (ALL_PLANNER_PARAMS, EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS,
                      spec_table)
+from .result import Method, PlannerMode
 from .robots.configured import chain_limits, configured_chain
+from .search_settings import (EvolutionarySettings, OptimizerSettings, PSOSettings,
+                              ScanSettings, SQPSettings)
 
 ROS_PARAMETERS = 'ros__parameters'
 # difflib ratio from which a declared name is offered as the one meant.

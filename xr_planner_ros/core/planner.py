@@ -23,8 +23,8 @@ from .constraints import ConstraintChecker
 from .flatness import FlatTrajectoryBatch, RestToRestTask
 from .model import PPRRobot
 from .fast import fast_minimum_time, METHOD_NAME as FAST_METHOD
-from .optimize import (evaluate_fixed, Method, minimum_time, PlannerMode, PlanResult,
-                       Status)
+from .paper_mode import evaluate_fixed, minimum_time
+from .result import Method, PlannerMode, PlanResult, Status
 
 # Samples of a published or exported trajectory: evenly spaced, plus dense
 # samples around each near-singular instant.

@@ -63,7 +63,7 @@ from .runner import exit_with, spin_node
 from ..core.config import planner_config
 from ..core.params import NODE_PARAMS
 from ..core.planner import Planner
-from ..core.optimize import Status
+from ..core.result import Status
 
 NODE_NAME = 'planner'
 NS_PER_S = 1_000_000_000

@@ -31,9 +31,10 @@ import pytest
 from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.constraints import Winding
 from xr_planner_ros.core.flatness import FlatTrajectoryBatch, Pose2D
-from xr_planner_ros.core.optimize import (evaluate_fixed, Method, minimum_time,
-                                          OptimizerSettings, PlanResult, Status)
+from xr_planner_ros.core.paper_mode import evaluate_fixed, minimum_time
 from xr_planner_ros.core.planner import Planner
+from xr_planner_ros.core.result import Method, PlanResult, Status
+from xr_planner_ros.core.search_settings import OptimizerSettings
 
 PAPER_T = 16.3846
 N_SEEDS = 20
@@ -397,7 +398,7 @@ def test_a_T_min_just_below_the_boundary_is_judged_at_the_final_verdict(planner,
 
 def test_swarm_converges_on_a_smooth_bowl():
     """The generic swarm reaches the minimum of a 4-D bowl (the stall rule sees real gains)."""
-    from xr_planner_ros.core.optimize import PSOSettings
+    from xr_planner_ros.core.search_settings import PSOSettings
     from xr_planner_ros.core.swarm import particle_swarm
     settings = PSOSettings(particles=24, iterations=200, stall_iterations=10, tolerance=1e-12)
     for seed in range(3):
@@ -410,7 +411,7 @@ def test_swarm_converges_on_a_smooth_bowl():
 
 def test_swarm_lower_bound_skips_particles_without_changing_the_run():
     """A particle that cannot beat its personal best is not evaluated; the run is the same."""
-    from xr_planner_ros.core.optimize import PSOSettings
+    from xr_planner_ros.core.search_settings import PSOSettings
     from xr_planner_ros.core.swarm import particle_swarm
     feasible = [(0.3, 0.35), (0.6, 0.9)]
 
