@@ -85,10 +85,11 @@ PRECISIONS = {'search': constraints.GLOBAL_SEARCH_PRECISION,
               'boundary': constraints.BOUNDARY_PRECISION}
 
 
-def use_precision(checker, name='search'):
-    """Set a checker's precision by name (see ``PRECISIONS``); returns the name."""
-    checker.precision = PRECISIONS[name]
-    return name
+def task_checker(planner, winding, precision='search'):
+    """Checker of the configured task at the named precision (see ``PRECISIONS``)."""
+    config = planner.config
+    return planner.checker(planner.task(config.start, config.goal), winding,
+                           precision=PRECISIONS[precision])
 
 
 def median_p90_ms(seconds):

@@ -55,8 +55,8 @@ import os
 import tempfile
 import time
 
-from _common import (default_planner, median_p90_ms, output, time_checks, TimedCall,
-                     use_precision)
+from _common import (default_planner, median_p90_ms, output, task_checker, time_checks,
+                     TimedCall)
 import numpy as np
 from scipy.optimize import differential_evolution
 
@@ -95,10 +95,7 @@ class Peer:
 
 def search_checker(planner, winding, precision='boundary'):
     """Checker of the paper's task at the named precision (see ``_common.PRECISIONS``)."""
-    config = planner.config
-    checker = planner.checker(planner.task(config.start, config.goal), winding)
-    use_precision(checker, precision)
-    return checker
+    return task_checker(planner, winding, precision)
 
 
 def penalised_objective(checker, T_max):

@@ -43,7 +43,7 @@ from dataclasses import replace
 import time
 
 from _common import (default_config, default_planner, loglog_slope, median_p90_ms, output,
-                     use_precision)
+                     task_checker)
 import numpy as np
 
 from xr_planner_ros.core.result import Method
@@ -110,8 +110,8 @@ def sweep(config, name, values, change, args):
 def time_checks(config, args):
     """Median time of one check of B random T, per B, and the fit ``a + b B``."""
     planner = default_planner(config)
-    checker = planner.checker(planner.task(config.start, config.goal), args.winding)
-    precision = use_precision(checker)
+    precision = 'search'
+    checker = task_checker(planner, args.winding, precision)
     rng = np.random.default_rng(0)
     opt = config.optimizer
     rows = []

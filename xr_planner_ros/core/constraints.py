@@ -98,28 +98,33 @@ FINAL_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=3, hump
 # 0.9 of the limit cannot exceed it, and a sampled violation is a violation),
 # at a fraction of the cost.
 BOUNDARY_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=3, humps=HUMPS)
-# The paper-mode swarm and the scan rank candidates on a third of the even
-# samples and 9 of the 21 around each near-singular instant, unrefined:
-# every value is a sampled one, so what they find infeasible is; what they
-# return is confirmed at the final verdict before it is used. (For the PSO
-# one round of refinement changed neither the plans nor their reliability
-# over 100 seeds, at 7 % of the time; optimisers that lean on values more,
-# DE and fast mode's penalised swarm, use REFINED_SEARCH_PRECISION.)
+# Searches that only rank candidates (the paper-mode swarm, the scan) use a
+# third of the even samples and 9 of the 21 around each near-singular
+# instant, unrefined: every value is a sampled one, so what they find
+# infeasible is; what they return is confirmed at the final verdict before
+# it is used. Optimisers that lean on values more use
+# REFINED_SEARCH_PRECISION (the measurements behind both choices are in
+# docs/performance.md).
 GLOBAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=0,
                                     uniform_fraction=1.0 / 3.0, local_fraction=0.43,
                                     interpolate=False)
-# Differential evolution compares its whole population by value (it stops
-# when their spread vanishes) and fast mode's penalised swarm crowds toward
-# the limits, so they rank on every local sample and one round of
-# refinement (still sampled values only): with GLOBAL_SEARCH_PRECISION DE
-# stopped on the wrong-winding plateau for one seed in 40, and fast mode
-# under gravity found no plan for 5 seeds in 18.
+# Optimisers that compare candidates by value (differential evolution stops
+# when its population's spread vanishes; fast mode's penalised swarm crowds
+# toward the limits) rank on every local sample and one round of refinement,
+# still sampled values only.
 REFINED_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=True, rounds=1,
                                      uniform_fraction=1.0 / 3.0, interpolate=False)
+# Local (gradient) methods: every near-limit value refined, so the margins
+# they follow are smooth.
+LOCAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=False, rounds=3)
+# Fast mode's time-scaled search ranks on sampled peaks (a third of the even
+# samples, no refinement); the T of the chosen shape then follows from a
+# full-precision check.
+SCALED_SEARCH_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=0,
+                                    uniform_fraction=1.0 / 3.0)
 MIN_UNIFORM_SAMPLES = 16
 # At least this many local samples on each side of a near-singular instant.
 MIN_LOCAL_HALF = 2
-LOCAL_SEARCH_PRECISION = Precision(refine_above=0.9, skip_decided=False, rounds=3)
 
 
 class PlanCancelled(Exception):
@@ -289,11 +294,18 @@ class ConstraintChecker:
         Sample density.
     safety_margin : float
         Fraction of every limit a feasible plan keeps free (0 <= m < 1).
+    precision : Precision
+        How thoroughly peaks are refined outside an :meth:`at_precision`
+        block (default: the final verdict).
+
+    A search changes the precision only inside :meth:`at_precision` and
+    lets a caller stop it only inside :meth:`cancelled_by`; both restore
+    what was there when the block ends.
 
     """
 
     def __init__(self, robot, task, limits, winding=Winding.EXACT,
-                 sampling=SamplingSettings(), safety_margin=0.0):
+                 sampling=SamplingSettings(), safety_margin=0.0, precision=FINAL_PRECISION):
         if not 0.0 <= safety_margin < 1.0:
             raise ValueError(f'safety margin must be in [0, 1), got {safety_margin}')
         self.safety_margin = float(safety_margin)
@@ -311,17 +323,36 @@ class ConstraintChecker:
             + [f'{label}_{j}' for label, j in zip(efforts, joints)]
             + list(self.extra_constraints) + ['rho'])
         self.evaluations = 0
-        self.cancel = None
-        self.precision = FINAL_PRECISION
+        self._cancel = None
+        self._precision = precision
+
+    @property
+    def precision(self):
+        """The :class:`Precision` checks use now (set with :meth:`at_precision`)."""
+        return self._precision
 
     @contextlib.contextmanager
     def at_precision(self, precision):
         """Check at ``precision`` inside the block, then restore the previous one."""
-        previous, self.precision = self.precision, precision
+        previous, self._precision = self._precision, precision
         try:
             yield self
         finally:
-            self.precision = previous
+            self._precision = previous
+
+    @contextlib.contextmanager
+    def cancelled_by(self, cancel):
+        """
+        Inside the block, every check raises :class:`PlanCancelled` once ``cancel`` is set.
+
+        ``cancel`` is anything with ``is_set()`` (a ``threading.Event``), or
+        None for a search nobody stops.
+        """
+        previous, self._cancel = self._cancel, cancel
+        try:
+            yield self
+        finally:
+            self._cancel = previous
 
     def trajectory(self, T, xi_s=None, xi_g=None, shape=None):
         """Return the flat trajectory batch of motion times and, optionally, shapes."""
@@ -351,7 +382,7 @@ class ConstraintChecker:
             Normalised peak values, turns and winding status.
 
         """
-        if self.cancel is not None and self.cancel.is_set():
+        if self._cancel is not None and self._cancel.is_set():
             raise PlanCancelled()
         T = np.atleast_1d(np.asarray(T, dtype=float)).ravel()
         chunks = check_chunks(T.size, *self._sample_counts())

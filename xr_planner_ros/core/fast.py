@@ -44,7 +44,8 @@ import time
 
 import numpy as np
 
-from .constraints import FINAL_PRECISION, PlanCancelled, Precision, REFINED_SEARCH_PRECISION
+from .constraints import (FINAL_PRECISION, PlanCancelled, REFINED_SEARCH_PRECISION,
+                          SCALED_SEARCH_PRECISION)
 from .result import cancelled_result, PlanResult, Status
 from .search_settings import PSOSettings
 from .swarm import particle_swarm
@@ -343,14 +344,12 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
                           rho_offsets=_gravity_offsets(checker.robot.link, task),
                           start_xi=task.xi_s if task.start_measured else None)
     try:
-        checker.cancel = cancel
-        found = _search(checker, space, settings, fast, rng)
+        with checker.cancelled_by(cancel), checker.at_precision(FINAL_PRECISION):
+            found = _search(checker, space, settings, fast, rng)
     except PlanCancelled:
         return cancelled_result('fast', METHOD_NAME, checker, started, start_evals)
-    finally:
-        checker.cancel = None
-        checker.precision = FINAL_PRECISION
-    return _fast_result(checker, space, found, settings, started, start_evals)
+    with checker.at_precision(FINAL_PRECISION):
+        return _fast_result(checker, space, found, settings, started, start_evals)
 
 
 METHOD_NAME = 'pso+compass'
@@ -358,11 +357,6 @@ METHOD_NAME = 'pso+compass'
 # local sample and one refinement round: a coarser ranking lets its personal
 # bests crowd into the sliver of T that coarse samples under-estimate.
 PENALISED_SEARCH_PRECISION = REFINED_SEARCH_PRECISION
-# The time-scaled search ranks on sampled peaks (a third of the even samples,
-# no refinement); the T of the chosen shape then follows from a
-# full-precision check.
-SCALED_SEARCH_PRECISION = Precision(refine_above=0.0, skip_decided=False, rounds=0,
-                                    uniform_fraction=1.0 / 3.0)
 
 
 @dataclass(frozen=True)
@@ -396,17 +390,17 @@ def _search(checker, space, settings, fast, rng):
     """
     Swarm over the box, confirm its best particles at full precision, polish.
 
-    The swarm ranks on coarse samples; its best personal bests are then
+    Runs at the final precision except for the swarm itself, which ranks on
+    coarse samples; its best personal bests are then
     re-evaluated at the final check's precision and the compass search
     polishes the best of them at that precision, so what it returns is
     judged exactly as the final check will judge it.
     """
-    checker.precision = (SCALED_SEARCH_PRECISION if space.time_scaled
-                         else PENALISED_SEARCH_PRECISION)
     objective = _objective(checker, space, settings, fast)
     seeds = space.seeds(checker.task.xi_s, checker.task.xi_g, settings.T_min, settings.T_max)
-    swarm = particle_swarm(objective, space.lower, space.upper, fast.swarm, rng, seeds)
-    checker.precision = FINAL_PRECISION
+    with checker.at_precision(SCALED_SEARCH_PRECISION if space.time_scaled
+                              else PENALISED_SEARCH_PRECISION):
+        swarm = particle_swarm(objective, space.lower, space.upper, fast.swarm, rng, seeds)
     shortlist = swarm.personal_x[:CONFIRM_CANDIDATES]
     confirmed = objective(shortlist)
     best = int(np.argmin(confirmed))

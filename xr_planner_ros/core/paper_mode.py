@@ -122,15 +122,11 @@ def minimum_time(checker, settings, rng=None, cancel=None):
     started = time.perf_counter()
     search = {Method.PSO: _pso, Method.SQP: _sqp, Method.EVOLUTIONARY: _evolutionary,
               Method.SCAN: _scan}[method]
-    checker.cancel = cancel
-    checker.precision = SEARCH_PRECISIONS[method]
     try:
-        outcome = search(checker, settings, rng)
+        with checker.cancelled_by(cancel), checker.at_precision(SEARCH_PRECISIONS[method]):
+            outcome = search(checker, settings, rng)
     except PlanCancelled:
         return cancelled_result('paper', method.value, checker, started, start_evals)
-    finally:
-        checker.cancel = None
-        checker.precision = FINAL_PRECISION
     if not np.isfinite(outcome.T) and outcome.closest_T is None:
         outcome = replace(outcome, closest_T=0.5 * (settings.T_min + settings.T_max))
     return _finish(checker, method, outcome, started, start_evals)
@@ -145,12 +141,13 @@ def evaluate_fixed(checker, T):
 
 
 def _finish(checker, method, outcome, started, start_evals):
-    """Build the result from the search's best T, checking it once more."""
+    """Build the result from the search's best T, checking it once more (final precision)."""
     T_best = outcome.T
     T_check = T_best if np.isfinite(T_best) else outcome.closest_T
     report = outcome.final_report
     if report is None or report.T[0] != T_check:
-        report = checker.check([T_check])
+        with checker.at_precision(FINAL_PRECISION):
+            report = checker.check([T_check])
     feasible = bool(report.feasible[0] and np.isfinite(T_best))
     if method is None:
         status = Status.FEASIBLE if feasible else Status.INFEASIBLE

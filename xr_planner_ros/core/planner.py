@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .constraints import ConstraintChecker
+from .constraints import ConstraintChecker, FINAL_PRECISION
 from .flatness import FlatTrajectoryBatch, RestToRestTask
 from .model import PPRRobot
 from .fast import fast_minimum_time, METHOD_NAME as FAST_METHOD
@@ -181,14 +181,14 @@ class Planner:
                               eta_s=moving.eta, eta_g=b['eta_g'], start_rates=moving.rates,
                               start_measured=True)
 
-    def checker(self, task, winding=None, mode=None):
+    def checker(self, task, winding=None, mode=None, precision=FINAL_PRECISION):
         """Constraint checker of a task, with the safety margin of the mode."""
         mode = PlannerMode(mode or self.config.mode)
         margin = (self.config.fast.safety_margin if mode is PlannerMode.FAST
                   else self.config.optimizer.safety_margin)
         return ConstraintChecker(self.robot, task, self.config.limits,
                                  winding or self.config.winding, self.config.sampling,
-                                 safety_margin=margin)
+                                 safety_margin=margin, precision=precision)
 
     def plan(self, start, goal, method=None, winding=None, T=None, rng=None, cancel=None,
              mode=None, moving=None):
