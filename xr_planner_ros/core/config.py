@@ -31,8 +31,8 @@ import yaml
 
 from .constraints import Limits, SamplingSettings, Winding
 from .controller import ControllerSettings
-from .fast import FastSettings, XiSign
 from .flatness import Pose2D
+from .free_mode import FastSettings, XiSign
 from .model import PPRParameters
 from .params import (ALL_PLANNER_PARAMS, EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS,
                      spec_table)

@@ -328,7 +328,7 @@ class ConstraintChecker:
 
     @property
     def precision(self):
-        """The :class:`Precision` checks use now (set with :meth:`at_precision`)."""
+        """Return the :class:`Precision` checks use now (set with :meth:`at_precision`)."""
         return self._precision
 
     @contextlib.contextmanager

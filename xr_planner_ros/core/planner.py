@@ -21,8 +21,8 @@ import numpy as np
 
 from .constraints import ConstraintChecker, FINAL_PRECISION
 from .flatness import FlatTrajectoryBatch, RestToRestTask
+from .free_mode import fast_minimum_time, METHOD_NAME as FAST_METHOD
 from .model import PPRRobot
-from .fast import fast_minimum_time, METHOD_NAME as FAST_METHOD
 from .paper_mode import evaluate_fixed, minimum_time
 from .result import Method, PlannerMode, PlanResult, Status
 
