@@ -21,6 +21,7 @@ compared value by value and type by type with the declared specs, so the
 file and ``core/params.py`` cannot drift apart.
 """
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -29,13 +30,15 @@ import yaml
 
 from xr_planner_ros.core.config import (degrees_pose, load_planner_config, parse_override,
                                         read_parameter_file)
-from xr_planner_ros.core.constraints import Winding
+from xr_planner_ros.core.constraints import SamplingSettings, Winding
+from xr_planner_ros.core.free_mode import FastSettings
 from xr_planner_ros.core.model import PPRRobot
-from xr_planner_ros.core.result import Method
-from xr_planner_ros.core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS,
+from xr_planner_ros.core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, default_values,
                                         PLANNER_NODE_PARAMS, PLANNER_PARAMS, PLANT_PARAMS,
-                                        SHARED_PARAMS,
-                                        spec_table, VISUALIZER_PARAMS)
+                                        SHARED_PARAMS, spec_table, VISUALIZER_PARAMS)
+from xr_planner_ros.core.result import Method
+from xr_planner_ros.core.search_settings import (EvolutionarySettings, OptimizerSettings,
+                                                 PSOSettings, ScanSettings, SQPSettings)
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 PARAMETER_FILE = PACKAGE_ROOT / 'config' / 'ppr.yaml'
@@ -227,3 +230,28 @@ def test_degrees_pose_converts_to_radians():
     pose = degrees_pose(['1.5', '2', '45'])
     assert (pose.x, pose.y) == (1.5, 2.0)
     assert pose.theta == pytest.approx(math.pi / 4.0, rel=1e-15)
+
+
+SETTINGS_CLASSES = (PSOSettings, ScanSettings, SQPSettings, EvolutionarySettings,
+                    OptimizerSettings, FastSettings, SamplingSettings)
+
+
+@pytest.mark.parametrize('cls', SETTINGS_CLASSES, ids=lambda cls: cls.__name__)
+def test_settings_dataclasses_carry_no_defaults_of_their_own(cls):
+    """The parameter table is the one home of every default: no field has one."""
+    assert all(field.default is dataclasses.MISSING
+               and field.default_factory is dataclasses.MISSING
+               for field in dataclasses.fields(cls))
+
+
+def test_the_default_configuration_is_the_table_snapshot():
+    """Without a file the planner's settings are exactly the table's defaults, typed."""
+    config = load_planner_config()
+    values = default_values()
+    assert config.optimizer == OptimizerSettings.from_values(values)
+    assert config.fast == FastSettings.from_values(values)
+    assert config.sampling == SamplingSettings.from_values(values)
+    table = spec_table(ALL_PLANNER_PARAMS)
+    assert config.optimizer.pso.particles == table['optimizer.pso.particles'].default
+    assert config.fast.swarm.particles == table['optimizer.fast.particles'].default
+    assert config.fast.swarm.inertia == table['optimizer.pso.inertia'].default

@@ -471,4 +471,5 @@ def test_pose_rejects_non_finite_coordinates(coordinates, name):
 def test_task_rejects_non_finite_compensator_values():
     """Reject a NaN xi at the goal, naming it."""
     with pytest.raises(ValueError, match='boundary.xi_g'):
-        RestToRestTask(Pose2D(0.0, 0.0, 0.0), Pose2D(1.0, 0.0, 0.0), xi_g=math.nan)
+        RestToRestTask(Pose2D(0.0, 0.0, 0.0), Pose2D(1.0, 0.0, 0.0), xi_s=-0.1, xi_g=math.nan,
+                       eta_s=0.0, eta_g=0.0)

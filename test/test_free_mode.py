@@ -35,6 +35,7 @@ from xr_planner_ros.core.controller import ControllerSettings
 from xr_planner_ros.core.flatness import FlatTrajectoryBatch, Pose2D
 from xr_planner_ros.core.free_mode import DecisionSpace, FastSettings, XiSign
 from xr_planner_ros.core.model import PPRParameters, PPRRobot
+from xr_planner_ros.core.params import default_values
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.result import PlannerMode, Status
 from xr_planner_ros.core.simulate import simulate_closed_loop
@@ -183,7 +184,7 @@ def test_closed_loop_tracks_the_fastest_plan(fast_plans, mass_factor):
 
 def test_decision_space_round_trip_and_common_sign():
     """Encode/decode are inverse; the sign coordinate flips both xi together."""
-    settings = FastSettings(shape_coefficients=3)
+    settings = replace(FastSettings.from_values(default_values()), shape_coefficients=3)
     for time_scaled in (False, True):
         space = DecisionSpace(settings, 1.0, 60.0, time_scaled)
         shape = np.arange(6.0).reshape(3, 2) / 10.0

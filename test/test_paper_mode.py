@@ -32,6 +32,7 @@ from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.constraints import Winding
 from xr_planner_ros.core.flatness import FlatTrajectoryBatch, Pose2D
 from xr_planner_ros.core.paper_mode import evaluate_fixed, minimum_time
+from xr_planner_ros.core.params import default_values
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.result import Method, PlanResult, Status
 from xr_planner_ros.core.search_settings import OptimizerSettings
@@ -368,7 +369,8 @@ def test_negative_mass_is_rejected():
 def test_an_empty_T_range_is_rejected(T_min, T_max):
     """Reject T_min >= T_max, T_min <= 0 and infinite bounds, naming both bounds."""
     with pytest.raises(ValueError, match='optimizer.T_m'):
-        OptimizerSettings(T_min=T_min, T_max=T_max)
+        dataclasses.replace(OptimizerSettings.from_values(default_values()), T_min=T_min,
+                            T_max=T_max)
 
 
 def test_a_non_positive_given_T_is_rejected(planner):
@@ -400,7 +402,8 @@ def test_swarm_converges_on_a_smooth_bowl():
     """The generic swarm reaches the minimum of a 4-D bowl (the stall rule sees real gains)."""
     from xr_planner_ros.core.search_settings import PSOSettings
     from xr_planner_ros.core.swarm import particle_swarm
-    settings = PSOSettings(particles=24, iterations=200, stall_iterations=10, tolerance=1e-12)
+    settings = dataclasses.replace(PSOSettings.from_values(default_values()), particles=24,
+                                   iterations=200, stall_iterations=10, tolerance=1e-12)
     for seed in range(3):
         swarm = particle_swarm(lambda x: np.sum((x - 0.3) ** 2, axis=1), -np.ones(4),
                                np.ones(4), settings, np.random.default_rng(seed))
@@ -424,7 +427,8 @@ def test_swarm_lower_bound_skips_particles_without_changing_the_run():
         distance = np.min([np.abs(t - (low + high) / 2) for low, high in feasible], axis=0)
         return np.where(inside, t, 2.0 + distance)
 
-    settings = PSOSettings(particles=16, iterations=30, stall_iterations=30)
+    settings = dataclasses.replace(PSOSettings.from_values(default_values()), particles=16,
+                                   iterations=30, stall_iterations=30)
     for seed in range(5):
         plain_rows, bounded_rows = [], []
         plain = particle_swarm(lambda x: objective(x, plain_rows), [0.0], [1.0], settings,

@@ -141,7 +141,7 @@ def test_a_mid_motion_minimum_of_a_symmetric_task_is_found_for_every_T():
     from xr_planner_ros.core.flatness import FlatTrajectoryBatch, Pose2D, RestToRestTask
     from xr_planner_ros.core.model import PassiveLink
     task = RestToRestTask(Pose2D(0.5, 1.0, np.pi / 2), Pose2D(1.5, 1.0, np.pi / 2),
-                          xi_s=-0.1, xi_g=-0.1)
+                          xi_s=-0.1, xi_g=-0.1, eta_s=0.0, eta_g=0.0)
     batch = FlatTrajectoryBatch(PassiveLink(K=0.3, g0=9.81), task, np.linspace(0.5, 30.0, 500))
     poly = batch.regularity_polynomial()
     slope = P.polyval(0.5, (poly[:, 1:] * np.arange(1, poly.shape[1])).T)

@@ -21,7 +21,7 @@ any namespace). Nested keys are flattened to dotted
 names (``robot.m1``), exactly as ROS does.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import difflib
 import math
 import os
@@ -32,14 +32,13 @@ import yaml
 from .constraints import Limits, SamplingSettings, Winding
 from .controller import ControllerSettings
 from .flatness import Pose2D
-from .free_mode import FastSettings, XiSign
+from .free_mode import FastSettings
 from .model import PPRParameters
 from .params import (ALL_PLANNER_PARAMS, EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS,
-                     spec_table)
-from .result import Method, PlannerMode
+                     spec_table, values_under)
+from .result import PlannerMode
 from .robots.configured import chain_limits, configured_chain
-from .search_settings import (EvolutionarySettings, OptimizerSettings, PSOSettings,
-                              ScanSettings, SQPSettings)
+from .search_settings import OptimizerSettings
 
 ROS_PARAMETERS = 'ros__parameters'
 # difflib ratio from which a declared name is offered as the one meant.
@@ -472,9 +471,9 @@ class PlannerConfig:
     start: Pose2D
     goal: Pose2D
     seed: int
-    mode: PlannerMode = PlannerMode.PAPER
-    fast: FastSettings = FastSettings()
-    chain: object = None
+    mode: PlannerMode
+    fast: FastSettings
+    chain: object
 
 
 def planner_config(values, search_dirs=None):
@@ -494,44 +493,19 @@ def planner_config(values, search_dirs=None):
                         position_max=tuple(v['limits.position_max']),
                         velocity=v['limits.velocity'], acceleration=v['limits.acceleration'],
                         force=v['limits.force'], rho_min=v['limits.rho_min'])
-    optimizer = OptimizerSettings(
-        method=Method(v['optimizer.method']), T_min=v['optimizer.T_min'],
-        T_max=v['optimizer.T_max'], boundary_resolution=v['optimizer.boundary_resolution'],
-        safety_margin=v['optimizer.safety_margin'],
-        pso=PSOSettings(**_section(v, 'optimizer.pso.')),
-        scan=ScanSettings(**_section(v, 'optimizer.scan.')),
-        sqp=SQPSettings(**_section(v, 'optimizer.sqp.')),
-        evolutionary=EvolutionarySettings(**_section(v, 'optimizer.evolutionary.')))
     return PlannerConfig(
-        robot=robot, boundary=_section(v, 'boundary.'), limits=limits,
-        winding=Winding(v['optimizer.passive_winding']), optimizer=optimizer,
-        sampling=SamplingSettings(**_section(v, 'sampling.')),
+        robot=robot, boundary=values_under(v, 'boundary.'), limits=limits,
+        winding=Winding(v['optimizer.passive_winding']),
+        optimizer=OptimizerSettings.from_values(v), sampling=SamplingSettings.from_values(v),
         start=Pose2D(*v['task.start']), goal=Pose2D(*v['task.goal']),
         seed=v['optimizer.seed'], mode=PlannerMode(v['optimizer.mode']),
-        fast=fast_settings(v, optimizer.pso), chain=chain)
+        fast=FastSettings.from_values(v), chain=chain)
 
 
 def _share_dirs():
     """Return the package share directory, where relative URDF paths are looked up."""
     from ..resources import share_directory
     return (share_directory(),)
-
-
-def fast_settings(values, pso):
-    """:class:`FastSettings` from validated flat values (swarm weights from ``pso``)."""
-    v = _section(values, 'optimizer.fast.')
-    swarm = replace(pso, particles=v['particles'], iterations=v['iterations'],
-                    stall_iterations=v['stall_iterations'], tolerance=v['tolerance'])
-    return FastSettings(
-        shape_coefficients=v['shape_coefficients'], shape_bound=v['shape_bound'],
-        xi_min=v['xi_min'], xi_max=v['xi_max'], xi_sign=XiSign(v['xi_sign']),
-        safety_margin=v['safety_margin'], swarm=swarm, polish_rounds=v['polish_rounds'])
-
-
-def _section(values, prefix):
-    """Sub-dict of the values under a dotted prefix, without the prefix."""
-    return {k[len(prefix):]: val for k, val in values.items()
-            if k.startswith(prefix) and '.' not in k[len(prefix):]}
 
 
 def load_planner_config(path=None, overrides=(), node_name='planner'):

@@ -28,10 +28,12 @@ from dataclasses import dataclass
 import enum
 import functools
 import math
+from typing import ClassVar
 
 import numpy as np
 
 from .flatness import FlatTrajectoryBatch
+from .params import default_values, TableSection
 from .work_bound import check_chunks, merge_reports, rows_of
 
 
@@ -186,9 +188,9 @@ class Limits:
 
 
 @dataclass(frozen=True)
-class SamplingSettings:
+class SamplingSettings(TableSection):
     """
-    How densely a trajectory is checked.
+    How densely a trajectory is checked (``sampling.*``).
 
     Attributes
     ----------
@@ -199,8 +201,9 @@ class SamplingSettings:
 
     """
 
-    n_uniform: int = 200
-    n_local: int = 21
+    SECTION: ClassVar[str] = 'sampling.'
+    n_uniform: int
+    n_local: int
 
 
 @dataclass(frozen=True)
@@ -290,8 +293,8 @@ class ConstraintChecker:
         The limits to check.
     winding : Winding
         Allowed winding of the passive joint.
-    sampling : SamplingSettings
-        Sample density.
+    sampling : SamplingSettings, optional
+        Sample density (default: the parameter table's ``sampling.*``).
     safety_margin : float
         Fraction of every limit a feasible plan keeps free (0 <= m < 1).
     precision : Precision
@@ -305,7 +308,7 @@ class ConstraintChecker:
     """
 
     def __init__(self, robot, task, limits, winding=Winding.EXACT,
-                 sampling=SamplingSettings(), safety_margin=0.0, precision=FINAL_PRECISION):
+                 sampling=None, safety_margin=0.0, precision=FINAL_PRECISION):
         if not 0.0 <= safety_margin < 1.0:
             raise ValueError(f'safety margin must be in [0, 1), got {safety_margin}')
         self.safety_margin = float(safety_margin)
@@ -313,7 +316,8 @@ class ConstraintChecker:
         self.task = task
         self.limits = limits
         self.winding = Winding(winding)
-        self.sampling = sampling
+        self.sampling = (SamplingSettings.from_values(default_values()) if sampling is None
+                         else sampling)
         joints = robot.active_joint_names
         efforts = getattr(robot, 'effort_labels', ('force',) * len(joints))
         self.extra_constraints = tuple(getattr(robot, 'extra_constraints', ()))

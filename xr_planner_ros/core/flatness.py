@@ -106,10 +106,10 @@ class RestToRestTask:
 
     start: Pose2D
     goal: Pose2D
-    xi_s: float = -0.1
-    xi_g: float = -0.1
-    eta_s: float = 0.0
-    eta_g: float = 0.0
+    xi_s: float
+    xi_g: float
+    eta_s: float
+    eta_g: float
     start_rates: tuple = (0.0, 0.0, 0.0)
     start_measured: bool = False
 

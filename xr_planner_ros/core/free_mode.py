@@ -46,6 +46,7 @@ import numpy as np
 
 from .constraints import (FINAL_PRECISION, PlanCancelled, REFINED_SEARCH_PRECISION,
                           SCALED_SEARCH_PRECISION)
+from .params import values_under
 from .result import cancelled_result, PlanResult, Status
 from .search_settings import PSOSettings
 from .swarm import particle_swarm
@@ -90,7 +91,7 @@ class XiSign(enum.Enum):
 @dataclass(frozen=True)
 class FastSettings:
     """
-    Fast-mode search space and effort (see ``config/ppr.yaml``).
+    Fast-mode search space and effort (``optimizer.fast.*``; no defaults here).
 
     Attributes
     ----------
@@ -112,15 +113,32 @@ class FastSettings:
 
     """
 
-    shape_coefficients: int = 4
-    shape_bound: float = 1.0
-    xi_min: float = 0.02
-    xi_max: float = 10.0
-    xi_sign: XiSign = XiSign.EITHER
-    safety_margin: float = 0.03
-    swarm: PSOSettings = PSOSettings(particles=48, iterations=150, stall_iterations=30,
-                                     tolerance=1e-4)
-    polish_rounds: int = 200
+    shape_coefficients: int
+    shape_bound: float
+    xi_min: float
+    xi_max: float
+    xi_sign: XiSign
+    safety_margin: float
+    swarm: PSOSettings
+    polish_rounds: int
+
+    @classmethod
+    def from_values(cls, values):
+        """
+        Typed snapshot of ``optimizer.fast.*`` from validated flat values.
+
+        The swarm has its own size, iteration cap, stall rule and tolerance;
+        its weights (inertia, cognitive, social) are paper mode's
+        ``optimizer.pso.*``.
+        """
+        v = values_under(values, 'optimizer.fast.')
+        swarm = replace(PSOSettings.from_values(values), particles=v['particles'],
+                        iterations=v['iterations'], stall_iterations=v['stall_iterations'],
+                        tolerance=v['tolerance'])
+        return cls(shape_coefficients=v['shape_coefficients'], shape_bound=v['shape_bound'],
+                   xi_min=v['xi_min'], xi_max=v['xi_max'], xi_sign=XiSign(v['xi_sign']),
+                   safety_margin=v['safety_margin'], swarm=swarm,
+                   polish_rounds=v['polish_rounds'])
 
     def __post_init__(self):
         """Reject an empty xi range or a margin outside [0, 1)."""

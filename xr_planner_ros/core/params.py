@@ -347,3 +347,32 @@ def is_ros_parameter(name):
 def spec_table(specs):
     """Return ``{name: spec}`` for a tuple of specs."""
     return {spec.name: spec for spec in specs}
+
+
+def default_values(specs=ALL_PLANNER_PARAMS):
+    """Return ``{name: default}`` of the specs, validated (the table's defaults)."""
+    return {spec.name: spec.validate(spec.default) for spec in specs}
+
+
+def values_under(values, prefix):
+    """Sub-dict of flat values under a dotted prefix, without the prefix (one level only)."""
+    return {k[len(prefix):]: val for k, val in values.items()
+            if k.startswith(prefix) and '.' not in k[len(prefix):]}
+
+
+class TableSection:
+    """
+    Mixin of a settings dataclass whose fields are one section of the table.
+
+    The fields carry no defaults: :meth:`from_values` fills every one from
+    the parameters named ``SECTION + field`` (a field missing from the
+    values, or a value with no field, is a TypeError, so the dataclass and
+    the table cannot drift apart).
+    """
+
+    SECTION = ''
+
+    @classmethod
+    def from_values(cls, values):
+        """Typed snapshot of the section from validated flat values (see ``default_values``)."""
+        return cls(**values_under(values, cls.SECTION))

@@ -12,12 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Settings of the paper-mode minimum-time search (built from the parameter table)."""
+"""
+Typed settings of the paper-mode minimum-time search.
+
+The fields carry no defaults: the parameter table (:mod:`.params`) is their
+one home, and :meth:`OptimizerSettings.from_values` builds the snapshot
+from its validated values (``default_values()`` for the table's defaults).
+"""
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
+from .params import TableSection
 from .result import Method
 
 # Largest dense-scan grid (memory: each point is a full trajectory check).
@@ -25,56 +33,72 @@ MAX_SCAN_POINTS = 2e6
 
 
 @dataclass(frozen=True)
-class PSOSettings:
-    """Particle-swarm parameters (see ``config/ppr.yaml``)."""
+class PSOSettings(TableSection):
+    """Particle-swarm parameters (``optimizer.pso.*``)."""
 
-    particles: int = 24
-    iterations: int = 40
-    inertia: float = 0.6
-    cognitive: float = 1.5
-    social: float = 1.5
-    tolerance: float = 1e-4
-    stall_iterations: int = 7
-
-
-@dataclass(frozen=True)
-class ScanSettings:
-    """Dense-scan parameters: grid step and boundary resolution [s]."""
-
-    step: float = 0.02
-    resolution: float = 1e-6
+    SECTION: ClassVar[str] = 'optimizer.pso.'
+    particles: int
+    iterations: int
+    inertia: float
+    cognitive: float
+    social: float
+    tolerance: float
+    stall_iterations: int
 
 
 @dataclass(frozen=True)
-class SQPSettings:
-    """SLSQP start point and iteration cap."""
+class ScanSettings(TableSection):
+    """Dense-scan grid step and boundary resolution [s] (``optimizer.scan.*``)."""
 
-    T0: float = 30.0
-    max_iterations: int = 100
+    SECTION: ClassVar[str] = 'optimizer.scan.'
+    step: float
+    resolution: float
 
 
 @dataclass(frozen=True)
-class EvolutionarySettings:
-    """``differential_evolution`` population size, iterations and tolerance."""
+class SQPSettings(TableSection):
+    """SLSQP start point and iteration cap (``optimizer.sqp.*``)."""
 
-    popsize: int = 15
-    max_iterations: int = 60
-    tolerance: float = 1e-6
+    SECTION: ClassVar[str] = 'optimizer.sqp.'
+    T0: float
+    max_iterations: int
+
+
+@dataclass(frozen=True)
+class EvolutionarySettings(TableSection):
+    """SciPy ``differential_evolution`` settings (``optimizer.evolutionary.*``)."""
+
+    SECTION: ClassVar[str] = 'optimizer.evolutionary.'
+    popsize: int
+    max_iterations: int
+    tolerance: float
 
 
 @dataclass(frozen=True)
 class OptimizerSettings:
     """Which method, the T range, the paper-mode safety margin, and each method's settings."""
 
-    method: Method = Method.PSO
-    T_min: float = 1.0
-    T_max: float = 60.0
-    boundary_resolution: float = 1e-6
-    safety_margin: float = 0.0
-    pso: PSOSettings = PSOSettings()
-    scan: ScanSettings = ScanSettings()
-    sqp: SQPSettings = SQPSettings()
-    evolutionary: EvolutionarySettings = EvolutionarySettings()
+    method: Method
+    T_min: float
+    T_max: float
+    boundary_resolution: float
+    safety_margin: float
+    pso: PSOSettings
+    scan: ScanSettings
+    sqp: SQPSettings
+    evolutionary: EvolutionarySettings
+
+    @classmethod
+    def from_values(cls, values):
+        """Typed snapshot of ``optimizer.*`` (paper mode) from validated flat values."""
+        v = values
+        return cls(method=Method(v['optimizer.method']), T_min=v['optimizer.T_min'],
+                   T_max=v['optimizer.T_max'],
+                   boundary_resolution=v['optimizer.boundary_resolution'],
+                   safety_margin=v['optimizer.safety_margin'],
+                   pso=PSOSettings.from_values(v), scan=ScanSettings.from_values(v),
+                   sqp=SQPSettings.from_values(v),
+                   evolutionary=EvolutionarySettings.from_values(v))
 
     def __post_init__(self):
         """Reject an empty T range."""
