@@ -19,16 +19,18 @@ A preempting worker (goals) runs the newest request only: submitting one
 cancels the one in progress. A queueing worker (plan queries) runs requests
 in the order they came, each to its end. ``cancel`` stops the running job
 and drops the queued ones. Results are handed to the request's callback on
-the worker thread;
-a job cancelled while it ran (or after it finished, before delivery) is
-delivered as ``None``, so a preempted plan is never published. A job that
-raises is delivered as a failure and the worker keeps serving.
+the worker thread; a job cancelled while it ran (or after it finished,
+before delivery) is delivered as ``None``, so a preempted plan is never
+published. A job that raises is delivered as a failure (a
+:class:`~.plan_process.Solved` with the reason) and the worker keeps serving.
 """
 
 import collections
 from dataclasses import dataclass, field
 import threading
 import traceback
+
+from .plan_process import Solved
 
 
 @dataclass
@@ -39,7 +41,8 @@ class PlanRequest:
     Attributes
     ----------
     run : callable
-        ``run(cancel_event)`` does the planning and returns its outcome.
+        ``run(cancel_event)`` does the planning and returns its
+        :class:`~.plan_process.Solved`.
     done : callable
         ``done(outcome)`` is called with what ``run`` returned.
     label : str
@@ -54,9 +57,8 @@ class PlanRequest:
 
 
 def job_failed(exc):
-    """Outcome of a job that raised: its ``run`` must return objects with ``error``."""
-    from .planner import Outcome
-    return Outcome(error=f'planning failed: {type(exc).__name__}: {exc}')
+    """Return the :class:`~.plan_process.Solved` of a job that raised: no plan, the reason."""
+    return Solved(error=f'planning failed: {type(exc).__name__}: {exc}')
 
 
 class PlanWorker:

@@ -35,7 +35,6 @@ rest-to-rest motion is planned to that pose), or there is none and the
 reason is reported. A non-zero tolerance is logged once as ignored.
 """
 
-from dataclasses import dataclass
 import enum
 import threading
 
@@ -92,15 +91,6 @@ class PlannerState(enum.Enum):
     FAILED = 'failed'
     CANCELLED = 'cancelled'
     REFUSED = 'refused'
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """What one planning job produced: a plan and its reference table, or why there is none."""
-
-    plan: object = None
-    error: str = ''
-    table: object = None
 
 
 class PlannerNode(Node):
@@ -254,8 +244,7 @@ class PlannerNode(Node):
         config = self.planner.config
 
         def run(cancel):
-            solved = solver.solve(config, start, goal, cancel)
-            return Outcome(plan=solved.plan, error=solved.error, table=solved.table)
+            return solver.solve(config, start, goal, cancel)
 
         def finish(outcome):
             if outcome is None and not worker.busy:
