@@ -29,6 +29,14 @@ at both ends, 1 at mid-motion) and the Bernstein basis ``B_k`` of degree
 ``n - 1``. The boundary conditions, and with them the flatness guarantee,
 are untouched; ``c_k`` is roughly the CP's detour [m] near ``s = k / (n - 1)``.
 
+Both maps of the flat system live here, once: the reverse map (flat outputs
+to the state, :meth:`FlatTrajectoryBatch.state`, and to the compensator
+reference, :meth:`FlatTrajectoryBatch.compensator`) and the forward map
+(a compensated state to its flat outputs, :func:`forward_map`, which also
+sets the boundary conditions), with the drift terms ``b1, b2`` of the
+compensated system (:func:`compensator_terms`) that both the planner's
+compensator reference and the controller use.
+
 Every array below has a leading batch axis ``B`` (one row per ``T``) and a
 sample axis ``N``.
 """
@@ -177,11 +185,6 @@ def boundary_rows(link, pose, xi, eta, rates=(0.0, 0.0, 0.0)):
     """
     Flat-output value and derivatives 1..3 at an end, for a batch of xi values.
 
-    With ``rho = xi + g0 sin(theta)``, ``(c, s)`` the link direction and
-    ``w = theta'``: ``Y = (x + K c, y + K s)``, ``Y' = (x' - K s w, y' + K c w)``,
-    ``Y'' = rho (c, s) - (0, g0)``, and the jerk is
-    ``(eta + g0 c w) (c, s) + rho w (-s, c)``.
-
     Parameters
     ----------
     link : PassiveLink
@@ -198,22 +201,90 @@ def boundary_rows(link, pose, xi, eta, rates=(0.0, 0.0, 0.0)):
     Returns
     -------
     numpy.ndarray
-        ``(B, 4, 2)``: ``Y`` and its first three time derivatives, per row.
+        ``(B, 4, 2)``: ``Y`` and its first three time derivatives, per row
+        (see :func:`forward_map`).
 
     """
-    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    return forward_map(link, (pose.x, pose.y, pose.theta), rates, xi, eta)
+
+
+def forward_map(link, q, qd, xi, eta):
+    """
+    Flat outputs and derivatives 0..3 of a compensated state: the forward map.
+
+    With ``rho = xi + g0 sin(theta)``, ``(c, s)`` the link direction and
+    ``w = theta'``: ``Y = (x + K c, y + K s)``, ``Y' = (x' - K s w, y' + K c w)``,
+    ``Y'' = rho (c, s) - (0, g0)``, and the jerk is
+    ``(eta + g0 c w) (c, s) + rho w (-s, c)`` (method.md, Eq. 12-14).
+
+    Parameters
+    ----------
+    link : PassiveLink
+        The passive link.
+    q, qd : sequence of float
+        ``(x, y, theta)`` and its rates ``(x', y', theta')``.
+    xi : array_like
+        CP acceleration along the link, ``(B,)``: one row per value.
+    eta : float
+        Its rate.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(B, 4, 2)``.
+
+    """
+    c, s = math.cos(q[2]), math.sin(q[2])
     rho = np.asarray(xi, dtype=float) + link.g0 * s
     rows = np.zeros((rho.size, 4, 2))
-    rows[:, 0] = [pose.x + link.K * c, pose.y + link.K * s]
+    rows[:, 0] = [q[0] + link.K * c, q[1] + link.K * s]
     rows[:, 2, 0] = rho * c
     rows[:, 2, 1] = rho * s - link.g0
     rows[:, 3] = [eta * c, eta * s]
-    if any(rates):
-        x_d, y_d, theta_d = rates
+    if any(qd):
+        x_d, y_d, theta_d = qd
         rows[:, 1] = [x_d - link.K * s * theta_d, y_d + link.K * c * theta_d]
         rows[:, 3, 0] += link.g0 * c * theta_d * c - rho * theta_d * s
         rows[:, 3, 1] += link.g0 * c * theta_d * s + rho * theta_d * c
     return rows
+
+
+def flat_from_compensated_state(link, q, qd, xi, eta):
+    """
+    Flat outputs and derivatives 0..3 from ``(q, q')`` and ``(xi, eta)``, ``(4, 2)``.
+
+    One state of :func:`forward_map`.
+    """
+    return forward_map(link, q, qd, [xi], eta)[0]
+
+
+def rotation(theta):
+    """Planar rotation matrix ``R(theta)``."""
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+def compensator_terms(link, c, s, theta_d, xi, eta, rho):
+    """
+    Drift terms ``b1, b2`` of the compensated system (method.md, Eq. 19).
+
+    The fourth derivative of the flat output is ``R(theta) (A sigma + b)``.
+    Every argument is a scalar or an array of one shape: ``c, s`` the link
+    direction, ``rho = xi + g0 s``.
+    """
+    K, g0 = link.K, link.g0
+    b1 = -(xi + 2.0 * g0 * s) * theta_d ** 2 - (g0 ** 2 / K) * c ** 2
+    b2 = 2.0 * (eta + g0 * c * theta_d) * theta_d - (g0 / K) * rho * c
+    return b1, b2
+
+
+def decoupling_terms(link, theta, theta_d, xi, eta):
+    """Matrix ``A`` and vector ``b`` of ``Y'''' = R(theta) (A sigma + b)`` (Eq. 19)."""
+    K, g0 = link.K, link.g0
+    c, s = np.cos(theta), np.sin(theta)
+    rho = xi + g0 * s
+    A = np.array([[1.0, -(g0 / K) * c], [0.0, -rho / K]])
+    return A, np.array(compensator_terms(link, c, s, theta_d, xi, eta, rho))
 
 
 def regularity_signs(link, task, xi_s, xi_g):
@@ -632,8 +703,7 @@ class FlatTrajectoryBatch:
         rho = state.rho
         xi = rho - g0 * sn
         eta = c * w1 + sn * w2 - g0 * c * theta_d
-        b1 = -(xi + 2.0 * g0 * sn) * theta_d ** 2 - (g0 ** 2 / K) * c ** 2
-        b2 = 2.0 * (eta + g0 * c * theta_d) * theta_d - (g0 / K) * rho * c
+        b1, b2 = compensator_terms(self.link, c, sn, theta_d, xi, eta, rho)
         sigma2 = -(K / rho) * (-sn * z1 + c * z2 - b2)
         sigma1 = c * z1 + sn * z2 - b1 + (g0 / K) * c * sigma2
         return CompensatorSamples(xi=xi, eta=eta, sigma1=sigma1, sigma2=sigma2)

@@ -27,6 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The forward map and the terms of Eq. 19 live with the reverse map in
+# flatness; the controller imports them from here.
+from .flatness import decoupling_terms, flat_from_compensated_state, rotation
 from .polynomials import derivative_powers, hermite_inverse
 
 EXTENDED_NAMES = ('x', 'y', 'theta', 'xi')
@@ -114,45 +117,6 @@ def _validate_samples(t, value, rate, accel):
                              f'{len(EXTENDED_NAMES)}), got {array.shape}')
         if not np.all(np.isfinite(array)):
             raise ValueError(f'reference {name} contain non-finite values')
-
-
-def rotation(theta):
-    """Planar rotation matrix ``R(theta)``."""
-    c, s = np.cos(theta), np.sin(theta)
-    return np.array([[c, -s], [s, c]])
-
-
-def decoupling_terms(link, theta, theta_d, xi, eta):
-    """Matrix ``A`` and vector ``b`` of ``Y'''' = R(theta) (A sigma + b)`` (Eq. 19)."""
-    K, g0 = link.K, link.g0
-    c, s = np.cos(theta), np.sin(theta)
-    rho = xi + g0 * s
-    A = np.array([[1.0, -(g0 / K) * c], [0.0, -rho / K]])
-    b = np.array([-(xi + 2.0 * g0 * s) * theta_d ** 2 - (g0 ** 2 / K) * c ** 2,
-                  2.0 * (eta + g0 * c * theta_d) * theta_d - (g0 / K) * rho * c])
-    return A, b
-
-
-def flat_from_compensated_state(link, q, qd, xi, eta):
-    """
-    Flat outputs ``Y, Y', Y'', Y'''`` from ``(q, q')`` and ``(xi, eta)``.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(4, 2)``.
-
-    """
-    K, g0 = link.K, link.g0
-    theta, theta_d = q[2], qd[2]
-    c, s = np.cos(theta), np.sin(theta)
-    R = rotation(theta)
-    return np.array([
-        [q[0] + K * c, q[1] + K * s],
-        [qd[0] - K * s * theta_d, qd[1] + K * c * theta_d],
-        R @ np.array([xi, -g0 * c]),
-        R @ np.array([eta + g0 * c * theta_d, xi * theta_d + g0 * s * theta_d]),
-    ])
 
 
 def flat_reference(link, state):
