@@ -79,7 +79,7 @@ def build_parser():
 
 
 def run(args):
-    """Plan as the parsed arguments say; returns ``(plan, config)``."""
+    """Plan as the parsed arguments say; returns ``(plan, planner)``."""
     from .core.planner import Planner
     overrides = list(args.set)
     if args.method:

@@ -128,8 +128,8 @@ def start_arguments_valid(label, args=None):
     :data:`~xr_planner_ros.core.params.NODE_PARAMS` (a ``/**`` section: of
     any node of the package); ``-p`` names likewise. What rcl itself
     cannot parse is found by parsing the arguments once in a context of
-    their own. Without this, a missing or broken file ended the node with a
-    16-line ``RCLError`` traceback and a typo passed silently.
+    their own, so that a missing or broken file is one line, not rcl's
+    traceback, and a misspelt name is refused instead of ignored.
 
     Parameters
     ----------
