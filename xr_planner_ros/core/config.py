@@ -492,7 +492,8 @@ def planner_config(values, search_dirs=None):
         limits = Limits(position_min=tuple(v['limits.position_min']),
                         position_max=tuple(v['limits.position_max']),
                         velocity=v['limits.velocity'], acceleration=v['limits.acceleration'],
-                        force=v['limits.force'], rho_min=v['limits.rho_min'])
+                        force=v['limits.force'], rho_min=v['limits.rho_min'],
+                        singularity_min=v['limits.singularity_min'])
     return PlannerConfig(
         robot=robot, boundary=values_under(v, 'boundary.'), limits=limits,
         winding=Winding(v['optimizer.passive_winding']),

@@ -167,8 +167,8 @@ class Limits:
     velocity: object
     acceleration: object
     force: object
-    rho_min: float = 0.0
-    singularity_min: float = 0.0
+    rho_min: float
+    singularity_min: float
 
     def __post_init__(self):
         """Reject limits that make no sense."""

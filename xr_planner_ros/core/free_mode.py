@@ -371,10 +371,6 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
 
 
 METHOD_NAME = 'pso+compass'
-# The penalised search (gravity, eta != 0, or a moving start) ranks on every
-# local sample and one refinement round: a coarser ranking lets its personal
-# bests crowd into the sliver of T that coarse samples under-estimate.
-PENALISED_SEARCH_PRECISION = REFINED_SEARCH_PRECISION
 
 
 @dataclass(frozen=True)
@@ -416,8 +412,12 @@ def _search(checker, space, settings, fast, rng):
     """
     objective = _objective(checker, space, settings, fast)
     seeds = space.seeds(checker.task.xi_s, checker.task.xi_g, settings.T_min, settings.T_max)
+    # The penalised search (gravity, eta != 0, or a moving start) ranks on
+    # every local sample and one refinement round: a coarser ranking lets its
+    # personal bests crowd into the sliver of T that coarse samples
+    # under-estimate.
     with checker.at_precision(SCALED_SEARCH_PRECISION if space.time_scaled
-                              else PENALISED_SEARCH_PRECISION):
+                              else REFINED_SEARCH_PRECISION):
         swarm = particle_swarm(objective, space.lower, space.upper, fast.swarm, rng, seeds)
     shortlist = swarm.personal_x[:CONFIRM_CANDIDATES]
     confirmed = objective(shortlist)
