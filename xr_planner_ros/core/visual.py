@@ -13,14 +13,22 @@
 # limitations under the License.
 
 """
-What the visualizer draws, as plain geometry: robot parts, planned and executed paths.
+What the visualizer and the bag report draw, as plain geometry: robot parts, paths.
 
-Positions are in the frame of the joint positions ``x, y`` (the URDF's root
-link). The parts sit where the visuals of ``urdf/ppr.urdf`` sit, so markers
-and a RobotModel display coincide: the x carriage at ``(x, 0)``, the y
-carriage at ``(x, y)``, the passive link from the axis ``(x, y)`` along
-``theta``, and the centre of percussion (CP) at ``(x, y) + K (cos theta,
-sin theta)``, the flat output the controller tracks.
+Positions are in the frame of the URDF's root link. For the PPR robot
+(:class:`~xr_planner_ros.core.model.PPRRobot`, joints ``x, y, theta``) the
+parts sit where the visuals of ``urdf/ppr.urdf`` sit, so markers and a
+RobotModel display coincide: the x carriage at ``(x, 0)``, the y carriage at
+``(x, y)``, the passive link from the axis ``(x, y)`` along ``theta``, and
+the centre of percussion (CP) at ``(x, y) + K (cos theta, sin theta)``, the
+flat output the controller tracks.
+
+For a URDF chain (:class:`~xr_planner_ros.core.robots.chain.ChainRobot`)
+the same drawing follows from the chain's forward kinematics: one bar per
+active body from its joint to the next joint, the passive link from the
+passive axis along the planning angle ``theta``, and the CP. The chain's
+description has no link lengths, only centres of mass: the passive link is
+drawn as a uniform bar, twice as long as its centre-of-mass offset ``d``.
 """
 
 from collections import deque
@@ -28,6 +36,8 @@ from dataclasses import dataclass
 import enum
 
 import numpy as np
+
+from .robots.chain import ChainRobot
 
 NS_PER_S = 1_000_000_000
 # Sizes [m] of the URDF's visuals (x and y carriage boxes, the link's cross-section).
@@ -40,6 +50,10 @@ X_CARRIAGE_COLOUR = (0.45, 0.45, 0.5, 1.0)
 Y_CARRIAGE_COLOUR = (0.25, 0.4, 0.8, 1.0)
 LINK_COLOUR = (0.95, 0.6, 0.1, 1.0)
 CP_COLOUR = (0.85, 0.1, 0.1, 1.0)
+# Colours of a chain's active bodies, base first (they repeat for longer chains).
+ACTIVE_LINK_COLOURS = (X_CARRIAGE_COLOUR, Y_CARRIAGE_COLOUR)
+# A uniform bar's length is twice its centre-of-mass offset.
+UNIFORM_BAR_LENGTH_PER_OFFSET = 2.0
 
 
 class Shape(enum.Enum):
@@ -90,41 +104,130 @@ class RobotGeometry:
         Passive axis to centre of percussion [m].
     l3 : float
         Length of the passive link [m].
+    chain : ChainRobot or None
+        The URDF chain whose kinematics place the parts; None for the PPR
+        robot, whose joints ``x, y, theta`` are the passive-axis pose.
 
     """
 
     K: float
     l3: float
+    chain: ChainRobot = None
 
     @classmethod
     def of(cls, robot):
-        """Geometry of a :class:`~xr_planner_ros.core.model.PPRRobot`."""
+        """Geometry of a :class:`~xr_planner_ros.core.model.PPRRobot` or a ChainRobot."""
+        if isinstance(robot, ChainRobot):
+            return cls(K=float(robot.K),
+                       l3=UNIFORM_BAR_LENGTH_PER_OFFSET * float(robot.passive_offset),
+                       chain=robot)
         return cls(K=float(robot.K), l3=float(robot.params.l3))
+
+    def axis_poses(self, q):
+        """
+        Passive-axis pose of joint positions.
+
+        Parameters
+        ----------
+        q : array_like
+            ``(3,)`` or ``(N, 3)`` joint positions (URDF order, passive last).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(3,)`` or ``(N, 3)``: axis ``x, y`` and the link angle ``theta``.
+
+        """
+        q = np.asarray(q, dtype=float)
+        if self.chain is None:
+            return q.copy()
+        joints = np.moveaxis(q, -1, 0)
+        kinematics = self.chain.chain
+        axis = kinematics.axis_position(joints[:2])
+        theta = kinematics.passive_angle(joints)
+        return np.moveaxis(np.concatenate([axis, np.asarray(theta)[None]]), 0, -1)
+
+    def arm_points(self, q):
+        """
+        The arm as a polyline: each joint, the passive axis, the passive link's tip.
+
+        Parameters
+        ----------
+        q : array_like
+            ``(3,)`` or ``(N, 3)`` joint positions.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(P, 2)`` or ``(N, P, 2)`` points [m], base first; for the PPR
+            robot the x carriage ``(x, 0)``, the axis ``(x, y)`` and the tip.
+
+        """
+        q = np.asarray(q, dtype=float)
+        pose = self.axis_poses(q)
+        tip = pose[..., :2] + self.l3 * np.stack(
+            [np.cos(pose[..., 2]), np.sin(pose[..., 2])], axis=-1)
+        if self.chain is None:
+            joints = [np.stack([q[..., 0], np.zeros_like(q[..., 0])], axis=-1),
+                      q[..., :2]]
+        else:
+            frames = self.chain.chain.frames(np.moveaxis(q, -1, 0)[:2], count=2)
+            joints = [np.stack(np.broadcast_arrays(*point), axis=-1)
+                      * np.ones(q.shape[:-1] + (1,)) for point in frames.points]
+        return np.stack(joints + [tip], axis=-2)
 
     def parts(self, q):
         """
-        Return the parts at joint positions ``q = (x, y, theta)``.
+        Return the parts at joint positions ``q`` (URDF order, passive last).
 
         Returns
         -------
         tuple of Part
-            x carriage, y carriage, passive link, CP.
+            PPR: x carriage, y carriage, passive link, CP. Chain: one bar per
+            active body (named after its URDF link), passive link, CP.
 
         """
-        x, y, theta = (float(v) for v in q)
+        if self.chain is None:
+            return self._ppr_parts(q)
+        points = self.arm_points(q)
+        bodies = self.chain.description.bodies
+        parts = []
+        for index in range(len(points) - 2):
+            parts.append(_bar(bodies[index].name, points[index], points[index + 1],
+                              ACTIVE_LINK_COLOURS[index % len(ACTIVE_LINK_COLOURS)]))
+        x, y, theta = (float(v) for v in self.axis_poses(q))
+        return tuple(parts) + self._link_and_cp(x, y, theta)
+
+    def _link_and_cp(self, x, y, theta):
+        """Passive link from the axis along ``theta``, and the CP."""
         c, s = np.cos(theta), np.sin(theta)
         half = self.l3 / 2.0
         cp = cp_positions(self.K, np.array([x, y, theta]))
         return (
-            Part('x_carriage', Shape.BOX, (x, 0.0, 0.0), 0.0, X_CARRIAGE_SIZE,
-                 X_CARRIAGE_COLOUR),
-            Part('y_carriage', Shape.BOX, (x, y, 0.0), 0.0, Y_CARRIAGE_SIZE,
-                 Y_CARRIAGE_COLOUR),
             Part('passive_link', Shape.BOX, (x + half * c, y + half * s, 0.0), theta,
                  (self.l3, LINK_WIDTH, LINK_WIDTH), LINK_COLOUR),
             Part('cp', Shape.SPHERE, (float(cp[0]), float(cp[1]), 0.0), theta,
                  (CP_DIAMETER,) * 3, CP_COLOUR),
         )
+
+    def _ppr_parts(self, q):
+        """Carriages of the PPR robot at ``q = (x, y, theta)``, link and CP."""
+        x, y, theta = (float(v) for v in q)
+        return (
+            Part('x_carriage', Shape.BOX, (x, 0.0, 0.0), 0.0, X_CARRIAGE_SIZE,
+                 X_CARRIAGE_COLOUR),
+            Part('y_carriage', Shape.BOX, (x, y, 0.0), 0.0, Y_CARRIAGE_SIZE,
+                 Y_CARRIAGE_COLOUR),
+        ) + self._link_and_cp(x, y, theta)
+
+
+def _bar(name, start, end, colour):
+    """A box from ``start`` to ``end`` (a point-like box when they coincide)."""
+    (x0, y0), (x1, y1) = (float(v) for v in start), (float(v) for v in end)
+    length = float(np.hypot(x1 - x0, y1 - y0))
+    yaw = float(np.arctan2(y1 - y0, x1 - x0)) if length > 0.0 else 0.0
+    return Part(name, Shape.BOX, ((x0 + x1) / 2.0, (y0 + y1) / 2.0, 0.0), yaw,
+                (max(length, LINK_WIDTH), LINK_WIDTH, LINK_WIDTH), colour)
 
 
 def cp_positions(K, q):
