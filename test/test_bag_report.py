@@ -24,8 +24,8 @@ import pytest
 from rosbags.rosbag2 import Writer
 
 from xr_planner_ros.bag import report
-from xr_planner_ros.bag.report import (compute_report, hermite, ReferenceTrajectory,
-                                       StateSeries, track)
+from xr_planner_ros.bag.report import compute_report
+from xr_planner_ros.bag.run_data import hermite, ReferenceTrajectory, StateSeries, track
 from xr_planner_ros.bag.storage import BagError, jazzy_typestore, StorageFormat
 from xr_planner_ros.bag.synthetic import SyntheticRun, write_bag
 
@@ -141,15 +141,17 @@ def test_namespaced_topics_are_found_and_ambiguity_reported(tmp_path):
         compute_report(path, namespace='other')
 
 
-def test_hermite_is_exact_on_a_quintic_with_accelerations():
-    """Interpolate a quintic with rates and accelerations: exact."""
+def test_reference_is_exact_on_a_quintic_with_accelerations():
+    """Interpolate a quintic with rates and accelerations (core's SampledReference): exact."""
     times = np.array([0.0, 0.3, 1.0])
-    quintic = np.array([[t**5 - 2 * t**3 + t] for t in times])
-    rate = np.array([[5 * t**4 - 6 * t**2 + 1] for t in times])
-    accel = np.array([[20 * t**3 - 12 * t] for t in times])
+    quintic = np.array([[t**5 - 2 * t**3 + t] * 3 for t in times])
+    rate = np.array([[5 * t**4 - 6 * t**2 + 1] * 3 for t in times])
+    accel = np.array([[20 * t**3 - 12 * t] * 3 for t in times])
     query = np.linspace(0.0, 1.0, 41)
     expected = query**5 - 2 * query**3 + query
-    assert hermite(times, quintic, rate, query, accel)[:, 0] == pytest.approx(expected)
+    reference = ReferenceTrajectory(0, times, quintic, rate, accel)
+    sampled = reference.sample(np.rint(query * 1e9).astype(np.int64))
+    assert sampled[:, 0] == pytest.approx(expected)
 
 
 def test_hermite_is_exact_on_a_cubic_and_linear_without_velocities():

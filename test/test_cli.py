@@ -33,7 +33,7 @@ import sys
 import numpy as np
 import pytest
 
-from xr_planner_ros import plots
+from xr_planner_ros import plan_figures as plots
 from xr_planner_ros.cli import main
 from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.model import PPRRobot

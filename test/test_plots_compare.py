@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 from test_cli import run_cli
 
-from xr_planner_ros import plots
+from xr_planner_ros import plan_figures as plots
 
 FAST_ARGS = ('--mode', 'fast', '--set', 'optimizer.fast.iterations=20',
              '--set', 'optimizer.fast.particles=12', '--set', 'optimizer.fast.polish_rounds=20')

@@ -125,7 +125,7 @@ def write_figures(args, plan, planner, optima):
     The references are the other mode's plan (unless ``--T`` fixed the
     time; dropped when infeasible) and the optimum of the plan's winding.
     """
-    from . import plots
+    from . import plan_figures as plots
     optimum = plots.pick_optimum(optima, plan.result.winding) if optima else None
     plots.write_plan_figures(plan, planner, args.plot)
     plans = [plan]
@@ -212,7 +212,7 @@ def main(argv=None):
     try:
         optima = None
         if args.optimum:
-            from . import plots
+            from . import plan_figures as plots
             optima = plots.load_optima(args.optimum)
         plan, planner = run(args)
         has_trajectory = np.isfinite(plan.result.T)

@@ -13,265 +13,72 @@
 # limitations under the License.
 
 """
-Evaluate a recorded PPR run from its bag, without ROS (``rosbags`` and numpy only).
+Evaluate a recorded run of any chain from its bag, without ROS (``rosbags`` and numpy only).
+
+The bag is read by :mod:`.run_data` (the robot, its joint names and
+efforts, the states, references, commands and replanning events); this
+module measures and prints, and ``--plot`` draws with :mod:`.run_figures`.
 
 Metrics
 -------
 * Tracking: at each ``joint_states`` stamp the active ``reference`` (the latest
   one whose ``header.stamp`` is not later) is evaluated by Hermite
-  interpolation of its points: quintic with velocities and accelerations (as
-  the controller interpolates), cubic with velocities only, else linear.
-  Before its start no error is counted, after its end the goal is held.
-  Position error is the x-y distance [m], angle error the wrapped theta
-  difference [rad]; max and RMS.
+  interpolation of its points in joint space: quintic with velocities and
+  accelerations (as the controller interpolates), cubic with velocities only,
+  else linear. Before its start no error is counted, after its end the goal is
+  held. Both are mapped to the passive axis by the robot's kinematics:
+  position error is the distance of the passive axis ``(x, y)`` [m], angle
+  error the wrapped link-angle ``theta`` difference [rad]; max and RMS.
 * Final error: last ``joint_states`` sample against the last point (the goal)
-  of the last reference.
-* Forces: peaks of ``controller/commands`` ``[f1, f2]`` against a limit.
+  of the last reference, at the passive axis.
+* Efforts: peaks of ``controller/commands`` (one effort per active joint)
+  against a limit per joint.
 * Controller loop: rate and period percentiles from the bag receive times of
   ``controller/commands`` (the message has no header).
+* Replanning: splices and recoveries of ``planner/replan_events``, counted by kind.
 * Message counts per topic.
 
 Command line::
 
     report BAG [--json] [--plot DIR] [--force-limit N] [--namespace NS]
+           [--urdf FILE | --config FILE]
 
-Exit codes: 0 report written, 1 the bag cannot be read or lacks the
-``joint_states`` or ``reference`` messages (one-line error on stderr), 2 bad
-arguments.
+Exit codes: 0 report written, 1 the bag cannot be read, lacks the
+``joint_states`` or ``reference`` messages, or does not fit the robot
+(one-line error on stderr), 2 bad arguments.
 """
 
 import argparse
+from dataclasses import asdict, dataclass
 import json
 import sys
-from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Iterable, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
-from .storage import BagError, BagSource, jazzy_typestore, NANOSECONDS_PER_SECOND
+from .run_data import (CommandSeries, load_run, POSITION_AXES, ReplanKind, REPLAN_EVENTS_TOPIC, RobotSource,
+                       robot_from_config, robot_from_urdf, RunData, RunRobot, THETA_AXIS)
+from .storage import BagError, NANOSECONDS_PER_SECOND
 
 PROGRAM = 'report'
 EXIT_OK, EXIT_ERROR = 0, 1
 DEFAULT_FORCE_LIMIT_N = 60.0
-JOINT_STATES_TOPIC = 'joint_states'
-REFERENCE_TOPIC = 'reference'
-COMMANDS_TOPIC = 'controller/commands'
-POSE_JOINTS = ('x', 'y', 'theta')
-POSITION_AXES = slice(0, 2)
-THETA_AXIS = 2
-FORCE_COUNT = 2
+"""Effort limit of a robot that gives none (the PPR of the default parameters)."""
 FORCE_LIMIT_RTOL = 1e-9
-"""A force at the limit up to rounding (a saturated command) does not exceed it."""
+"""An effort at the limit up to rounding (a saturated command) does not exceed it."""
 MS_PER_S = 1000.0
 # Significant digits of a value too small for its fixed decimals, and of a force excess.
 SMALL_VALUE_DIGITS = 3
 EXCESS_DIGITS = 2
 MEDIAN_PERCENT, TAIL_PERCENT = 50.0, 99.0
-
-
-class ReportError(BagError):
-    """The bag cannot be evaluated (for instance it lacks joint_states)."""
-
-
-def wrap_angle(angle):
-    """Wrap angles to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def stamp_ns(stamp) -> int:
-    """Return a builtin_interfaces Time or Duration in nanoseconds."""
-    return int(stamp.sec) * NANOSECONDS_PER_SECOND + int(stamp.nanosec)
-
-
-def _cubic(s, step, positions, velocities, k):
-    h00 = 2 * s**3 - 3 * s**2 + 1
-    h10 = s**3 - 2 * s**2 + s
-    h01 = -2 * s**3 + 3 * s**2
-    h11 = s**3 - s**2
-    return (h00 * positions[k] + h10 * step * velocities[k]
-            + h01 * positions[k + 1] + h11 * step * velocities[k + 1])
-
-
-def _quintic(s, step, positions, velocities, accelerations, k):
-    s3, s4, s5 = s**3, s**4, s**5
-    value = (1 - 10 * s3 + 15 * s4 - 6 * s5) * positions[k] \
-        + (10 * s3 - 15 * s4 + 6 * s5) * positions[k + 1]
-    rate = (s - 6 * s3 + 8 * s4 - 3 * s5) * velocities[k] \
-        + (-4 * s3 + 7 * s4 - 3 * s5) * velocities[k + 1]
-    accel = (0.5 * s**2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5) * accelerations[k] \
-        + (0.5 * s3 - s4 + 0.5 * s5) * accelerations[k + 1]
-    return value + step * rate + step**2 * accel
-
-
-def hermite(times, positions, velocities, query, accelerations=None):
-    """
-    Interpolate a piecewise Hermite curve through knots.
-
-    Quintic with velocities and accelerations (as the controller does), cubic
-    with velocities only, linear without velocities.
-
-    Parameters
-    ----------
-    times : ndarray, shape (K,)
-        Strictly increasing knot times.
-    positions, velocities, accelerations : ndarray, shape (K, D)
-        Values and derivatives at the knots (the derivatives may be None).
-    query : ndarray, shape (N,)
-        Times to evaluate; clamped to [times[0], times[-1]].
-
-    Returns
-    -------
-    ndarray, shape (N, D)
-
-    """
-    query = np.clip(np.asarray(query, dtype=float), times[0], times[-1])
-    if len(times) == 1:
-        return np.repeat(positions[:1], len(query), axis=0)
-    k = np.clip(np.searchsorted(times, query, side='right') - 1, 0, len(times) - 2)
-    step = (times[k + 1] - times[k])[:, None]
-    s = (query - times[k])[:, None] / step
-    if velocities is None:
-        return positions[k] + s * (positions[k + 1] - positions[k])
-    if accelerations is None:
-        return _cubic(s, step, positions, velocities, k)
-    return _quintic(s, step, positions, velocities, accelerations, k)
-
-
-@dataclass(frozen=True)
-class ReferenceTrajectory:
-    """
-    One ``reference`` message: the planned x, y, theta over time.
-
-    Attributes
-    ----------
-    start_ns : int
-        ``header.stamp`` (or the receive time if the stamp is zero).
-    times_s : ndarray, shape (K,)
-        ``time_from_start`` of the points, strictly increasing.
-    positions : ndarray, shape (K, 3)
-    velocities : ndarray, shape (K, 3), or None
-        None if some point lacks velocities (then interpolation is linear).
-    accelerations : ndarray, shape (K, 3), or None
-        None if some point lacks them (then interpolation is at most cubic).
-
-    """
-
-    start_ns: int
-    times_s: np.ndarray
-    positions: np.ndarray
-    velocities: Optional[np.ndarray]
-    accelerations: Optional[np.ndarray] = None
-
-    @property
-    def goal(self) -> np.ndarray:
-        """Return the last point (the goal): x, y, theta."""
-        return self.positions[-1]
-
-    def sample(self, stamps_ns) -> np.ndarray:
-        """Evaluate x, y, theta at absolute times ``stamps_ns``; shape (N, 3)."""
-        query = (np.asarray(stamps_ns, dtype=np.int64) - self.start_ns) / NANOSECONDS_PER_SECOND
-        return hermite(self.times_s, self.positions, self.velocities, query,
-                       self.accelerations if self.velocities is not None else None)
-
-
-@dataclass(frozen=True)
-class StateSeries:
-    """
-    ``joint_states`` samples in stamp order.
-
-    Attributes
-    ----------
-    stamps_ns : ndarray, shape (N,)
-        Header stamps (simulated time in a lockstep run).
-    positions : ndarray, shape (N, 3)
-        x, y, theta.
-    received_ns : ndarray, shape (N,)
-        Bag receive times (wall clock of the recorder).
-
-    """
-
-    stamps_ns: np.ndarray
-    positions: np.ndarray
-    received_ns: np.ndarray
-
-    def on_stamp_clock(self, received_ns) -> np.ndarray:
-        """
-        Map bag receive times onto the clock of the header stamps.
-
-        The offset between the two clocks is interpolated between joint_states
-        samples (and held beyond them), so that messages without a header, such as
-        the commands, can be drawn on the same time axis as the states, also when
-        the stamps are simulated time running at another pace.
-        """
-        order = np.argsort(self.received_ns, kind='stable')
-        offsets = (self.stamps_ns - self.received_ns)[order].astype(float)
-        received = np.asarray(received_ns, dtype=np.int64)
-        return received + np.interp(received, self.received_ns[order], offsets).astype(np.int64)
-
-
-@dataclass(frozen=True)
-class CommandSeries:
-    """
-    ``controller/commands`` in receive order.
-
-    Attributes
-    ----------
-    received_ns : ndarray, shape (M,)
-        Bag receive times (the message has no header).
-    forces : ndarray, shape (M, 2)
-        f1, f2.
-    stamps_ns : ndarray, shape (M,)
-        Receive times mapped onto the clock of the joint_states stamps.
-
-    """
-
-    received_ns: np.ndarray
-    forces: np.ndarray
-    stamps_ns: np.ndarray
-
-
-@dataclass(frozen=True)
-class TrackingSeries:
-    """Actual against reference at each joint_states stamp inside a reference."""
-
-    stamps_ns: np.ndarray
-    actual: np.ndarray
-    reference: np.ndarray
-
-    @property
-    def position_error_m(self) -> np.ndarray:
-        """x-y distance to the reference [m]."""
-        return np.linalg.norm(self.actual[:, POSITION_AXES] - self.reference[:, POSITION_AXES],
-                              axis=1)
-
-    @property
-    def angle_error_rad(self) -> np.ndarray:
-        """Absolute wrapped theta error [rad]."""
-        return np.abs(wrap_angle(self.actual[:, THETA_AXIS] - self.reference[:, THETA_AXIS]))
-
-
-@dataclass(frozen=True)
-class RunData:
-    """Everything the report and the plots read from a bag."""
-
-    bag_path: str
-    duration_s: float
-    message_counts: dict
-    references: tuple
-    states: StateSeries
-    commands: Optional[CommandSeries]
-    tracking: TrackingSeries
-
-    @property
-    def time_origin_ns(self) -> int:
-        """Start of the first reference: time zero of the plots."""
-        return self.references[0].start_ns
+# Legacy keys of the first and second active joint's effort peak.
+FIRST_PEAK_KEY, SECOND_PEAK_KEY = 'force_peak_f1_n', 'force_peak_f2_n'
 
 
 @dataclass(frozen=True)
 class TrackingMetrics:
-    """Tracking and final errors."""
+    """Tracking and final errors at the passive axis."""
 
     tracking_samples: int
     max_tracking_error_m: float
@@ -282,13 +89,24 @@ class TrackingMetrics:
     final_angle_error_rad: float
     goal: list
     final_state: list
+    final_joints: list
 
 
 @dataclass(frozen=True)
 class ForceMetrics:
-    """Force peaks of the commands (None without commands)."""
+    """
+    Effort peaks of the commands, one per active joint (peaks None without commands).
 
-    force_limit_n: float
+    ``force_limit_n`` is the limit when every active joint has the same one
+    (else None); ``force_peak_n`` the largest peak over the joints, and
+    ``force_peak_f1_n``, ``force_peak_f2_n`` the first and second joint's.
+    """
+
+    force_limit_n: Optional[float]
+    effort_names: list
+    effort_units: list
+    effort_limits: list
+    effort_peaks: Optional[list] = None
     force_peak_n: Optional[float] = None
     force_peak_f1_n: Optional[float] = None
     force_peak_f2_n: Optional[float] = None
@@ -308,6 +126,31 @@ class RateMetrics:
 
 
 @dataclass(frozen=True)
+class ReplanMetrics:
+    """
+    Replanning events of ``planner/replan_events``.
+
+    ``replan_events`` counts each kind (zero without the topic);
+    ``replan_event_log`` lists them in time order (seconds from the first
+    reference's start, kind, reason).
+    """
+
+    replan_topic_recorded: bool
+    replan_events: dict
+    replan_event_log: list
+
+
+@dataclass(frozen=True)
+class RobotInfo:
+    """Which robot the report used and its joints."""
+
+    robot: str
+    robot_source: str
+    joint_names: list
+    active_joint_names: list
+
+
+@dataclass(frozen=True)
 class BagReport:
     """The report of one run; :meth:`as_dict` gives the flat JSON document."""
 
@@ -317,12 +160,15 @@ class BagReport:
     tracking: TrackingMetrics
     forces: ForceMetrics
     rate: RateMetrics
+    replanning: ReplanMetrics
+    robot: RobotInfo
 
     def as_dict(self) -> dict:
         """Flat dictionary (JSON-ready) of every metric."""
         return {'bag': self.bag, 'duration_s': self.duration_s,
-                'message_counts': dict(self.message_counts), **asdict(self.tracking),
-                **asdict(self.forces), **asdict(self.rate)}
+                'message_counts': dict(self.message_counts), **asdict(self.robot),
+                **asdict(self.tracking), **asdict(self.forces), **asdict(self.rate),
+                **asdict(self.replanning)}
 
 
 @dataclass(frozen=True)
@@ -331,158 +177,6 @@ class BagAnalysis:
 
     run: RunData
     report: BagReport
-
-
-def find_topic(names: Iterable[str], name: str, namespace: Optional[str] = None):
-    """
-    Return the bag topic for relative ``name`` (``'joint_states'``), or None.
-
-    With ``namespace`` the topic must be ``<namespace>/<name>``; without it, any
-    single topic named ``name`` in any namespace matches.
-
-    Raises
-    ------
-    ReportError
-        If several namespaces have the topic and none was chosen.
-
-    """
-    names = list(names)
-    if namespace is not None:
-        wanted = '/' + '/'.join(part for part in (namespace.strip('/'), name) if part)
-        return next((item for item in names if '/' + item.lstrip('/') == wanted), None)
-    found = [item for item in names if item.lstrip('/') == name or item.endswith('/' + name)]
-    if len(found) > 1:
-        raise ReportError(f'several {name} topics {found}: choose one with --namespace')
-    return found[0] if found else None
-
-
-def _joint_indices(names: Sequence[str], what: str) -> list:
-    if not len(names):
-        return list(range(len(POSE_JOINTS)))
-    missing = [joint for joint in POSE_JOINTS if joint not in names]
-    if missing:
-        raise ReportError(f'{what} has no joint {missing[0]!r} (joints: {list(names)})')
-    return [list(names).index(joint) for joint in POSE_JOINTS]
-
-
-def _reference_from(message, received_ns: int) -> Optional[ReferenceTrajectory]:
-    if not message.points:
-        return None
-    index = _joint_indices(message.joint_names, 'reference')
-    times = np.array([stamp_ns(point.time_from_start) for point in message.points],
-                     dtype=float) / NANOSECONDS_PER_SECOND
-    keep = np.concatenate(([True], times[1:] > np.maximum.accumulate(times)[:-1]))
-    positions, velocities, accelerations = (
-        _point_field(message.points, field, index)
-        for field in ('positions', 'velocities', 'accelerations'))
-    if positions is None:
-        raise ReportError('a reference point lacks x, y or theta positions')
-    start = stamp_ns(message.header.stamp) or received_ns
-    return ReferenceTrajectory(start, times[keep], positions[keep],
-                               None if velocities is None else velocities[keep],
-                               None if accelerations is None else accelerations[keep])
-
-
-def _point_field(points, field: str, index: list) -> Optional[np.ndarray]:
-    """Stack ``field`` of every point at ``index``; None if some point lacks it."""
-    if not all(len(getattr(point, field)) > max(index) for point in points):
-        return None
-    return np.array([np.asarray(getattr(point, field))[index] for point in points])
-
-
-def _read_topic(bag: BagSource, topic: Optional[str], typestore):
-    """Yield (receive time, decoded message) of ``topic`` (nothing if None)."""
-    if topic is None:
-        return
-    msgtype = bag.topics[topic].msgtype
-    for message in bag.messages([topic]):
-        try:
-            decoded = typestore.deserialize_cdr(message.data, msgtype)
-        except Exception as error:
-            raise ReportError(f'cannot decode a {msgtype} message on {topic}: {error}') from None
-        yield message.timestamp_ns, decoded
-
-
-def _read_states(bag, topic, typestore) -> StateSeries:
-    stamps, positions, received = [], [], []
-    for received_ns, message in _read_topic(bag, topic, typestore):
-        index = _joint_indices(message.name, topic)
-        stamps.append(stamp_ns(message.header.stamp) or received_ns)
-        positions.append(np.asarray(message.position)[index])
-        received.append(received_ns)
-    if not stamps:
-        raise ReportError(f'bag {bag.path} has no {JOINT_STATES_TOPIC} messages')
-    order = np.argsort(np.array(stamps, dtype=np.int64), kind='stable')
-    return StateSeries(np.array(stamps, dtype=np.int64)[order], np.array(positions)[order],
-                       np.array(received, dtype=np.int64)[order])
-
-
-def _read_references(bag, topic, typestore) -> tuple:
-    messages = list(_read_topic(bag, topic, typestore))
-    references = [reference for received_ns, message in messages
-                  if (reference := _reference_from(message, received_ns)) is not None]
-    if not messages:
-        raise ReportError(f'bag {bag.path} has no {REFERENCE_TOPIC} messages')
-    if not references:
-        raise ReportError(f'bag {bag.path} has no {REFERENCE_TOPIC} message with points')
-    return tuple(sorted(references, key=lambda item: item.start_ns))
-
-
-def _read_commands(bag, topic, typestore, states: StateSeries) -> Optional[CommandSeries]:
-    times, forces = [], []
-    for received_ns, message in _read_topic(bag, topic, typestore):
-        data = np.zeros(FORCE_COUNT)
-        values = np.asarray(message.data, dtype=float)[:FORCE_COUNT]
-        data[:len(values)] = values
-        times.append(received_ns)
-        forces.append(data)
-    if not times:
-        return None
-    received = np.array(times, dtype=np.int64)
-    return CommandSeries(received, np.array(forces), states.on_stamp_clock(received))
-
-
-def track(references: Sequence[ReferenceTrajectory], states: StateSeries) -> TrackingSeries:
-    """Pair each state sample with the reference active at its stamp."""
-    starts = np.array([reference.start_ns for reference in references], dtype=np.int64)
-    active = np.searchsorted(starts, states.stamps_ns, side='right') - 1
-    inside = active >= 0
-    reference = np.full((int(inside.sum()), len(POSE_JOINTS)), np.nan)
-    stamps = states.stamps_ns[inside]
-    for index, trajectory in enumerate(references):
-        chosen = active[inside] == index
-        if chosen.any():
-            reference[chosen] = trajectory.sample(stamps[chosen])
-    return TrackingSeries(stamps, states.positions[inside], reference)
-
-
-def load_run(bag_path, namespace: Optional[str] = None) -> RunData:
-    """
-    Read what the report needs from a bag.
-
-    Raises
-    ------
-    BagError
-        If the bag cannot be read (ReportError if it lacks joint_states or reference).
-
-    """
-    typestore = jazzy_typestore()
-    with BagSource(bag_path) as bag:
-        topics = bag.topics
-        state_topic = find_topic(topics, JOINT_STATES_TOPIC, namespace)
-        reference_topic = find_topic(topics, REFERENCE_TOPIC, namespace)
-        if state_topic is None or reference_topic is None:
-            missing = JOINT_STATES_TOPIC if state_topic is None else REFERENCE_TOPIC
-            raise ReportError(f'bag {bag_path} has no {missing} topic '
-                              f'(topics: {", ".join(topics) or "none"})')
-        states = _read_states(bag, state_topic, typestore)
-        references = _read_references(bag, reference_topic, typestore)
-        commands = _read_commands(bag, find_topic(topics, COMMANDS_TOPIC, namespace),
-                                  typestore, states)
-        counts = bag.count_messages()
-        duration_s = bag.duration_ns / NANOSECONDS_PER_SECOND
-    return RunData(str(bag_path), duration_s, counts, references, states, commands,
-                   track(references, states))
 
 
 def _max(values) -> float:
@@ -495,8 +189,8 @@ def _rms(values) -> float:
 
 def tracking_metrics(run: RunData) -> TrackingMetrics:
     """Tracking max/RMS and the final error against the goal of the last reference."""
-    goal = run.references[-1].goal
-    final = run.states.positions[-1]
+    goal = run.goal
+    final = run.final_state
     position_error = run.tracking.position_error_m
     angle_error = run.tracking.angle_error_rad
     return TrackingMetrics(
@@ -507,19 +201,58 @@ def tracking_metrics(run: RunData) -> TrackingMetrics:
         final_position_error_m=float(np.linalg.norm(final[POSITION_AXES]
                                                     - goal[POSITION_AXES])),
         final_angle_error_rad=float(final[THETA_AXIS] - goal[THETA_AXIS]),
-        goal=[float(value) for value in goal], final_state=[float(value) for value in final])
+        goal=[float(value) for value in goal], final_state=[float(value) for value in final],
+        final_joints=[float(value) for value in run.states.positions[-1]])
 
 
-def force_metrics(commands: Optional[CommandSeries], limit_n: float) -> ForceMetrics:
-    """Force peaks of the commands against ``limit_n``."""
+def effort_limits(robot: RunRobot, limit: Optional[float] = None) -> tuple:
+    """Limit per active joint: ``limit`` for all, else the robot's, else the default."""
+    count = len(robot.active_joint_names)
+    if limit is not None:
+        return (float(limit),) * count
+    if robot.effort_limits is not None:
+        return tuple(robot.effort_limits)
+    return (DEFAULT_FORCE_LIMIT_N,) * count
+
+
+def force_metrics(run: RunData, limit: Optional[float] = None) -> ForceMetrics:
+    """Effort peaks of the commands against the limits (see :func:`effort_limits`)."""
+    limits = np.array(effort_limits(run.robot, limit))
+    uniform = float(limits[0]) if np.all(limits == limits[0]) else None
+    names = dict(effort_names=list(run.robot.active_joint_names),
+                 effort_units=list(run.robot.effort_units),
+                 effort_limits=[float(value) for value in limits])
+    commands = run.commands
     if commands is None:
-        return ForceMetrics(force_limit_n=limit_n)
+        return ForceMetrics(force_limit_n=uniform, **names)
     magnitude = np.abs(commands.forces)
-    over = int(np.count_nonzero(np.any(magnitude > limit_n * (1 + FORCE_LIMIT_RTOL), axis=1)))
-    return ForceMetrics(force_limit_n=limit_n, force_peak_n=float(magnitude.max()),
-                        force_peak_f1_n=float(magnitude[:, 0].max()),
-                        force_peak_f2_n=float(magnitude[:, 1].max()),
+    peaks = magnitude.max(axis=0)
+    over = int(np.count_nonzero(np.any(magnitude > limits * (1 + FORCE_LIMIT_RTOL), axis=1)))
+    legacy = {key: float(peaks[index]) for index, key in
+              enumerate((FIRST_PEAK_KEY, SECOND_PEAK_KEY)) if index < len(peaks)}
+    return ForceMetrics(force_limit_n=uniform, **names,
+                        effort_peaks=[float(value) for value in peaks],
+                        force_peak_n=float(peaks.max()), **legacy,
                         force_samples_over_limit=over, force_limit_exceeded=over > 0)
+
+
+def replan_metrics(run: RunData) -> ReplanMetrics:
+    """Count and list the replanning events."""
+    counts = {kind.value: 0 for kind in ReplanKind}
+    log = []
+    for event in run.events:
+        counts[event.kind.value] += 1
+        log.append({'kind': event.kind.value, 'message': event.message,
+                    'time_s': (event.stamp_ns - run.time_origin_ns) / NANOSECONDS_PER_SECOND})
+    recorded = any(topic.lstrip('/') == REPLAN_EVENTS_TOPIC
+                   or topic.endswith('/' + REPLAN_EVENTS_TOPIC) for topic in run.message_counts)
+    return ReplanMetrics(recorded, counts, log)
+
+
+def robot_info(robot: RunRobot) -> RobotInfo:
+    """Name, source and joints of the report's robot."""
+    return RobotInfo(robot.name, robot.source.value, list(robot.joint_names),
+                     list(robot.active_joint_names))
 
 
 def rate_metrics(commands: Optional[CommandSeries]) -> RateMetrics:
@@ -537,32 +270,42 @@ def rate_metrics(commands: Optional[CommandSeries]) -> RateMetrics:
         controller_period_max_ms=float(periods_ms.max()))
 
 
-def analyze_bag(bag_path, force_limit_n: float = DEFAULT_FORCE_LIMIT_N,
-                namespace: Optional[str] = None) -> BagAnalysis:
-    """Read a bag and compute its report, keeping the data for plots."""
-    run = load_run(bag_path, namespace)
+def analyze_bag(bag_path, force_limit_n: Optional[float] = None,
+                namespace: Optional[str] = None, robot: Optional[RunRobot] = None
+                ) -> BagAnalysis:
+    """
+    Read a bag and compute its report, keeping the data for plots.
+
+    ``force_limit_n`` is one limit for every active joint (default: the
+    robot's, see :func:`effort_limits`); ``robot`` as in
+    :func:`~.run_data.load_run`.
+    """
+    run = load_run(bag_path, namespace, robot)
     report = BagReport(run.bag_path, run.duration_s, run.message_counts, tracking_metrics(run),
-                       force_metrics(run.commands, force_limit_n), rate_metrics(run.commands))
+                       force_metrics(run, force_limit_n), rate_metrics(run.commands),
+                       replan_metrics(run), robot_info(run.robot))
     return BagAnalysis(run, report)
 
 
-def compute_report(bag_path, force_limit_n: float = DEFAULT_FORCE_LIMIT_N,
-                   namespace: Optional[str] = None) -> dict:
+def compute_report(bag_path, force_limit_n: Optional[float] = None,
+                   namespace: Optional[str] = None, robot: Optional[RunRobot] = None) -> dict:
     """
     Return the report of a bag as a flat, JSON-ready dictionary.
 
     Keys include ``final_position_error_m``, ``final_angle_error_rad``,
     ``max_tracking_error_m``, ``rms_tracking_error_m``, ``force_peak_n``,
-    ``controller_rate_hz``, ``controller_period_p50_ms``/``p99_ms``/``max_ms``
-    and ``message_counts``.
+    ``effort_peaks``, ``controller_rate_hz``,
+    ``controller_period_p50_ms``/``p99_ms``/``max_ms``, ``replan_events``,
+    ``joint_names`` and ``message_counts``.
 
     Raises
     ------
     BagError
-        If the bag cannot be read or lacks joint_states or reference.
+        If the bag cannot be read, lacks joint_states or reference, or does
+        not fit the robot.
 
     """
-    return analyze_bag(bag_path, force_limit_n, namespace).report.as_dict()
+    return analyze_bag(bag_path, force_limit_n, namespace, robot).report.as_dict()
 
 
 def _value(value, unit: str, digits: int = 4) -> str:
@@ -587,33 +330,70 @@ def _force_verdict(report: dict) -> str:
         return 'n/a'
     if not exceeded:
         return 'within limit'
-    excess_n = report['force_peak_n'] - report['force_limit_n']
-    percent = 100.0 * excess_n / report['force_limit_n']
-    return (f'EXCEEDED by {excess_n:.{EXCESS_DIGITS}g} N ({percent:.{EXCESS_DIGITS}g} %) '
-            f'in {report["force_samples_over_limit"]} samples')
+    if report['force_limit_n'] is not None:
+        excess = [(report['force_peak_n'], report['force_limit_n'], report['effort_units'][0])]
+        names = ['']
+    else:
+        pairs = zip(report['effort_names'], report['effort_peaks'], report['effort_limits'],
+                    report['effort_units'])
+        chosen = [(name, (peak, limit, unit)) for name, peak, limit, unit in pairs
+                  if peak > limit * (1 + FORCE_LIMIT_RTOL)]
+        names = [f'{name} ' for name, _ in chosen]
+        excess = [item for _, item in chosen]
+    parts = []
+    for name, (peak, limit, unit) in zip(names, excess):
+        excess_value = peak - limit
+        percent = 100.0 * excess_value / limit
+        parts.append(f'{name}by {excess_value:.{EXCESS_DIGITS}g} {unit} '
+                     f'({percent:.{EXCESS_DIGITS}g} %)')
+    return f'EXCEEDED {", ".join(parts)} in {report["force_samples_over_limit"]} samples'
+
+
+def _effort_line(report: dict) -> str:
+    """Peak and limit of each active joint's effort, and the verdict."""
+    rows = zip(report['effort_names'], report['effort_peaks'] or
+               [None] * len(report['effort_names']), report['effort_limits'],
+               report['effort_units'])
+    if report['force_limit_n'] is not None:
+        peaks = ', '.join(f'{name} {_value(peak, unit, 2)}'
+                          for name, peak, _, unit in rows)
+        limit = f'limit {report["force_limit_n"]:g} {report["effort_units"][0]}'
+    else:
+        peaks = ', '.join(f'{name} {_value(peak, unit, 2)} (limit {bound:g} {unit})'
+                          for name, peak, bound, unit in rows)
+        limit = 'limits per joint'
+    return f'efforts: peak {peaks}; {limit}: {_force_verdict(report)}'
+
+
+def _replan_line(report: dict) -> str:
+    """Counts of splices and recoveries."""
+    counts = report['replan_events']
+    text = ', '.join(f'{kind.replace("_", " ")} {counts[kind]}' for kind in counts)
+    if not report['replan_topic_recorded']:
+        text += f' (no {REPLAN_EVENTS_TOPIC} in the bag)'
+    return f'replanning: {text}'
 
 
 def format_report(report: dict) -> str:
     """Human-readable text of a report dictionary."""
     counts = ', '.join(f'{name} {count}' for name, count in report['message_counts'].items())
-    verdict = _force_verdict(report)
     lines = [
         f'bag: {report["bag"]} ({report["duration_s"]:.2f} s)',
+        f'robot: {report["robot"]} (joints {", ".join(report["joint_names"])}; '
+        f'from {report["robot_source"]})',
         f'messages: {counts}',
-        f'tracking ({report["tracking_samples"]} samples): '
+        f'tracking ({report["tracking_samples"]} samples, at the passive axis): '
         f'max {_value(report["max_tracking_error_m"], "m")}, '
         f'rms {_value(report["rms_tracking_error_m"], "m")}, '
         f'max angle {_value(report["max_tracking_angle_error_rad"], "rad")}',
         f'final error: position {_value(report["final_position_error_m"], "m")}, '
         f'angle {_value(report["final_angle_error_rad"], "rad")}',
-        f'forces: peak {_value(report["force_peak_n"], "N", 2)} '
-        f'(f1 {_value(report["force_peak_f1_n"], "N", 2)}, '
-        f'f2 {_value(report["force_peak_f2_n"], "N", 2)}), '
-        f'limit {report["force_limit_n"]:g} N: {verdict}',
+        _effort_line(report),
         f'controller: {_value(report["controller_rate_hz"], "Hz", 1)}, period '
         f'p50 {_value(report["controller_period_p50_ms"], "ms", 2)}, '
         f'p99 {_value(report["controller_period_p99_ms"], "ms", 2)}, '
         f'max {_value(report["controller_period_max_ms"], "ms", 2)}',
+        _replan_line(report),
     ]
     return '\n'.join(lines)
 
@@ -621,31 +401,54 @@ def format_report(report: dict) -> str:
 def build_parser() -> argparse.ArgumentParser:
     """Command-line parser of ``report``."""
     parser = argparse.ArgumentParser(
-        prog=PROGRAM, description='Tracking, final error, force and controller-rate report '
-        'of a recorded PPR run (no ROS needed).')
+        prog=PROGRAM, description='Tracking, final error, effort, controller-rate and '
+        'replanning report of a recorded run of any chain (no ROS needed). The robot '
+        '(joint names, efforts, kinematics for the errors at the passive axis and the arm '
+        'drawing) is --urdf or --config if given, else the bag\'s /robot_description '
+        '(std_msgs/String, as robot_state_publisher latches it), else the PPR robot of '
+        'the default parameters when the bag\'s joints are x, y, theta.')
     parser.add_argument('bag', type=Path, help='bag folder, or a single .db3/.mcap file')
     parser.add_argument('--json', action='store_true', help='print the report as JSON')
     parser.add_argument('--plot', type=Path, metavar='DIR', help='write PNG figures to DIR')
-    parser.add_argument('--force-limit', type=float, default=DEFAULT_FORCE_LIMIT_N,
-                        metavar='N', help=f'force limit [N] (default {DEFAULT_FORCE_LIMIT_N:g})')
+    parser.add_argument('--force-limit', type=float, default=None, metavar='N',
+                        help='one effort limit for every active joint [N or N m] (default: '
+                        'the robot\'s: URDF <limit effort> or limits.force of --config; '
+                        f'{DEFAULT_FORCE_LIMIT_N:g} for the default PPR)')
     parser.add_argument('--namespace', help='namespace of the run topics, if the bag has '
                         'several')
+    robot = parser.add_mutually_exclusive_group()
+    robot.add_argument('--urdf', type=Path, metavar='FILE',
+                       help='the robot\'s URDF (overrides the bag\'s /robot_description)')
+    robot.add_argument('--config', type=Path, metavar='FILE',
+                       help='a ROS parameter file naming the robot (robot.urdf_file, or the '
+                       'PPR\'s robot.*), e.g. config/rrr.yaml; its effort limits are used')
     return parser
+
+
+def robot_option(options) -> Optional[RunRobot]:
+    """The robot of ``--urdf`` or ``--config``, or None."""
+    if options.urdf is not None:
+        return robot_from_urdf(options.urdf, RobotSource.URDF)
+    if options.config is not None:
+        return robot_from_config(options.config)
+    return None
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run ``report``; ``args`` are the command-line arguments without the program name."""
     options = build_parser().parse_args(args)
     try:
-        analysis = analyze_bag(options.bag, options.force_limit, options.namespace)
+        analysis = analyze_bag(options.bag, options.force_limit, options.namespace,
+                               robot_option(options))
     except BagError as error:
         print(f'{PROGRAM}: error: {error}', file=sys.stderr)
         return EXIT_ERROR
     report = analysis.report.as_dict()
     print(json.dumps(report, indent=2) if options.json else format_report(report))
     if options.plot is not None:
-        from .plots import write_plots
-        for path in write_plots(analysis.run, options.plot, options.force_limit):
+        from .run_figures import write_plots
+        limits = effort_limits(analysis.run.robot, options.force_limit)
+        for path in write_plots(analysis.run, options.plot, limits):
             print(f'wrote {path}', file=sys.stderr if options.json else sys.stdout)
     return EXIT_OK
 
