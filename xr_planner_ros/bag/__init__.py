@@ -12,4 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Bag tools: ``record``, ``replay`` and ``report`` of runs, with rosbags (no rclpy here)."""
+"""
+Bag tools: ``record``, ``replay`` and ``report`` of runs, with rosbags.
+
+``report`` and what it reads and writes bags with (:mod:`.report`,
+:mod:`.run_data`, :mod:`.run_figures`, :mod:`.storage`, :mod:`.synthetic`,
+:mod:`.background_writer`) need no rclpy, so a bag can be evaluated without
+ROS. ``record`` and ``replay`` talk to the ROS graph and import rclpy
+(:mod:`.record`, :mod:`.replay`, :mod:`.qos`, :mod:`.ros_support`).
+"""

@@ -60,8 +60,15 @@ from ..nodes.runner import RosSession
 
 PROGRAM = 'record'
 NODE_NAME = 'bag_recorder'
-DEFAULT_TOPICS = ('goal', 'reference', 'joint_states', 'controller/commands', '/diagnostics')
-"""What the PPR demo produces; relative names resolve against the node namespace."""
+DEFAULT_TOPICS = ('goal', 'reference', 'joint_states', 'controller/commands', '/diagnostics',
+                  'planner/replan_events', 'robot_description')
+"""
+What a run produces; relative names resolve against the node namespace.
+
+``planner/replan_events`` carries the planner's splices and recoveries and
+``robot_description`` the URDF (when robot_state_publisher runs), so that
+``report`` can count the events and draw the arm from the bag alone.
+"""
 
 DISCOVERY_PERIOD_S = 0.5
 """How often the ROS graph is checked for publishers of topics not yet recorded."""

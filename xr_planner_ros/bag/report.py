@@ -57,8 +57,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .run_data import (CommandSeries, load_run, POSITION_AXES, ReplanKind, REPLAN_EVENTS_TOPIC, RobotSource,
-                       robot_from_config, robot_from_urdf, RunData, RunRobot, THETA_AXIS)
+from .run_data import (CommandSeries, load_run, POSITION_AXES, ReplanKind, REPLAN_EVENTS_TOPIC,
+                       RobotSource, robot_from_config, robot_from_urdf, RunData, RunRobot,
+                       THETA_AXIS, wrap_angle)
 from .storage import BagError, NANOSECONDS_PER_SECOND
 
 PROGRAM = 'report'
@@ -187,6 +188,17 @@ def _rms(values) -> float:
     return float(np.sqrt(np.mean(np.square(values)))) if len(values) else 0.0
 
 
+def _angle_difference(run: RunData, actual, goal):
+    """
+    Link angle minus goal angle.
+
+    For the PPR robot ``theta`` is a joint and keeps its turns; a chain's
+    link angle follows from its joints modulo a turn, so the difference is wrapped.
+    """
+    difference = actual - goal
+    return difference if run.robot.geometry.chain is None else wrap_angle(difference)
+
+
 def tracking_metrics(run: RunData) -> TrackingMetrics:
     """Tracking max/RMS and the final error against the goal of the last reference."""
     goal = run.goal
@@ -200,7 +212,8 @@ def tracking_metrics(run: RunData) -> TrackingMetrics:
         rms_tracking_angle_error_rad=_rms(angle_error),
         final_position_error_m=float(np.linalg.norm(final[POSITION_AXES]
                                                     - goal[POSITION_AXES])),
-        final_angle_error_rad=float(final[THETA_AXIS] - goal[THETA_AXIS]),
+        final_angle_error_rad=float(_angle_difference(run, final[THETA_AXIS],
+                                                      goal[THETA_AXIS])),
         goal=[float(value) for value in goal], final_state=[float(value) for value in final],
         final_joints=[float(value) for value in run.states.positions[-1]])
 
@@ -366,7 +379,7 @@ def _effort_line(report: dict) -> str:
 
 
 def _replan_line(report: dict) -> str:
-    """Counts of splices and recoveries."""
+    """Return the line counting splices and recoveries."""
     counts = report['replan_events']
     text = ', '.join(f'{kind.replace("_", " ")} {counts[kind]}' for kind in counts)
     if not report['replan_topic_recorded']:
@@ -426,7 +439,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def robot_option(options) -> Optional[RunRobot]:
-    """The robot of ``--urdf`` or ``--config``, or None."""
+    """Return the robot of ``--urdf`` or ``--config``, or None."""
     if options.urdf is not None:
         return robot_from_urdf(options.urdf, RobotSource.URDF)
     if options.config is not None:

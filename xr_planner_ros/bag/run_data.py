@@ -144,7 +144,7 @@ def ppr_run_robot(robot: PPRRobot, source: RobotSource, effort_limits=None) -> R
 
 def robot_from_urdf(source, origin: RobotSource = RobotSource.URDF) -> RunRobot:
     """
-    The robot of a URDF (a file path, or the text itself).
+    Return the robot of a URDF (a file path, or the text itself).
 
     Raises
     ------
@@ -160,7 +160,7 @@ def robot_from_urdf(source, origin: RobotSource = RobotSource.URDF) -> RunRobot:
 
 def robot_from_config(path) -> RunRobot:
     """
-    The robot of a ROS parameter file (``robot.urdf_file``, or the PPR's ``robot.*``).
+    Return the robot of a ROS parameter file (``robot.urdf_file``, or the PPR's ``robot.*``).
 
     Its effort limits are the configuration's (``limits.force`` or the URDF's).
 
@@ -181,7 +181,7 @@ def robot_from_config(path) -> RunRobot:
 
 
 def default_ppr_robot() -> RunRobot:
-    """The PPR robot of the default parameters (no effort limits: the report's default)."""
+    """Return the PPR robot of the default parameters (no effort limits: the report's)."""
     from ..core.config import load_planner_config
     return ppr_run_robot(PPRRobot(load_planner_config().robot), RobotSource.PPR_DEFAULT)
 
@@ -268,7 +268,7 @@ class ReferenceTrajectory:
         return self.positions[-1]
 
     def _sampled(self) -> Optional[SampledReference]:
-        """The controller's quintic interpolation (joints and ``xi``), if it applies."""
+        """Return the controller's quintic interpolation (joints and ``xi``), if it applies."""
         if self.velocities is None or self.accelerations is None or len(self.times_s) < 2:
             return None
         joints = self.positions.shape[1]
@@ -578,7 +578,7 @@ def _read_events(bag, topic, typestore, states: StateSeries) -> tuple:
 
 
 def _robot_of_bag(bag, topic, typestore) -> Optional[RunRobot]:
-    """The robot of the bag's last ``robot_description`` message, or None."""
+    """Return the robot of the bag's last ``robot_description`` message, or None."""
     texts = [message.data for _, message in _read_topic(bag, topic, typestore)]
     if not texts:
         return None
@@ -595,7 +595,7 @@ def _state_joint_names(bag, topic, typestore) -> tuple:
 def resolve_robot(bag, topics, namespace, typestore, state_topic,
                   robot: Optional[RunRobot]) -> RunRobot:
     """
-    The robot of the run: ``robot`` if given, else the bag's, else the PPR for its joints.
+    Return the robot of the run: ``robot`` if given, else the bag's, else the PPR for its joints.
 
     Raises
     ------

@@ -136,12 +136,14 @@ def _diagnostics_message(types, start_ns: int, offset_s: float):
 def _trajectory_message(types, start_ns: int, names, times, value, rate, accel, effort):
     """Build a ``JointTrajectory`` of per-point rows, stamped ``start_ns``."""
     point_class = types('trajectory_msgs/msg/JointTrajectoryPoint')
-    points = [point_class(
-        positions=np.array(value[i], dtype=float), velocities=np.array(rate[i], dtype=float),
-        accelerations=np.array(accel[i], dtype=float), effort=np.array(effort[i], dtype=float),
-        time_from_start=_time_fields(types, round(t * NANOSECONDS_PER_SECOND),
-                                     'builtin_interfaces/msg/Duration'))
-        for i, t in enumerate(times)]
+    points = []
+    for i, t in enumerate(times):
+        duration = _time_fields(types, round(t * NANOSECONDS_PER_SECOND),
+                                'builtin_interfaces/msg/Duration')
+        points.append(point_class(
+            positions=np.array(value[i], dtype=float), velocities=np.array(rate[i], dtype=float),
+            accelerations=np.array(accel[i], dtype=float),
+            effort=np.array(effort[i], dtype=float), time_from_start=duration))
     return types(TRAJECTORY)(header=_header(types, start_ns), joint_names=list(names),
                              points=points)
 
@@ -342,12 +344,12 @@ class PlannedRun(_Schedule):
 
     @property
     def robot(self):
-        """The planning robot (PPRRobot or ChainRobot)."""
+        """Return the plan's robot model (PPRRobot or ChainRobot)."""
         return self.plan.robot
 
     @property
     def duration_s(self) -> float:
-        """The plan's T [s]."""
+        """Return the plan's T [s]."""
         return float(self.plan.result.T)
 
     @property
@@ -357,7 +359,7 @@ class PlannedRun(_Schedule):
 
     @property
     def goal(self) -> tuple:
-        """The goal pose of the passive axis."""
+        """Return the goal pose of the passive axis."""
         return tuple(float(value) for value in self.table.q[-1])
 
     @cached_property
@@ -378,7 +380,7 @@ class PlannedRun(_Schedule):
         return self.plan.evaluate(times).forces * (times <= self.duration_s)[:, None]
 
     def reference_message(self, types, start_ns: int, offset_s: float = 0.0):
-        """The plan in the robot's joints plus ``xi``, as the planner node sends it."""
+        """Build the plan in the robot's joints plus ``xi``, as the planner node sends it."""
         table = self.table
         count = table.t.size
         effort = np.column_stack([table.forces, np.zeros((count, 2))])
@@ -397,7 +399,7 @@ class PlannedRun(_Schedule):
         return int(round(offset_s * self.state_rate_hz))
 
     def joint_state_message(self, types, start_ns: int, offset_s: float):
-        """The measured joints at ``offset_s``: URDF names, efforts of the active joints."""
+        """Build the measured joints at ``offset_s``: URDF names, active joints' efforts."""
         positions, rates, forces = self._states
         index = self._index(offset_s)
         efforts = np.zeros(len(self.robot.joint_names))
@@ -411,8 +413,8 @@ class PlannedRun(_Schedule):
 
     def command_message(self, types, start_ns: int, offset_s: float):
         """One effort per active joint at ``offset_s``."""
-        return _command_message(types, self._commands[int(round(offset_s
-                                                                * self.command_rate_hz))])
+        index = int(round(offset_s * self.command_rate_hz))
+        return _command_message(types, self._commands[index])
 
 
 def messages(run, types, start_ns: int) -> Iterator[tuple]:

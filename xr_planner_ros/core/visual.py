@@ -149,7 +149,7 @@ class RobotGeometry:
 
     def arm_points(self, q):
         """
-        The arm as a polyline: each joint, the passive axis, the passive link's tip.
+        Return the arm as a polyline: each joint, the passive axis, the passive link's tip.
 
         Parameters
         ----------
@@ -222,7 +222,7 @@ class RobotGeometry:
 
 
 def _bar(name, start, end, colour):
-    """A box from ``start`` to ``end`` (a point-like box when they coincide)."""
+    """Return a box from ``start`` to ``end`` (a point-like box when they coincide)."""
     (x0, y0), (x1, y1) = (float(v) for v in start), (float(v) for v in end)
     length = float(np.hypot(x1 - x0, y1 - y0))
     yaw = float(np.arctan2(y1 - y0, x1 - x0)) if length > 0.0 else 0.0
