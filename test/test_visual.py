@@ -143,3 +143,65 @@ def test_trace_of_length_zero_keeps_nothing():
     trace = Trace(0)
     trace.append(0, (1.0, 2.0, 0.0))
     assert not trace.enabled and trace.paths(0.5).axis.stamps_ns.size == 0
+
+
+CHAIN_POSES = np.array([[1.0, 0.5, 0.3], [0.6, 0.9, -1.0], [0.8, 0.6, 2.5]])
+CHAIN_LINKS = {'rrr': ['link1', 'link2'], 'prr': ['cart', 'arm'], 'rpr': ['turret', 'boom']}
+
+
+@pytest.fixture(scope='module', params=sorted(CHAIN_LINKS))
+def chain(request):
+    """The ChainRobot of a preset (config/<name>.yaml) and its name."""
+    config_file = CONFIG_FILE.parent / f'{request.param}.yaml'
+    return request.param, load_planner_config(config_file).chain
+
+
+def test_chain_geometry_maps_joints_to_the_passive_axis(chain):
+    """Joint positions of axis poses (the robot's IK) map back to the same poses."""
+    _, robot = chain
+    geometry = RobotGeometry.of(robot)
+    q = robot.joint_positions(CHAIN_POSES.T).T
+    assert geometry.axis_poses(q) == pytest.approx(CHAIN_POSES, abs=1e-12)
+    assert geometry.axis_poses(q[0]) == pytest.approx(CHAIN_POSES[0], abs=1e-12)
+    assert geometry.K == pytest.approx(robot.K)
+    assert geometry.l3 == pytest.approx(2.0 * robot.passive_offset)
+
+
+def test_chain_arm_runs_from_the_base_through_the_axis_to_the_link_tip(chain):
+    """Arm polyline: the joints from the chain's frames, the axis, the tip along theta."""
+    _, robot = chain
+    geometry = RobotGeometry.of(robot)
+    q = robot.joint_positions(CHAIN_POSES.T).T
+    points = geometry.arm_points(q)
+    assert points.shape == (len(CHAIN_POSES), 4, 2)
+    base = robot.description.joints[0].origin[:2]
+    assert points[:, 0] == pytest.approx(np.tile(base, (len(CHAIN_POSES), 1)), abs=1e-12)
+    assert points[:, 2] == pytest.approx(CHAIN_POSES[:, :2], abs=1e-12)
+    direction = np.column_stack([np.cos(CHAIN_POSES[:, 2]), np.sin(CHAIN_POSES[:, 2])])
+    assert points[:, 3] == pytest.approx(CHAIN_POSES[:, :2] + geometry.l3 * direction)
+    assert geometry.arm_points(q[1]) == pytest.approx(points[1])
+
+
+def test_chain_parts_are_its_links_the_passive_link_and_the_cp(chain):
+    """Parts: one bar per active body, named after its URDF link, then passive link and CP."""
+    name, robot = chain
+    geometry = RobotGeometry.of(robot)
+    q = robot.joint_positions(CHAIN_POSES[0])
+    parts = {part.name: part for part in geometry.parts(q)}
+    assert list(parts) == CHAIN_LINKS[name] + ['passive_link', 'cp']
+    points = geometry.arm_points(q)
+    first = parts[CHAIN_LINKS[name][0]]
+    assert first.position[:2] == pytest.approx((points[0] + points[1]) / 2.0)
+    x, y, theta = CHAIN_POSES[0]
+    assert parts['cp'].position == pytest.approx(
+        (x + geometry.K * math.cos(theta), y + geometry.K * math.sin(theta), 0.0))
+    assert parts['passive_link'].yaw == pytest.approx(theta)
+
+
+def test_ppr_arm_is_the_x_carriage_the_axis_and_the_link_tip(geometry):
+    """The PPR's arm: (x, 0), (x, y), the tip l3 along theta; its axis pose is q itself."""
+    q = np.array([1.5, 2.0, math.pi / 3.0])
+    points = geometry.arm_points(q)
+    assert points == pytest.approx(np.array([[1.5, 0.0], [1.5, 2.0],
+                                             [1.5 + 0.5, 2.0 + math.sqrt(3.0) / 2.0]]))
+    assert geometry.axis_poses(q) == pytest.approx(q)
