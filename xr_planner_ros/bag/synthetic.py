@@ -41,6 +41,9 @@ from typing import Callable, Iterator, List, Optional, Tuple
 import numpy as np
 from rosbags.interfaces import QosDurability
 
+from ..core.model import PPRRobot
+from ..core.reference import EXTENDED_NAMES
+
 from .storage import (CDR, jazzy_typestore, NANOSECONDS_PER_SECOND, offered_qos_record,
                       open_writer, StorageFormat)
 
@@ -68,8 +71,10 @@ ABSOLUTE_TOPICS = ('diagnostics', ROBOT_DESCRIPTION_TOPIC)
 LATCHED_TOPICS = ('reference', ROBOT_DESCRIPTION_TOPIC)
 """Topics stored with a TRANSIENT_LOCAL offered QoS, as the recorder would."""
 
-STATE_JOINTS = ['x', 'y', 'theta']
-REFERENCE_JOINTS = ['x', 'y', 'theta', 'xi']
+PPR_JOINTS = list(PPRRobot.joint_names)
+"""Joints of the PPR run (:class:`SyntheticRun`)."""
+COMPENSATOR_JOINT = EXTENDED_NAMES[-1]
+"""The compensator state ``xi`` every reference carries after the robot's joints."""
 DIAGNOSTICS_PERIOD_S = 1.0
 
 
@@ -273,7 +278,7 @@ class SyntheticRun(_Schedule):
         zero = np.zeros((times.size, 1))
         forces = self.forces(times)
         return _trajectory_message(
-            types, start_ns, REFERENCE_JOINTS, times,
+            types, start_ns, PPR_JOINTS + [COMPENSATOR_JOINT], times,
             np.hstack([self.pose(times), zero]), np.hstack([self.velocity(times), zero]),
             np.hstack([self.acceleration(times), zero]), np.hstack([forces, zero, zero]))
 
@@ -287,7 +292,7 @@ class SyntheticRun(_Schedule):
         stamp = start_ns + round(offset_s * NANOSECONDS_PER_SECOND)
         forces = self.forces(offset_s)
         return types(JOINT_STATE)(
-            header=_header(types, stamp), name=list(STATE_JOINTS),
+            header=_header(types, stamp), name=list(PPR_JOINTS),
             position=np.asarray(self.measured(offset_s), dtype=float),
             velocity=np.asarray(self.velocity(offset_s), dtype=float),
             effort=np.array([forces[0], forces[1], 0.0]))
@@ -385,7 +390,7 @@ class PlannedRun(_Schedule):
         count = table.t.size
         effort = np.column_stack([table.forces, np.zeros((count, 2))])
         return _trajectory_message(
-            types, start_ns, list(self.robot.joint_names) + [REFERENCE_JOINTS[-1]], table.t,
+            types, start_ns, list(self.robot.joint_names) + [COMPENSATOR_JOINT], table.t,
             np.column_stack([table.joints, table.xi]),
             np.column_stack([table.joint_rates, table.eta]),
             np.column_stack([table.joint_accels, table.sigma1]), effort)
