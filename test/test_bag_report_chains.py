@@ -167,6 +167,19 @@ def test_a_ppr_config_gives_its_force_limit(tmp_path):
     assert result['robot_source'] == RobotSource.CONFIG.value
 
 
+def test_a_ppr_bag_with_its_urdf_reports_as_without(tmp_path):
+    """The PPR's URDF on /robot_description: the same errors and peaks as the default PPR."""
+    plain, described = tmp_path / 'plain', tmp_path / 'described'
+    write_bag(plain, SyntheticRun())
+    write_bag(described, SyntheticRun(robot_description=urdf_text('ppr')))
+    without, with_urdf = compute_report(plain), compute_report(described)
+    assert with_urdf['robot_source'] == RobotSource.BAG.value
+    assert without['robot_source'] == RobotSource.PPR_DEFAULT.value
+    for key in ('final_position_error_m', 'final_angle_error_rad', 'max_tracking_error_m',
+                'max_tracking_angle_error_rad', 'force_peak_n', 'force_limit_n'):
+        assert with_urdf[key] == pytest.approx(without[key], abs=EXACT), key
+
+
 def test_replan_events_are_counted_timed_and_printed(tmp_path, capsys):
     """Events on planner/replan_events: counts per kind, their times, the summary line."""
     path = tmp_path / 'events'

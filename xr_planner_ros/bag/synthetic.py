@@ -166,14 +166,14 @@ class _Schedule:
         types = dict(TOPIC_TYPES)
         if self.events:
             types[REPLAN_EVENTS_TOPIC] = DIAGNOSTIC_STATUS
-        if getattr(self, 'robot_description', None):
+        if self.robot_description:
             types[ROBOT_DESCRIPTION_TOPIC] = STRING
         return types
 
     def schedule(self) -> List['ScheduledMessage']:
         """Every message of the run in time order (reference and goal first)."""
         items = [ScheduledMessage(0.0, 'reference'), ScheduledMessage(0.0, 'goal')]
-        if getattr(self, 'robot_description', None):
+        if self.robot_description:
             items.insert(0, ScheduledMessage(0.0, ROBOT_DESCRIPTION_TOPIC))
         for rate, topic in ((self.state_rate_hz, 'joint_states'),
                             (self.command_rate_hz, 'controller/commands')):
@@ -217,7 +217,9 @@ class SyntheticRun(_Schedule):
 
     The known answers: tracking and final position error ``hypot(*position_offset)``,
     angle error ``abs(angle_offset)``, controller rate ``command_rate_hz``,
-    force peaks ``force_amplitude_n`` (f1) and half of it (f2).
+    force peaks ``force_amplitude_n`` (f1) and half of it (f2). ``events``
+    go on ``planner/replan_events``; ``robot_description`` (URDF text, e.g.
+    ``urdf/ppr.urdf``), if given, on a latched ``/robot_description``.
     """
 
     start: Tuple[float, float, float] = (0.5, 1.0, 0.0)
@@ -231,6 +233,7 @@ class SyntheticRun(_Schedule):
     angle_offset: float = 0.01
     force_amplitude_n: float = 70.0
     events: Tuple[SyntheticEvent, ...] = ()
+    robot_description: Optional[str] = None
 
     @property
     def total_s(self) -> float:
