@@ -151,7 +151,7 @@ CHAIN_LINKS = {'rrr': ['link1', 'link2'], 'prr': ['cart', 'arm'], 'rpr': ['turre
 
 @pytest.fixture(scope='module', params=sorted(CHAIN_LINKS))
 def chain(request):
-    """The ChainRobot of a preset (config/<name>.yaml) and its name."""
+    """Return the name of a preset (config/<name>.yaml) and its ChainRobot."""
     config_file = CONFIG_FILE.parent / f'{request.param}.yaml'
     return request.param, load_planner_config(config_file).chain
 
@@ -205,3 +205,18 @@ def test_ppr_arm_is_the_x_carriage_the_axis_and_the_link_tip(geometry):
     assert points == pytest.approx(np.array([[1.5, 0.0], [1.5, 2.0],
                                              [1.5 + 0.5, 2.0 + math.sqrt(3.0) / 2.0]]))
     assert geometry.axis_poses(q) == pytest.approx(q)
+
+
+def test_chain_paths_come_from_joint_positions(chain):
+    """Paths of joint positions: the passive axis and the CP K along the link angle."""
+    _, robot = chain
+    geometry = RobotGeometry.of(robot)
+    q = robot.joint_positions(CHAIN_POSES.T).T
+    stamps = np.arange(len(CHAIN_POSES), dtype=np.int64) * NS
+    paths = geometry.paths(stamps, q)
+    assert paths.axis.xy == pytest.approx(CHAIN_POSES[:, :2], abs=1e-12)
+    assert paths.cp.xy == pytest.approx(cp_positions(geometry.K, CHAIN_POSES), abs=1e-12)
+    trace = Trace(10)
+    for stamp, row in zip(stamps, q):
+        trace.append(stamp, row)
+    assert trace.paths(geometry.K, geometry).axis.xy == pytest.approx(paths.axis.xy)

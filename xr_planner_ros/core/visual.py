@@ -176,6 +176,26 @@ class RobotGeometry:
                       * np.ones(q.shape[:-1] + (1,)) for point in frames.points]
         return np.stack(joints + [tip], axis=-2)
 
+    def paths(self, stamps_ns, q):
+        """
+        Return the paths of the passive axis and of the CP from stamped joint positions.
+
+        Parameters
+        ----------
+        stamps_ns : array_like
+            ``(N,)`` absolute times [ns].
+        q : array_like
+            ``(N, 3)`` joint positions (URDF order, passive last).
+
+        Returns
+        -------
+        AxisAndCP
+            Both paths, headed along the link.
+
+        """
+        poses = self.axis_poses(np.asarray(q, dtype=float).reshape(-1, 3))
+        return axis_and_cp_paths(self.K, stamps_ns, poses)
+
     def parts(self, q):
         """
         Return the parts at joint positions ``q`` (URDF order, passive last).
@@ -383,7 +403,15 @@ class Trace:
         self.stamps.clear()
         self.positions.clear()
 
-    def paths(self, K):
-        """Axis and CP paths of what is kept."""
+    def paths(self, K, geometry=None):
+        """
+        Axis and CP paths of what is kept.
+
+        The kept positions are passive-axis poses, or, with ``geometry``
+        (a :class:`RobotGeometry`), joint positions it maps to them.
+        """
         q = np.array(self.positions, dtype=float).reshape(-1, 3)
-        return axis_and_cp_paths(K, np.array(self.stamps, dtype=np.int64), q)
+        stamps = np.array(self.stamps, dtype=np.int64)
+        if geometry is not None:
+            return geometry.paths(stamps, q)
+        return axis_and_cp_paths(K, stamps, q)
