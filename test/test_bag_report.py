@@ -177,7 +177,8 @@ def test_tracking_uses_the_reference_active_at_each_stamp():
 
 
 def test_report_module_does_not_import_rclpy():
-    """Import the report and synthetic modules: rclpy is not loaded."""
-    code = ('import sys, xr_planner_ros.bag.report, xr_planner_ros.bag.synthetic; '
+    """Import the report, its reading, figure and synthetic modules: rclpy is not loaded."""
+    code = ('import sys, xr_planner_ros.bag.report, xr_planner_ros.bag.synthetic, '
+            'xr_planner_ros.bag.run_data, xr_planner_ros.bag.run_figures; '
             'sys.exit("rclpy" in sys.modules)')
     assert subprocess.run([sys.executable, '-c', code], check=False).returncode == 0
