@@ -154,6 +154,15 @@ def test_reference_is_exact_on_a_quintic_with_accelerations():
     assert sampled[:, 0] == pytest.approx(expected)
 
 
+def test_a_reference_with_a_non_finite_value_is_an_error():
+    """A NaN in a reference point: ReportError naming the cause, not a traceback."""
+    times = np.array([0.0, 1.0])
+    positions = np.array([[0.0, 0.0, 0.0], [1.0, np.nan, 0.0]])
+    reference = ReferenceTrajectory(0, times, positions, np.zeros((2, 3)), np.zeros((2, 3)))
+    with pytest.raises(BagError, match='cannot be interpolated.*non-finite'):
+        reference.sample(np.array([500_000_000]))
+
+
 def test_hermite_is_exact_on_a_cubic_and_linear_without_velocities():
     """Interpolate a cubic with rates: exact; without rates: linear."""
     times = np.array([0.0, 0.4, 1.0])

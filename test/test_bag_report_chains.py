@@ -237,3 +237,13 @@ def test_bag_package_has_no_import_circle():
 
     assert [name for name in graph if reaches(name, name)] == []
     assert 'report' not in graph['run_figures'] and 'report' not in graph['run_data']
+
+
+def test_a_bad_robot_description_is_refused_with_the_reason(tmp_path, capsys):
+    """A /robot_description that is no URDF chain: exit 1 saying where the robot came from."""
+    path = tmp_path / 'bad_urdf'
+    write_bag(path, SyntheticRun(robot_description='<robot name="broken"/>'))
+    assert report.main([str(path)]) == 1
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("report: error: robot from the bag's /robot_description")
+    assert len(error.splitlines()) == 1

@@ -282,9 +282,20 @@ class ReferenceTrajectory:
             np.column_stack([self.accelerations, extra[:, 2]]))
 
     def sample(self, stamps_ns) -> np.ndarray:
-        """Evaluate the joints at absolute times ``stamps_ns``; shape (N, J)."""
+        """
+        Evaluate the joints at absolute times ``stamps_ns``; shape (N, J).
+
+        Raises
+        ------
+        ReportError
+            If the points cannot be interpolated (a value is not finite).
+
+        """
         query = (np.asarray(stamps_ns, dtype=np.int64) - self.start_ns) / NANOSECONDS_PER_SECOND
-        sampled = self._sampled()
+        try:
+            sampled = self._sampled()
+        except ValueError as error:
+            raise ReportError(f'a reference cannot be interpolated: {error}') from None
         if sampled is None:
             return hermite(self.times_s, self.positions, self.velocities, query)
         joints = self.positions.shape[1]
