@@ -156,7 +156,7 @@ class ControllerSettings:
     rho_floor : float
         Smallest ``|rho|`` the law divides by [m/s^2].
     force_limit : float
-        Saturation of each force [N]; 0 disables it.
+        Saturation of each effort [N or N m]; 0 disables it.
     zoh_compensation : bool
         Hold the interval-average force of the predicted closed loop.
     disturbance_gain : float
