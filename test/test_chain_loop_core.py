@@ -98,7 +98,7 @@ def loops(plans):
 
 
 def mujoco_model(name, g0):
-    """The preset's URDF in MuJoCo (see test_robots_dynamics.mujoco_model)."""
+    """Return the preset's URDF in MuJoCo (see test_robots_dynamics.mujoco_model)."""
     pytest.importorskip('mujoco', reason='mujoco is a test dependency (pip install mujoco)')
     from test_robots_dynamics import mujoco_model as compile_urdf
     return compile_urdf(ROOT / 'urdf' / f'{name}.urdf', g0)
@@ -215,7 +215,7 @@ def test_closed_loop_with_five_percent_mass_error_stays_bounded(loops, name):
 
 
 def started_controller(plans, name='rrr', **settings):
-    """A controller of the preset's robot tracking its plan, and the plan."""
+    """Return a controller of the preset's robot tracking its plan, and the plan."""
     plan = plans(name)
     controller = DFLController(plan.robot, ControllerSettings(**settings))
     controller.start(SampledReference.from_table(plan.table()))
