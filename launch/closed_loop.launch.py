@@ -77,7 +77,7 @@ def lockstep_overrides(lockstep):
     """
     Write the per-node lockstep overrides as a parameter file and return its path.
 
-    The ``/**/<node>`` sections of ``ppr.yaml`` take precedence over plain
+    The ``/**/<node>`` sections of the parameter file take precedence over plain
     parameters, so the overrides use the same section names in a later file.
     """
     handle, path = tempfile.mkstemp(prefix='xr_planner_overrides_', suffix='.yaml')
