@@ -14,7 +14,7 @@
 
 """Print the Markdown table of every declared parameter (for the README)."""
 
-from xr_planner_ros.core.params import (CONTROLLER_PARAMS, PLANNER_NODE_PARAMS,
+from xr_planner_ros.core.parameter_table import (CONTROLLER_PARAMS, PLANNER_NODE_PARAMS,
                                         PLANNER_PARAMS, PLANT_PARAMS, SHARED_PARAMS,
                                         VISUALIZER_PARAMS)
 

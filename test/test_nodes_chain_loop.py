@@ -36,7 +36,7 @@ from test_nodes_harness import (assert_ros_isolated, GOAL_ANGLE_TOL_RAD, GOAL_PO
                                 make_node, make_probe, TopicLog, unique_namespace, wait_until)
 from visualization_msgs.msg import MarkerArray
 
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.nodes.conversions import joint_state_message
 from xr_planner_ros.nodes.qos import STATE_QOS, VISUALIZATION_QOS
 from xr_planner_ros.nodes.visualizer import VisualizerNode

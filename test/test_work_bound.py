@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 
 from xr_planner_ros.core import constraints, work_bound
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.constraints import FINAL_PRECISION, SamplingSettings
 from xr_planner_ros.core.result import Method
 from xr_planner_ros.core.planner import Planner
@@ -58,7 +58,7 @@ HUGE_RUN_TIMEOUT_S = 120.0
 HUGE_SCRIPT = """
 import json, resource, sys, threading, time
 from dataclasses import replace
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.constraints import SamplingSettings
 from xr_planner_ros.core.planner import Planner
 limit = int(sys.argv[1])

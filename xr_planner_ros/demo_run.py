@@ -43,10 +43,10 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 import yaml
 
-from .core.config import load_planner_config, parse_override
+from .core.parameter_files import load_planner_config, parse_override
 from .core.lockstep import LOCKSTEP_NODES, lockstep_parameters, write_node_overrides
 from .core.model import PPRRobot
-from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
+from .core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
                           PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
 from .core.units import NS_PER_S
 from .network import network_settings
@@ -255,7 +255,7 @@ def tracking_errors(states, received, T, robot=None):
 
 
 def demo_robot(config):
-    """Return the robot of a :class:`~xr_planner_ros.core.config.PlannerConfig`."""
+    """Return the robot of a :class:`~xr_planner_ros.core.parameter_files.PlannerConfig`."""
     return PPRRobot(config.robot) if config.chain is None else config.chain
 
 

@@ -170,7 +170,7 @@ def robot_from_config(path) -> RunRobot:
         If the file cannot be read or names no valid robot.
 
     """
-    from ..core.config import load_planner_config
+    from ..core.parameter_files import load_planner_config
     try:
         config = load_planner_config(str(path))
     except (UrdfError, ValueError, OSError, KeyError) as error:
@@ -182,7 +182,7 @@ def robot_from_config(path) -> RunRobot:
 
 def default_ppr_robot() -> RunRobot:
     """Return the PPR robot of the default parameters (no effort limits: the report's)."""
-    from ..core.config import load_planner_config
+    from ..core.parameter_files import load_planner_config
     return ppr_run_robot(PPRRobot(load_planner_config().robot), RobotSource.PPR_DEFAULT)
 
 

@@ -344,7 +344,7 @@ class PlannedRun(_Schedule):
     @classmethod
     def from_config(cls, path, robot_description: Optional[str] = None, **options):
         """Plan the task of a parameter file (e.g. ``config/rrr.yaml``) and build the run."""
-        from ..core.config import load_planner_config
+        from ..core.parameter_files import load_planner_config
         from ..core.planner import Planner
         planner = Planner(load_planner_config(str(path)))
         plan = planner.plan(planner.config.start, planner.config.goal)

@@ -16,7 +16,7 @@
 Typed settings of the loop's nodes (controller, plant), and the robot they run.
 
 Each snapshot is built from the validated flat parameter values (the table
-:data:`~xr_planner_ros.core.params.NODE_PARAMS` holds the defaults, ranges
+:data:`~xr_planner_ros.core.parameter_table.NODE_PARAMS` holds the defaults, ranges
 and descriptions); a node keeps one snapshot and rebuilds it when a
 parameter changes. :func:`configured_robot` is the robot of a
 configuration: the URDF chain of ``robot_description`` or
@@ -26,7 +26,7 @@ configuration: the URDF chain of ``robot_description`` or
 from dataclasses import dataclass
 import math
 
-from .config import controller_settings, robot_parameters
+from .parameter_files import controller_settings, robot_parameters
 from .controller import ControllerSettings
 from .model import PPRRobot
 from .robots.configured import configured_chain

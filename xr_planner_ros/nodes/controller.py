@@ -60,14 +60,14 @@ from trajectory_msgs.msg import JointTrajectory
 
 from .conversions import (axis_samples, command_message, diagnostic_array,
                           reference_from_message, state_from_joint_state)
-from .parameters import DeclaredParameters
+from .declared_parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.lockstep import Answer, ControllerLockstep
 from ..core.loop_settings import configured_robot, ControllerNodeSettings
 from ..core.loop_timing import LoopTimer
-from ..core.params import NODE_PARAMS
+from ..core.parameter_table import NODE_PARAMS
 from ..core.units import NS_PER_S
 
 NODE_NAME = 'controller'

@@ -54,13 +54,13 @@ from trajectory_msgs.msg import JointTrajectory
 from .conversions import (axis_samples, diagnostic_array, goal_from_pose_stamped, path_message,
                           pose2d_message, pose_from_pose2d, pose_from_pose_stamped,
                           reference_message, state_from_joint_state, time_msg)
-from .parameters import DeclaredParameters
+from .declared_parameters import DeclaredParameters
 from .plan_process import InlineSolver, ProcessSolver
 from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
-from ..core.config import planner_config
-from ..core.params import NODE_PARAMS
+from ..core.parameter_files import planner_config
+from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner
 from ..core.result import Status
 from ..core.units import NS_PER_S

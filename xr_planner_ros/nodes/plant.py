@@ -56,13 +56,13 @@ from std_msgs.msg import Float64MultiArray
 import numpy as np
 
 from .conversions import diagnostic_array, efforts_from_command, joint_state_message, time_msg
-from .parameters import DeclaredParameters
+from .declared_parameters import DeclaredParameters
 from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.lockstep import HANDSHAKE_PERIOD_S, PlantLockstep, SIM_START_NS
 from ..core.loop_settings import (configured_robot, end_stops, joint_units, plant_robot,
                                   PlantNodeSettings)
-from ..core.params import NODE_PARAMS
+from ..core.parameter_table import NODE_PARAMS
 from ..core.plant import Plant
 from ..core.units import NS_PER_S
 

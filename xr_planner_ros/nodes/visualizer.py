@@ -39,12 +39,12 @@ from visualization_msgs.msg import MarkerArray
 
 from .conversions import (axis_samples, joint_positions, marker_array_message,
                           planar_path_message, reference_from_message, to_ns)
-from .parameters import DeclaredParameters
+from .declared_parameters import DeclaredParameters
 from .qos import PLANNED_PATH_QOS, REFERENCE_QOS, STATE_QOS, VISUALIZATION_QOS
 from .runner import exit_with, spin_node
 from ..core.loop_settings import configured_robot
 from ..core.model import PPRRobot
-from ..core.params import NODE_PARAMS
+from ..core.parameter_table import NODE_PARAMS
 from ..core.visual import planned_paths, RateGate, RobotGeometry, Trace
 
 NODE_NAME = 'visualizer'
