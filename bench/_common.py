@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from xr_planner_ros.core import constraints
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.resources import default_config_path
 

@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'

@@ -34,9 +34,9 @@ import math
 
 import numpy as np
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.controller import ControllerSettings
 from xr_planner_ros.core.model import PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.simulate import simulate_closed_loop
 from xr_planner_ros.resources import default_config_path

@@ -50,8 +50,8 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.model import PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.resources import default_config_path
 

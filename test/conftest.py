@@ -176,7 +176,7 @@ def spinning(ros_context):
 @pytest.fixture(scope='module')
 def planner():
     """Return the core planner with the configuration defaults (the paper's task)."""
-    from xr_planner_ros.core.config import load_planner_config
+    from xr_planner_ros.core.parameter_files import load_planner_config
     from xr_planner_ros.core.planner import Planner
     return Planner(load_planner_config())
 

@@ -32,8 +32,8 @@ import numpy as np
 import pytest
 
 from xr_planner_ros.cli import main
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.flatness import Pose2D
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 
 ROOT = Path(__file__).resolve().parents[1]

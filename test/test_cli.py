@@ -35,8 +35,8 @@ import pytest
 
 from xr_planner_ros import plots
 from xr_planner_ros.cli import main
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.model import PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 
 PAPER_T = '16.3846'

@@ -27,9 +27,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.controller import ControllerSettings, DFLController, Mode
 from xr_planner_ros.core.model import PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.plant import PPRPlant
 from xr_planner_ros.core.reference import SampledReference

@@ -30,10 +30,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.flatness import (FlatTrajectoryBatch, Pose2D, regularity_sign,
                                           RestToRestTask)
 from xr_planner_ros.core.model import PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.reference import (ExtendedState, flat_from_compensated_state,
                                            flat_reference)

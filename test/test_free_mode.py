@@ -29,12 +29,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.constraints import ConstraintChecker
 from xr_planner_ros.core.controller import ControllerSettings
 from xr_planner_ros.core.flatness import FlatTrajectoryBatch, Pose2D
 from xr_planner_ros.core.free_mode import DecisionSpace, FastSettings, XiSign
 from xr_planner_ros.core.model import PPRParameters, PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.params import default_values
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.result import PlannerMode, Status

@@ -311,7 +311,7 @@ def run_tracking(controller, plant, first_step, steps):
 @pytest.fixture(scope='module')
 def paper_reference():
     """Return the paper's plan as a sampled reference, and its robot."""
-    from xr_planner_ros.core.config import load_planner_config
+    from xr_planner_ros.core.parameter_files import load_planner_config
     from xr_planner_ros.core.planner import Planner
     from xr_planner_ros.core.reference import SampledReference
     config = load_planner_config()

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 from test_nodes_planner import PLAN_TIMEOUT_S, start_planner  # noqa: F401 (fixture)
 
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.nodes.conversions import duration_s, reference_message
 

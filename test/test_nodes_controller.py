@@ -33,8 +33,8 @@ from test_nodes_harness import (assert_ros_isolated, CONFIG_FILE, make_node, mak
                                 StatusLog, TopicLog, unique_namespace, wait_until)
 from trajectory_msgs.msg import JointTrajectory
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.flatness import Pose2D as CorePose
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.nodes.controller import ControllerNode
 from xr_planner_ros.nodes.conversions import reference_message, time_msg

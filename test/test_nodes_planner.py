@@ -42,8 +42,8 @@ from test_nodes_harness import (assert_ros_isolated, CONFIG_FILE, goal_message, 
                                 wait_until)
 from trajectory_msgs.msg import JointTrajectory
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.flatness import Pose2D as CorePose
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.nodes.conversions import duration_s, time_msg, to_ns, yaw_from_quaternion
 from xr_planner_ros.nodes.planner import PlannerNode

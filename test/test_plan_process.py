@@ -26,8 +26,8 @@ import time
 import numpy as np
 import pytest
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.flatness import Pose2D
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.nodes.plan_process import InlineSolver, ProcessSolver
 from xr_planner_ros.resources import default_config_path
@@ -160,7 +160,7 @@ def test_close_during_a_job_ends_the_child_promptly(config):
 ORPHAN_SCRIPT = """
 import sys, threading
 from dataclasses import replace
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.flatness import Pose2D
 from xr_planner_ros.nodes.plan_process import ProcessSolver
 if __name__ == '__main__':

@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.constraints import ConstraintChecker
 from xr_planner_ros.core.model import PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.robots import ChainRobot, load_chain_description, UrdfError
 

@@ -33,7 +33,7 @@ import time
 
 import pytest
 
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.nodes.plan_process import CANCEL_TIMEOUT_S, ProcessSolver
 
 WATCHDOG_S = 1.0
@@ -47,7 +47,7 @@ HUGE_RUN_TIMEOUT_S = 120.0
 HUGE_SCRIPT = """
 import json, resource, sys, threading, time
 from dataclasses import replace
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.constraints import SamplingSettings
 from xr_planner_ros.nodes.plan_process import ProcessSolver
 if __name__ == '__main__':

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.flatness import Pose2D
 from xr_planner_ros.core.model import PPRParameters, PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.visual import (axis_and_cp_paths, cp_positions, planned_paths,
                                         RateGate, RobotGeometry, Shape, Trace)

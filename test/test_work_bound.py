@@ -31,10 +31,10 @@ import numpy as np
 import pytest
 
 from xr_planner_ros.core import constraints, work_bound
-from xr_planner_ros.core.config import load_planner_config
 from xr_planner_ros.core.constraints import FINAL_PRECISION, SamplingSettings
-from xr_planner_ros.core.result import Method
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
+from xr_planner_ros.core.result import Method
 
 # T of the paper's task per method before the bound existed (main at a53c469).
 UNCHANGED_T = {Method.PSO: 16.284869774126072, Method.SCAN: 16.284870212076797,
@@ -58,7 +58,7 @@ HUGE_RUN_TIMEOUT_S = 120.0
 HUGE_SCRIPT = """
 import json, resource, sys, threading, time
 from dataclasses import replace
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.constraints import SamplingSettings
 from xr_planner_ros.core.planner import Planner
 limit = int(sys.argv[1])

@@ -32,9 +32,9 @@ import sys
 
 import numpy as np
 
-from .core.config import check_package_parameter_file, degrees_pose, load_planner_config
-from .core.result import Method, PlannerMode
+from .core.parameter_files import check_package_parameter_file, degrees_pose, load_planner_config
 from .core.params import NODE_PARAMS
+from .core.result import Method, PlannerMode
 
 CSV_COLUMNS = ('t', 'x', 'y', 'theta', 'x_dot', 'y_dot', 'theta_dot', 'x_ddot', 'y_ddot',
                'theta_ddot', 'f1', 'f2', 'rho', 'cp_x', 'cp_y', 'cp_x_dot', 'cp_y_dot',

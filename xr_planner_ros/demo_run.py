@@ -41,7 +41,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 import yaml
 
-from .core.config import load_planner_config, parse_override
+from .core.parameter_files import load_planner_config, parse_override
 from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
                           PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
 from .network import network_settings

@@ -56,9 +56,9 @@ from .conversions import (command_message, diagnostic_array, reference_from_mess
 from .parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
-from ..core.config import controller_settings, robot_parameters
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.model import PPRRobot
+from ..core.parameter_files import controller_settings, robot_parameters
 from ..core.params import NODE_PARAMS
 from ..core.stats import LoopTimer
 

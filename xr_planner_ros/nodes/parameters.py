@@ -30,7 +30,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.context import Context
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-from ..core.config import check_ros_arguments
+from ..core.parameter_files import check_ros_arguments
 from ..core.params import NODE_PARAMS, spec_table
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,

@@ -46,8 +46,8 @@ from .conversions import diagnostic_array, forces_from_command, joint_state_mess
 from .parameters import DeclaredParameters
 from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from .runner import exit_with, spin_node
-from ..core.config import robot_parameters
 from ..core.model import PPRRobot
+from ..core.parameter_files import robot_parameters
 from ..core.params import NODE_PARAMS
 from ..core.plant import PPRPlant
 
