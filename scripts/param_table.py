@@ -14,9 +14,9 @@
 
 """Print the Markdown table of every declared parameter (for the README)."""
 
-from xr_planner_ros.core.params import (CONTROLLER_PARAMS, PLANNER_NODE_PARAMS,
-                                        PLANNER_PARAMS, PLANT_PARAMS, SHARED_PARAMS,
-                                        VISUALIZER_PARAMS)
+from xr_planner_ros.core.parameter_table import (CONTROLLER_PARAMS, PLANNER_NODE_PARAMS,
+                                                 PLANNER_PARAMS, PLANT_PARAMS, SHARED_PARAMS,
+                                                 VISUALIZER_PARAMS)
 
 SECTIONS = (('/** (all nodes)', SHARED_PARAMS), ('planner', PLANNER_PARAMS + PLANNER_NODE_PARAMS),
             ('controller', CONTROLLER_PARAMS), ('plant', PLANT_PARAMS),

@@ -40,7 +40,7 @@ from visualization_msgs.msg import Marker
 from xr_planner_ros.bag.storage import BagSource
 from xr_planner_ros.core.model import PPRRobot
 from xr_planner_ros.core.parameter_files import load_values, robot_parameters
-from xr_planner_ros.core.params import FRAME_PARAMS, ROBOT_PARAMS, VISUALIZER_PARAMS
+from xr_planner_ros.core.parameter_table import FRAME_PARAMS, ROBOT_PARAMS, VISUALIZER_PARAMS
 from xr_planner_ros.core.reference import EXTENDED_NAMES
 from xr_planner_ros.core.visual import planned_paths, RateGate, RobotGeometry, Trace
 from xr_planner_ros.nodes.conversions import (joint_positions, marker_array_message,

@@ -33,9 +33,10 @@ from xr_planner_ros.core.free_mode import FastSettings
 from xr_planner_ros.core.model import PPRRobot
 from xr_planner_ros.core.parameter_files import (degrees_pose, load_planner_config, parse_override,
                                                  read_parameter_file)
-from xr_planner_ros.core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, default_values,
-                                        PLANNER_NODE_PARAMS, PLANNER_PARAMS, PLANT_PARAMS,
-                                        SHARED_PARAMS, spec_table, VISUALIZER_PARAMS)
+from xr_planner_ros.core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS,
+                                                 default_values, PLANNER_NODE_PARAMS,
+                                                 PLANNER_PARAMS, PLANT_PARAMS, SHARED_PARAMS,
+                                                 spec_table, VISUALIZER_PARAMS)
 from xr_planner_ros.core.result import Method
 from xr_planner_ros.core.search_settings import (EvolutionarySettings, OptimizerSettings,
                                                  PSOSettings, ScanSettings, SQPSettings)

@@ -35,7 +35,7 @@ from xr_planner_ros.core.flatness import FlatTrajectoryBatch, Pose2D
 from xr_planner_ros.core.free_mode import DecisionSpace, FastSettings, XiSign
 from xr_planner_ros.core.model import PPRParameters, PPRRobot
 from xr_planner_ros.core.parameter_files import load_planner_config
-from xr_planner_ros.core.params import default_values
+from xr_planner_ros.core.parameter_table import default_values
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.result import PlannerMode, Status
 from xr_planner_ros.core.simulate import simulate_closed_loop

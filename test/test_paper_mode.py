@@ -32,7 +32,7 @@ from xr_planner_ros.core.constraints import Winding
 from xr_planner_ros.core.flatness import FlatTrajectoryBatch, Pose2D
 from xr_planner_ros.core.paper_mode import evaluate_fixed, minimum_time
 from xr_planner_ros.core.parameter_files import load_planner_config
-from xr_planner_ros.core.params import default_values
+from xr_planner_ros.core.parameter_table import default_values
 from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.result import Method, PlanResult, Status
 from xr_planner_ros.core.search_settings import OptimizerSettings

@@ -35,7 +35,7 @@ import yaml
 from xr_planner_ros.cli import main as xr_plan
 from xr_planner_ros.core.parameter_files import (check_ros_arguments, load_planner_config,
                                                  read_parameter_file, ros_arguments)
-from xr_planner_ros.core.params import is_ros_parameter, NODE_PARAMS, spec_table
+from xr_planner_ros.core.parameter_table import is_ros_parameter, NODE_PARAMS, spec_table
 from xr_planner_ros.demo import build_parser as build_demo_parser, options_from
 from xr_planner_ros.demo_run import write_override_file as demo_write_override_file
 from xr_planner_ros.nodes.controller import ControllerNode

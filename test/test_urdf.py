@@ -29,7 +29,7 @@ import pytest
 
 from xr_planner_ros.core.model import PPRRobot
 from xr_planner_ros.core.parameter_files import load_values, robot_parameters
-from xr_planner_ros.core.params import ALL_PLANNER_PARAMS
+from xr_planner_ros.core.parameter_table import ALL_PLANNER_PARAMS
 from xr_planner_ros.core.visual import RobotGeometry
 from xr_planner_ros.nodes.conversions import STATE_JOINTS
 

@@ -33,7 +33,7 @@ import sys
 import numpy as np
 
 from .core.parameter_files import check_package_parameter_file, degrees_pose, load_planner_config
-from .core.params import NODE_PARAMS
+from .core.parameter_table import NODE_PARAMS
 from .core.result import Method, PlannerMode
 
 CSV_COLUMNS = ('t', 'x', 'y', 'theta', 'x_dot', 'y_dot', 'theta_dot', 'x_ddot', 'y_ddot',

@@ -33,7 +33,7 @@ import sys
 
 from .core.parameter_files import (check_package_parameter_file, did_you_mean, load_planner_config,
                                    parse_override)
-from .core.params import EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS, spec_table
+from .core.parameter_table import EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS, spec_table
 from .demo_run import DemoOptions, run_demo
 from .resources import default_config_path
 

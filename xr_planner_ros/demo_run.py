@@ -42,8 +42,8 @@ from trajectory_msgs.msg import JointTrajectory
 import yaml
 
 from .core.parameter_files import load_planner_config, parse_override
-from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
-                          PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
+from .core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
+                                   PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
 from .network import network_settings
 from .nodes.conversions import reference_from_message, state_from_joint_state
 from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS

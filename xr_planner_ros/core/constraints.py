@@ -33,7 +33,7 @@ from typing import ClassVar
 import numpy as np
 
 from .flatness import FlatTrajectoryBatch
-from .params import default_values, TableSection
+from .parameter_table import default_values, TableSection
 from .work_bound import check_chunks, merge_reports, rows_of
 
 

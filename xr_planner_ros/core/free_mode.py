@@ -46,7 +46,7 @@ import numpy as np
 
 from .constraints import (FINAL_PRECISION, PlanCancelled, REFINED_SEARCH_PRECISION,
                           SCALED_SEARCH_PRECISION)
-from .params import values_under
+from .parameter_table import values_under
 from .result import cancelled_result, PlanResult, Status
 from .search_settings import PSOSettings
 from .swarm import particle_swarm

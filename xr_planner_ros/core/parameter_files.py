@@ -34,8 +34,8 @@ from .controller import ControllerSettings
 from .flatness import Pose2D
 from .free_mode import FastSettings
 from .model import PPRParameters
-from .params import (ALL_PLANNER_PARAMS, EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS,
-                     spec_table, values_under)
+from .parameter_table import (ALL_PLANNER_PARAMS, EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS,
+                              spec_table, values_under)
 from .result import PlannerMode
 from .robots.configured import chain_limits, configured_chain
 from .search_settings import OptimizerSettings

@@ -25,7 +25,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .params import TableSection
+from .parameter_table import TableSection
 from .result import Method
 
 # Largest dense-scan grid (memory: each point is a full trajectory check).

@@ -59,7 +59,7 @@ from .runner import exit_with, spin_node
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.model import PPRRobot
 from ..core.parameter_files import controller_settings, robot_parameters
-from ..core.params import NODE_PARAMS
+from ..core.parameter_table import NODE_PARAMS
 from ..core.stats import LoopTimer
 
 NODE_NAME = 'controller'

@@ -16,7 +16,7 @@
 Declare the core's parameter table on a node, with descriptors and ranges.
 
 Validation happens in ``add_on_set_parameters_callback`` (no side effects)
-using the same :class:`~xr_planner_ros.core.params.ParamSpec` checks as the
+using the same :class:`~xr_planner_ros.core.parameter_table.ParamSpec` checks as the
 offline command; nodes apply accepted changes in a post-set callback.
 """
 
@@ -31,7 +31,7 @@ from rclpy.context import Context
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from ..core.parameter_files import check_ros_arguments
-from ..core.params import NODE_PARAMS, spec_table
+from ..core.parameter_table import NODE_PARAMS, spec_table
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
@@ -125,7 +125,7 @@ def start_arguments_valid(label, args=None):
     The parameter files (``--params-file``) must be readable ROS parameter
     files whose sections for this node (``/**``, ``planner``,
     ``/**/planner``...) name only parameters of the node's table in
-    :data:`~xr_planner_ros.core.params.NODE_PARAMS` (a ``/**`` section: of
+    :data:`~xr_planner_ros.core.parameter_table.NODE_PARAMS` (a ``/**`` section: of
     any node of the package); ``-p`` names likewise. What rcl itself
     cannot parse is found by parsing the arguments once in a context of
     their own, so that a missing or broken file is one line, not rcl's

@@ -60,7 +60,7 @@ from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.parameter_files import planner_config
-from ..core.params import NODE_PARAMS
+from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner
 from ..core.result import Status
 

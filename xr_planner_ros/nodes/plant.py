@@ -48,7 +48,7 @@ from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.model import PPRRobot
 from ..core.parameter_files import robot_parameters
-from ..core.params import NODE_PARAMS
+from ..core.parameter_table import NODE_PARAMS
 from ..core.plant import PPRPlant
 
 NODE_NAME = 'plant'

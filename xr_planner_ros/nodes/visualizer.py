@@ -38,7 +38,7 @@ from .qos import PLANNED_PATH_QOS, REFERENCE_QOS, STATE_QOS, VISUALIZATION_QOS
 from .runner import exit_with, spin_node
 from ..core.model import PPRRobot
 from ..core.parameter_files import robot_parameters
-from ..core.params import NODE_PARAMS
+from ..core.parameter_table import NODE_PARAMS
 from ..core.reference import EXTENDED_NAMES
 from ..core.visual import planned_paths, RateGate, RobotGeometry, Trace
 
