@@ -39,7 +39,7 @@ from xr_planner_ros.core.parameter_table import is_ros_parameter, NODE_PARAMS, s
 from xr_planner_ros.demo import build_parser as build_demo_parser, options_from
 from xr_planner_ros.demo_run import write_override_file as demo_write_override_file
 from xr_planner_ros.nodes.controller import ControllerNode
-from xr_planner_ros.nodes.parameters import start_arguments_valid
+from xr_planner_ros.nodes.declared_parameters import start_arguments_valid
 from xr_planner_ros.nodes.planner import PlannerNode
 from xr_planner_ros.nodes.plant import PlantNode
 

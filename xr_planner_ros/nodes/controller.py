@@ -53,7 +53,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from .conversions import (command_message, diagnostic_array, reference_from_message,
                           state_from_joint_state)
-from .parameters import DeclaredParameters
+from .declared_parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason

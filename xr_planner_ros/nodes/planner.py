@@ -54,7 +54,7 @@ from trajectory_msgs.msg import JointTrajectory
 from .conversions import (diagnostic_array, goal_from_pose_stamped, path_message,
                           pose2d_message, pose_from_pose2d, pose_from_pose_stamped,
                           reference_message, state_from_joint_state, time_msg)
-from .parameters import DeclaredParameters
+from .declared_parameters import DeclaredParameters
 from .plan_process import InlineSolver, ProcessSolver
 from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS

@@ -43,7 +43,7 @@ from std_msgs.msg import Float64MultiArray
 import numpy as np
 
 from .conversions import diagnostic_array, forces_from_command, joint_state_message, time_msg
-from .parameters import DeclaredParameters
+from .declared_parameters import DeclaredParameters
 from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
 from .runner import exit_with, spin_node
 from ..core.model import PPRRobot

@@ -49,7 +49,7 @@ from rclpy.exceptions import NotInitializedException, ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 
-from .parameters import start_arguments_valid
+from .declared_parameters import start_arguments_valid
 
 EXIT_OK = 0
 EXIT_BAD_CONFIGURATION = 2

@@ -33,7 +33,7 @@ from visualization_msgs.msg import MarkerArray
 
 from .conversions import (joint_positions, marker_array_message, planar_path_message,
                           reference_from_message, to_ns)
-from .parameters import DeclaredParameters
+from .declared_parameters import DeclaredParameters
 from .qos import PLANNED_PATH_QOS, REFERENCE_QOS, STATE_QOS, VISUALIZATION_QOS
 from .runner import exit_with, spin_node
 from ..core.model import PPRRobot
