@@ -18,7 +18,7 @@ Tests of ``config/ppr.yaml`` and of the parameter loader.
 The parameter file is read with plain PyYAML and flattened here (not with
 the package's reader), checked for the ROS 2 parameter-file layout, and
 compared value by value and type by type with the declared specs, so the
-file and ``core/params.py`` cannot drift apart.
+file and ``core/parameter_table.py`` cannot drift apart.
 """
 
 import dataclasses
@@ -98,7 +98,7 @@ def test_shared_and_planner_parameters_are_in_their_sections(document):
 
 
 def test_every_file_value_equals_its_spec_default(document):
-    """Compare every value of the file with the default in core/params.py."""
+    """Compare every value of the file with the default in core/parameter_table.py."""
     values = {name: value for node in NODE_SECTIONS
               for name, value in section(document, node).items()}
     specs = spec_table(EVERY_SPEC)

@@ -146,7 +146,7 @@ class Planner:
     Parameters
     ----------
     config : PlannerConfig
-        Typed configuration (see :func:`~.config.load_planner_config`).
+        Typed configuration (see :func:`~.parameter_files.load_planner_config`).
 
     """
 

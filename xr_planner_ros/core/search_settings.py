@@ -15,7 +15,7 @@
 """
 Typed settings of the paper-mode minimum-time search.
 
-The fields carry no defaults: the parameter table (:mod:`.params`) is their
+The fields carry no defaults: the parameter table (:mod:`.parameter_table`) is their
 one home, and :meth:`OptimizerSettings.from_values` builds the snapshot
 from its validated values (``default_values()`` for the table's defaults).
 """
