@@ -18,7 +18,7 @@ Tests of ``config/ppr.yaml`` and of the parameter loader.
 The parameter file is read with plain PyYAML and flattened here (not with
 the package's reader), checked for the ROS 2 parameter-file layout, and
 compared value by value and type by type with the declared specs, so the
-file and ``core/params.py`` cannot drift apart.
+file and ``core/parameter_table.py`` cannot drift apart.
 """
 
 import dataclasses
@@ -28,14 +28,15 @@ from pathlib import Path
 import pytest
 import yaml
 
-from xr_planner_ros.core.parameter_files import (degrees_pose, load_planner_config, parse_override,
-                                        read_parameter_file)
 from xr_planner_ros.core.constraints import SamplingSettings, Winding
 from xr_planner_ros.core.free_mode import FastSettings
 from xr_planner_ros.core.model import PPRRobot
-from xr_planner_ros.core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, default_values,
-                                        PLANNER_NODE_PARAMS, PLANNER_PARAMS, PLANT_PARAMS,
-                                        SHARED_PARAMS, spec_table, VISUALIZER_PARAMS)
+from xr_planner_ros.core.parameter_files import (degrees_pose, load_planner_config, parse_override,
+                                                 read_parameter_file)
+from xr_planner_ros.core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS,
+                                                 default_values, PLANNER_NODE_PARAMS,
+                                                 PLANNER_PARAMS, PLANT_PARAMS, SHARED_PARAMS,
+                                                 spec_table, VISUALIZER_PARAMS)
 from xr_planner_ros.core.result import Method
 from xr_planner_ros.core.search_settings import (EvolutionarySettings, OptimizerSettings,
                                                  PSOSettings, ScanSettings, SQPSettings)
@@ -97,7 +98,7 @@ def test_shared_and_planner_parameters_are_in_their_sections(document):
 
 
 def test_every_file_value_equals_its_spec_default(document):
-    """Compare every value of the file with the default in core/params.py."""
+    """Compare every value of the file with the default in core/parameter_table.py."""
     values = {name: value for node in NODE_SECTIONS
               for name, value in section(document, node).items()}
     specs = spec_table(EVERY_SPEC)

@@ -43,11 +43,11 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 import yaml
 
-from .core.parameter_files import load_planner_config, parse_override
 from .core.lockstep import LOCKSTEP_NODES, lockstep_parameters, write_node_overrides
 from .core.model import PPRRobot
+from .core.parameter_files import load_planner_config, parse_override
 from .core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
-                          PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
+                                   PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
 from .core.units import NS_PER_S
 from .network import network_settings
 from .nodes.conversions import axis_samples, reference_from_message, state_from_joint_state
