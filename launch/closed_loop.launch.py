@@ -31,7 +31,6 @@ that it is not installed and runs without it.
 """
 
 import os
-import tempfile
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from ament_index_python.packages import PackageNotFoundError
@@ -41,7 +40,7 @@ from launch.actions import (DeclareLaunchArgument, LogInfo, OpaqueFunction,
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from xr_planner_ros.core.lockstep import LOCKSTEP_NODES, lockstep_parameters
-from xr_planner_ros.core.lockstep import write_node_overrides
+from xr_planner_ros.core.lockstep import shared_node_overrides
 from xr_planner_ros.network import network_settings
 
 NODES = LOCKSTEP_NODES
@@ -75,15 +74,14 @@ def params_file(context):
 
 def lockstep_overrides(lockstep):
     """
-    Write the per-node lockstep overrides as a parameter file and return its path.
+    Return the parameter file of the per-node lockstep overrides.
 
     The ``/**/<node>`` sections of the parameter file take precedence over plain
     parameters, so the overrides use the same section names in a later file.
+    One file per timing mode and user serves every launch (none is left behind).
     """
-    handle, path = tempfile.mkstemp(prefix='xr_planner_overrides_', suffix='.yaml')
-    os.close(handle)
-    write_node_overrides(path, {name: lockstep_parameters(name, lockstep) for name in NODES})
-    return path
+    values = {name: lockstep_parameters(name, lockstep) for name in NODES}
+    return str(shared_node_overrides(values, 'lockstep' if lockstep else 'wall_time'))
 
 
 def package_installed(name):

@@ -18,7 +18,8 @@ import yaml
 
 from xr_planner_ros.core.lockstep import (Answer, ANSWER_LOST_S, ControllerLockstep,
                                           LOCKSTEP_NODES, LOCKSTEP_START_DELAY_S,
-                                          lockstep_parameters, PlantLockstep, SIM_START_NS,
+                                          lockstep_parameters, PlantLockstep,
+                                          shared_node_overrides, SIM_START_NS,
                                           write_node_overrides)
 from xr_planner_ros.core.units import NS_PER_S
 
@@ -94,3 +95,16 @@ def test_lockstep_parameters_and_their_file(tmp_path):
     document = yaml.safe_load(path.read_text(encoding='utf-8'))
     assert document['/**/planner']['ros__parameters'] == on['planner']
     assert set(document) == {f'/**/{name}' for name in LOCKSTEP_NODES}
+
+
+def test_shared_overrides_are_one_file_per_label_and_leave_nothing_behind(tmp_path):
+    """Launches reuse one override file per timing mode: no temporary files pile up."""
+    values = {name: lockstep_parameters(name, True) for name in LOCKSTEP_NODES}
+    first = shared_node_overrides(values, 'lockstep', tmp_path)
+    second = shared_node_overrides(values, 'lockstep', tmp_path)
+    other = shared_node_overrides({name: lockstep_parameters(name, False)
+                                   for name in LOCKSTEP_NODES}, 'wall_time', tmp_path)
+    assert first == second != other
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([first.name, other.name])
+    document = yaml.safe_load(first.read_text(encoding='utf-8'))
+    assert document['/**/plant']['ros__parameters']['plant.lockstep'] is True

@@ -36,7 +36,9 @@ a loaded machine.
 """
 
 import enum
+import os
 from pathlib import Path
+import tempfile
 
 import yaml
 
@@ -204,4 +206,35 @@ def write_node_overrides(path, values_by_node):
     """Write :func:`node_override_document` of ``values_by_node`` to ``path``; return it."""
     path = Path(path)
     path.write_text(yaml.safe_dump(node_override_document(values_by_node)), encoding='utf-8')
+    return path
+
+
+def shared_node_overrides(values_by_node, label, directory=None):
+    """
+    Write node overrides to one file per ``label`` and user; return its path.
+
+    For overrides that depend only on ``label`` (e.g. the timing mode), so
+    every run can use the same file and none is left behind. The file is
+    replaced atomically: concurrent runs read a whole file.
+
+    Parameters
+    ----------
+    values_by_node : dict
+        ``{node name: {parameter: value}}``.
+    label : str
+        Names the file with the user id, e.g. ``lockstep``.
+    directory : path, optional
+        Where the file goes (default: the system's temporary directory).
+
+    """
+    directory = Path(tempfile.gettempdir() if directory is None else directory)
+    path = directory / f'xr_planner_overrides_{label}_{os.getuid()}.yaml'
+    handle, scratch = tempfile.mkstemp(prefix=f'.{path.name}.', dir=directory)
+    os.close(handle)
+    try:
+        write_node_overrides(scratch, values_by_node)
+        os.replace(scratch, path)
+    except BaseException:
+        Path(scratch).unlink(missing_ok=True)
+        raise
     return path
