@@ -72,6 +72,9 @@ from .reference import decoupling_terms, flat_from_compensated_state, flat_refer
 OBSERVER_MAX_INTERVAL_S = 0.05
 # Sent commands the latency estimator keeps before forgetting stale ones.
 MAX_PENDING_COMMANDS = 256
+# Largest difference, per component, of a spliced reference's start from the
+# running reference at the switch instant (x, y, theta, xi and their rates).
+SPLICE_TOLERANCE = 1e-6
 
 
 class Mode(enum.Enum):
@@ -94,6 +97,8 @@ class Mode(enum.Enum):
 
 # Modes in which the controller drives the robot: stale states are a fault.
 DRIVING_MODES = frozenset({Mode.TRACKING, Mode.HOLDING, Mode.RECOVERING, Mode.READY})
+# Modes a reference can be spliced into or adopted in: a motion or its hold.
+SPLICE_MODES = frozenset({Mode.TRACKING, Mode.HOLDING})
 
 
 def stale_reason(sim_age_s, wall_age_s, sim_timeout_s, wall_timeout_s):
@@ -284,6 +289,32 @@ class LatencyEstimator:
 
 
 @dataclass(frozen=True)
+class Compensator:
+    """
+    The controller's compensator state (paper Eq. 16).
+
+    Attributes
+    ----------
+    xi : float
+        CP acceleration along the link [m/s^2].
+    eta : float
+        Its rate ``xi'`` [m/s^3].
+
+    """
+
+    xi: float
+    eta: float
+
+
+@dataclass(frozen=True)
+class _Splice:
+    """A reference waiting for its switch instant (controller time)."""
+
+    switch_t: float
+    reference: object
+
+
+@dataclass(frozen=True)
 class _LawOutput:
     """Continuous-time law at one extended state."""
 
@@ -324,6 +355,8 @@ class DFLController:
         self._recovery_start = None
         self._rest_since = None
         self._suspended = None
+        self._time_offset = 0.0
+        self._splices = []
 
     @property
     def poles(self):
@@ -347,7 +380,110 @@ class DFLController:
         self.correction = np.zeros(2)
         self._previous = None
         self._suspended = None
+        self._time_offset = 0.0
+        self._splices = []
         self.mode = Mode.TRACKING
+
+    @property
+    def reference_offset(self):
+        """Return the time of the running reference's ``t = 0`` on the scale of :meth:`step` [s]."""
+        return self._time_offset
+
+    @property
+    def compensator(self):
+        """Return the compensator state ``(xi, eta)`` at the latest step."""
+        return Compensator(xi=float(self.xi), eta=float(self.eta))
+
+    def splice_refusal(self, reference, switch_t, now_t, tolerance=SPLICE_TOLERANCE):
+        """
+        Say why ``reference`` cannot be spliced in at ``switch_t``, or return ``''``.
+
+        Parameters
+        ----------
+        reference : SampledReference
+            The new reference; its ``t = 0`` is the switch instant.
+        switch_t : float
+            The switch instant, on the time scale of :meth:`step` [s].
+        now_t : float
+            The current time on that scale; the switch must be later.
+        tolerance : float
+            Largest difference of any of ``x, y, theta, xi`` and their rates
+            between the new start and the reference that runs at the switch.
+
+        """
+        if self.mode not in SPLICE_MODES:
+            return (f'the controller is {self.mode.value}: there is no motion to splice into '
+                    '(a reference from rest starts on its own)')
+        if not switch_t > now_t:
+            return (f'its switch instant is {now_t - switch_t:.3f} s in the past: the plan '
+                    'came too late')
+        running, offset = self._reference_running_at(switch_t)
+        old, new = running.at(switch_t - offset), reference.at(0.0)
+        gap = float(max(np.max(np.abs(new.value - old.value)),
+                        np.max(np.abs(new.rate - old.rate))))
+        if not gap <= tolerance:
+            return (f'its start is {gap:.3g} away from the running reference at the switch '
+                    f'instant (tolerance {tolerance:g}): the switch would jump')
+        return ''
+
+    def splice(self, reference, switch_t, now_t, tolerance=SPLICE_TOLERANCE):
+        """
+        Switch to ``reference`` at ``switch_t`` with no jump; raise ``ValueError`` if refused.
+
+        The switch happens in the first :meth:`step` at or after ``switch_t``;
+        the compensator, the observer and the time scale of :meth:`step` go
+        on. A splice replaces those waiting with a later switch instant.
+        """
+        refusal = self.splice_refusal(reference, switch_t, now_t, tolerance)
+        if refusal:
+            raise ValueError(refusal)
+        self._splices = [s for s in self._splices if s.switch_t < switch_t] + \
+            [_Splice(switch_t=float(switch_t), reference=reference)]
+
+    def adopt(self, reference, start_t):
+        """
+        Track ``reference`` from now on, its ``t = 0`` at ``start_t`` (a re-plan).
+
+        For a plan from the measured state: ``start_t`` (on the time scale of
+        :meth:`step`, usually in the past: the measurement the plan started
+        from) places the reference so that its start meets the state the
+        robot had then. The compensator goes on; the error dynamics absorb
+        what the robot moved while the plan was made.
+
+        Raises
+        ------
+        ValueError
+            If there is no motion or hold to replace.
+
+        """
+        if self.mode not in SPLICE_MODES:
+            raise ValueError(f'the controller is {self.mode.value}: a re-plan needs a motion '
+                             'or its hold to replace')
+        self._splices = []
+        self._switch(reference, float(start_t))
+
+    def _reference_running_at(self, t):
+        """Return the reference (with its time offset) that runs at time ``t``."""
+        running, offset = self.reference, self._time_offset
+        for waiting in self._splices:
+            if waiting.switch_t <= t:
+                running, offset = waiting.reference, waiting.switch_t
+        return running, offset
+
+    def _switch(self, reference, offset):
+        """Make ``reference`` the running one, its ``t = 0`` at ``offset``."""
+        self.reference = reference
+        self._time_offset = offset
+        self.gains = self.settings.gains_for(reference.duration)
+        self.mode = Mode.TRACKING
+
+    def _reference_time(self, t, measured_t):
+        """Make due splices; return ``t`` and ``measured_t`` on the running reference."""
+        while self._splices and self._splices[0].switch_t <= t and self.mode in SPLICE_MODES:
+            due = self._splices.pop(0)
+            self._switch(due.reference, due.switch_t)
+        offset = self._time_offset
+        return t - offset, None if measured_t is None else measured_t - offset
 
     def start_refusal(self):
         """Say why a new reference cannot start now, or return ``''``."""
@@ -449,7 +585,8 @@ class DFLController:
         Parameters
         ----------
         t : float
-            Time since the reference start [s].
+            Time since :meth:`start` [s] (a splice or a re-plan keeps this
+            scale: the controller counts its reference's time itself).
         q, qd : numpy.ndarray
             Measured ``(x, y, theta)`` and rates.
         dt : float
@@ -470,6 +607,7 @@ class DFLController:
         """
         if not dt > 0.0:
             raise ValueError(f'control period must be positive, got {dt}')
+        t, measured_t = self._reference_time(t, measured_t)
         if self.mode in (Mode.RECOVERING, Mode.READY):
             output = self._recover(float(t), np.asarray(q, float), np.asarray(qd, float))
             self._applied = output.forces

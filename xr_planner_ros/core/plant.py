@@ -211,6 +211,22 @@ class PPRPlant:
             return StopSide.UPPER
         return None
 
+    def kick(self, rate_change):
+        """
+        Add ``rate_change`` to the joint rates at once: an impulsive disturbance (tests).
+
+        Raises
+        ------
+        ValueError
+            If it is not one finite number per joint.
+
+        """
+        change = np.asarray(rate_change, dtype=float)
+        if change.shape != self.qd.shape or not np.all(np.isfinite(change)):
+            raise ValueError(f'a kick needs {self.qd.size} finite joint rate changes, '
+                             f'got {rate_change}')
+        self.qd = self.qd + change
+
     def measure(self):
         """Return the state, with noise if configured."""
         q = self.q + self.rng.normal(0.0, self.position_noise, 3) if self.position_noise \

@@ -1,0 +1,277 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Re-planning policy and the controller's splice API, in milliseconds (no loop)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from xr_planner_ros.core.controller import ControllerSettings, DFLController, Mode
+from xr_planner_ros.core.flatness import Pose2D
+from xr_planner_ros.core.plant import PPRPlant
+from xr_planner_ros.core.reference import SampledReference
+from xr_planner_ros.core.replanning import (Measured, Motion, PlanJob, PlanKind, ReplanEvent,
+                                            ReplanPolicy, ReplanSettings)
+
+GOAL = Pose2D(1.5, 2.0, math.pi / 4.0)
+OTHER = Pose2D(2.0, 1.0, 0.0)
+DT = 0.005
+
+
+def line_reference(duration=4.0, speed=0.25):
+    """Return a reference moving along x at a constant rate, xi constant (not a plan: API tests)."""
+    t = np.linspace(0.0, duration, 41)
+    value = np.column_stack([0.5 + speed * t, np.ones_like(t), np.zeros_like(t),
+                             np.full_like(t, -0.1)])
+    rate = np.column_stack([np.full_like(t, speed), np.zeros((t.size, 3))])
+    return SampledReference(t, value, rate, np.zeros_like(value))
+
+
+def policy_with_motion(settings=None, start_t=0.0):
+    """Return a policy that has published the line reference at ``start_t``."""
+    policy = ReplanPolicy(settings or ReplanSettings())
+    policy.published(PlanJob(PlanKind.FROM_REST, GOAL), line_reference(), start_t)
+    return policy
+
+
+def measured(t, q, qd=(0.25, 0.0, 0.0)):
+    """Return a measurement with the compensator of the line reference."""
+    return Measured(t=t, q=np.asarray(q, float), qd=np.asarray(qd, float), xi=-0.1, eta=0.0)
+
+
+def test_a_goal_mid_motion_is_spliced_at_the_lead_from_the_reference_state():
+    """Switch instant = now + expected planning time + margin; start = reference there."""
+    settings = ReplanSettings(plan_time_s=0.3, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    decision = policy.on_goal(OTHER, 1.0, at_rest=False)
+    job = decision.job
+    assert job.kind is PlanKind.SPLICE
+    assert job.start_t == pytest.approx(1.5)
+    assert job.start.x == pytest.approx(0.5 + 0.25 * 1.5)
+    assert job.moving.rates == pytest.approx((0.25, 0.0, 0.0))
+    assert (job.moving.xi, job.moving.eta) == pytest.approx((-0.1, 0.0))
+    assert policy.in_flight is job
+
+
+def test_the_lead_follows_the_longest_recent_plan():
+    """A plan that took longer than expected lengthens the next splice's lead."""
+    settings = ReplanSettings(plan_time_s=0.3, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    job = policy.on_goal(OTHER, 1.0, at_rest=False).job
+    report = policy.finished(job, False, 'infeasible', 1.8)
+    assert report.event is ReplanEvent.SPLICE_REFUSED
+    assert policy.lead_s == pytest.approx(0.8 + 0.2)
+
+
+def test_a_goal_equal_to_the_current_target_is_ignored_with_the_reason():
+    """The same pose (angle modulo a turn) is reported, not planned."""
+    policy = policy_with_motion()
+    decision = policy.on_goal(Pose2D(GOAL.x, GOAL.y, GOAL.theta + 2.0 * math.pi), 1.0, False)
+    assert decision.job is None
+    assert decision.report.event is ReplanEvent.SPLICE_REFUSED
+    assert 'equals the current target' in decision.report.reason
+    assert policy.in_flight is None
+
+
+def test_a_goal_flood_keeps_one_job_in_flight_and_the_last_goal_wins():
+    """100 goals in 1 s: each replaces the one in flight; only the last is delivered."""
+    policy = policy_with_motion()
+    jobs = [policy.on_goal(Pose2D(1.0 + 0.01 * k, 1.5, 0.0), 0.01 * k, False).job
+            for k in range(100)]
+    assert policy.in_flight is jobs[-1]
+    for stale in jobs[:-1]:
+        policy.cancelled(stale)
+    assert policy.in_flight is jobs[-1]
+    report = policy.finished(jobs[-1], True, '', 1.0)
+    assert report.event is ReplanEvent.SPLICE
+    assert report.goal == Pose2D(1.99, 1.5, 0.0)
+
+
+def test_a_goal_at_rest_after_the_motion_is_planned_from_rest():
+    """Nothing runs any more and the robot is still: today's plan from rest."""
+    policy = policy_with_motion()
+    assert policy.on_goal(OTHER, 10.0, at_rest=True).job.kind is PlanKind.FROM_REST
+    assert ReplanPolicy(ReplanSettings()).on_goal(OTHER, 0.0, True).job.kind is \
+        PlanKind.FROM_REST
+
+
+def test_a_late_plan_is_refused_and_a_timely_one_spliced():
+    """Ready after its switch instant: refused with the reason; before: a splice."""
+    policy = policy_with_motion()
+    job = policy.on_goal(OTHER, 1.0, at_rest=False).job
+    late = policy.finished(job, True, '', job.start_t + 0.01)
+    assert late.event is ReplanEvent.SPLICE_REFUSED and 'after its switch instant' in late.reason
+    assert late.level == 'warn'
+    job = policy.on_goal(OTHER, 2.0, at_rest=False).job
+    assert policy.finished(job, True, '', 2.1).event is ReplanEvent.SPLICE
+
+
+def test_a_tracking_error_above_the_bound_asks_for_a_plan_from_the_measured_state():
+    """The recovery job starts at the measurement, with its rates and compensator."""
+    policy = policy_with_motion(ReplanSettings(tracking_error_m=0.05))
+    assert policy.check(measured(1.0, (0.75 + 0.04, 1.0, 0.0))) is None
+    job = policy.check(measured(1.0, (0.75 + 0.06, 1.0, 0.0), qd=(0.3, 0.0, 0.1)))
+    assert job.kind is PlanKind.RECOVERY
+    assert job.start_t == 1.0 and job.start.x == pytest.approx(0.81)
+    assert job.moving.rates == (0.3, 0.0, 0.1)
+    assert 'tracking error' in job.reason
+    assert policy.check(measured(1.1, (2.0, 1.0, 0.0))) is None, 'one plan in flight'
+
+
+def test_recoveries_are_limited_per_goal_and_spaced():
+    """At most max_recoveries, recovery_interval_s apart; the next is reported as failed."""
+    settings = ReplanSettings(max_recoveries=2, recovery_interval_s=0.5)
+    policy = policy_with_motion(settings)
+    off = (3.0, 1.0, 0.0)
+    reports = []
+    for t in np.arange(0.0, 3.0, DT):
+        found = policy.check(measured(t, off))
+        if isinstance(found, PlanJob):
+            reports.append(policy.finished(found, False, 'no plan', t + 0.1))
+        elif found is not None:
+            reports.append(found)
+    assert [r.event for r in reports] == [ReplanEvent.RECOVERY_FAILED] * 3
+    assert 'no feasible plan' in reports[0].reason
+    assert reports[1].stamp_t >= reports[0].stamp_t + 0.1 + 0.5
+    assert 'limit of 2 recovery plans' in reports[2].reason
+    assert reports[2].level == 'error'
+    policy.published(PlanJob(PlanKind.FROM_REST, OTHER), line_reference(), 5.0)
+    assert isinstance(policy.check(measured(5.0, off)), PlanJob), 'a new goal resets the count'
+
+
+def test_off_the_goal_after_the_motion_asks_for_a_recovery_after_settling():
+    """After T + settle_s a pose off the goal by more than the tolerance is lost."""
+    policy = policy_with_motion(ReplanSettings(settle_s=1.0, goal_tolerance_m=1e-3))
+    end = (0.5 + 0.25 * 4.0, 1.0, 0.0)
+    assert policy.check(measured(4.5, (end[0] + 0.01, 1.0, 0.0))) is None, 'settling'
+    assert policy.check(measured(5.5, end, qd=(0, 0, 0))) is None, 'on the goal'
+    job = policy.check(measured(5.5, (end[0], 1.0, 0.01), qd=(0, 0, 0.01)))
+    assert job.kind is PlanKind.RECOVERY and 'off the goal' in job.reason
+
+
+def test_a_published_motion_takes_over_at_its_start_and_drops_superseded_ones():
+    """motion_at follows the switch instants; a new splice drops later waiting ones."""
+    policy = policy_with_motion()
+    first = policy.motions[0]
+    policy.published(PlanJob(PlanKind.SPLICE, OTHER), line_reference(), 2.0)
+    policy.published(PlanJob(PlanKind.SPLICE, OTHER), line_reference(), 3.0)
+    assert policy.motion_at(1.9) is first and policy.motion_at(2.5).start_t == 2.0
+    policy.published(PlanJob(PlanKind.SPLICE, GOAL), line_reference(), 1.5)
+    assert [m.start_t for m in policy.motions] == [0.0, 1.5]
+
+
+def test_settings_reject_negative_values():
+    """A negative time or a negative recovery limit is refused with its name."""
+    with pytest.raises(ValueError, match='replan.splice_margin_s'):
+        ReplanSettings(splice_margin_s=-1.0)
+    with pytest.raises(ValueError, match='replan.max_recoveries'):
+        ReplanSettings(max_recoveries=-1)
+    values = {'replan.splice_margin_s': 0.4, 'replan.max_recoveries': 5, 'other': 1}
+    assert ReplanSettings.from_values(values).splice_margin_s == 0.4
+
+
+def tracking_controller(reference):
+    """Return a controller on the paper's robot tracking ``reference`` from its start."""
+    from xr_planner_ros.core.model import PPRParameters, PPRRobot
+    controller = DFLController(PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0)),
+                               ControllerSettings())
+    controller.start(reference)
+    return controller
+
+
+def shifted(reference, t0):
+    """Return the part of ``reference`` from ``t0`` on, as a reference of its own."""
+    times = np.concatenate([[t0], reference.t[reference.t > t0]])
+    states = [reference.at(t) for t in times]
+    return SampledReference(times - t0, [s.value for s in states], [s.rate for s in states],
+                            [s.accel for s in states])
+
+
+def test_the_controller_switches_at_the_instant_without_a_jump():
+    """Before the switch the old reference runs; at it the new one, time and compensator on."""
+    old = line_reference()
+    controller = tracking_controller(old)
+    q, qd = np.array([0.5, 1.0, 0.0]), np.array([0.25, 0.0, 0.0])
+    controller.step(0.0, q, qd, DT)
+    new = shifted(old, 1.0)
+    controller.splice(new, 1.0, now_t=0.0)
+    assert controller.splice_refusal(new, 1.0, 0.0) == ''
+    controller.step(0.995, q, qd, DT)
+    assert controller.reference is old
+    before = controller.compensator
+    controller.step(1.0, q, qd, DT)
+    assert controller.reference is new and controller.reference_offset == 1.0
+    assert controller.mode is Mode.TRACKING
+    assert controller.compensator.xi == pytest.approx(before.xi, abs=1e-3)
+
+
+def test_the_controller_refuses_a_splice_that_would_jump_or_comes_too_late():
+    """A start off the running reference, a switch in the past, no motion: reasons."""
+    old = line_reference()
+    controller = tracking_controller(old)
+    new = shifted(old, 1.0)
+    assert 'away from the running reference' in controller.splice_refusal(new, 1.2, 0.0)
+    assert 'in the past' in controller.splice_refusal(new, 1.0, 1.0)
+    with pytest.raises(ValueError, match='would jump'):
+        controller.splice(new, 1.5, 0.0)
+    idle = DFLController(controller.robot, ControllerSettings())
+    assert 'no motion to splice into' in idle.splice_refusal(new, 1.0, 0.0)
+    with pytest.raises(ValueError, match='needs a motion'):
+        idle.adopt(new, 0.0)
+
+
+def test_a_later_splice_is_checked_against_the_waiting_one():
+    """Two splices in a row: the second continues the first, which keeps its switch."""
+    old = line_reference()
+    controller = tracking_controller(old)
+    first = shifted(old, 1.0)
+    controller.splice(first, 1.0, 0.0)
+    second = shifted(first, 1.0)
+    controller.splice(second, 2.0, 0.5)
+    q, qd = np.array([0.5, 1.0, 0.0]), np.array([0.25, 0.0, 0.0])
+    controller.step(1.0, q, qd, DT)
+    assert controller.reference is first
+    controller.step(2.0, q, qd, DT)
+    assert controller.reference is second and controller.reference_offset == 2.0
+
+
+def test_adopt_keeps_the_compensator_and_places_the_reference_in_time():
+    """A re-plan from the measured state: reference t = 0 at the measurement instant."""
+    old = line_reference()
+    controller = tracking_controller(old)
+    controller.xi, controller.eta = -0.2, 0.05
+    new = shifted(old, 0.5)
+    controller.adopt(new, 0.5)
+    assert controller.compensator.xi == -0.2 and controller.compensator.eta == 0.05
+    assert controller.reference is new and controller.reference_offset == 0.5
+
+
+def test_a_kick_changes_the_plant_rates_and_a_bad_one_is_refused():
+    """The test hook adds to the joint rates; the wrong length raises with the reason."""
+    from xr_planner_ros.core.model import PPRParameters, PPRRobot
+    plant = PPRPlant(PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0)),
+                     [0.5, 1.0, 0.0])
+    plant.kick([0.0, 0.0, 1.5])
+    assert plant.qd.tolist() == [0.0, 0.0, 1.5]
+    with pytest.raises(ValueError, match='3 finite joint rate changes'):
+        plant.kick([1.0])
+
+
+def test_motion_end_and_state():
+    """A motion's end is its start plus the reference duration."""
+    motion = Motion(reference=line_reference(), start_t=2.0, goal=GOAL)
+    assert motion.end_t == 6.0
+    assert motion.at(3.0).value[0] == pytest.approx(0.75)

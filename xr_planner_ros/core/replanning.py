@@ -1,0 +1,483 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Re-planning policy: splicing new goals into a motion, and recovering lost tracking.
+
+The planner node feeds :class:`ReplanPolicy` with goals, plan outcomes and
+measurements; the policy says what to plan, from which state, when the new
+reference starts, and which event to report. It holds no ROS objects: its
+times are seconds on the node's clock (any origin, the same for all calls).
+
+*Splice.* A goal that arrives while a reference is running (or ending with
+the robot not yet at rest) is planned from the state of that reference at a
+switch instant ``now + lead``, where ``lead`` is the expected planning time
+(the larger of ``replan.plan_time_s`` and the longest of the recent plans)
+plus ``replan.splice_margin_s``. The state is the reference's pose, rates and
+compensator ``(xi, eta)`` there, so the new plan continues the flat outputs
+up to order 3 (position, velocity, ``xi``, ``eta``). A plan that is
+infeasible, or ready after its switch instant, is refused and the running
+motion goes on.
+
+*Recovery.* While tracking, a position error above
+``replan.tracking_error_m`` or an angle error above
+``replan.tracking_error_rad``, and after the motion's end plus
+``replan.settle_s`` a pose off the goal by more than ``replan.goal_tolerance_m``
+or ``replan.goal_tolerance_rad``, ask for a plan from the measured state (the
+joints and the controller's compensator). At most ``replan.max_recoveries``
+recovery plans are made per goal, at least ``replan.recovery_interval_s``
+apart; the next one is reported as failed. The recovery reference starts at
+the measurement instant (its stamp), so it is in the past when it arrives:
+the controller joins it where it is by then, and its error dynamics absorb
+what the robot moved while the plan was made.
+
+*Coalescing.* Only one plan is in flight: a goal preempts the plan in
+flight (the last goal wins), and no recovery starts while a plan is in
+flight. A goal equal to the current target is ignored with the reason.
+"""
+
+import collections
+from dataclasses import dataclass
+import enum
+import math
+
+import numpy as np
+
+from .flatness import Pose2D
+from .planner import MovingStart
+
+# Recent planning times the lead takes its longest from.
+PLAN_TIME_WINDOW = 8
+# Published motions remembered (the running one and those waiting to switch in).
+MOTIONS_KEPT = 8
+# Two goals closer than this (and angles within it modulo a turn) are the same.
+SAME_GOAL_TOL = 1e-9
+
+
+class ReplanEvent(enum.Enum):
+    """Re-planning events, the ``name`` of a ``planner/replan_events`` status."""
+
+    SPLICE = 'splice'
+    SPLICE_REFUSED = 'splice_refused'
+    RECOVERY = 'recovery'
+    RECOVERY_FAILED = 'recovery_failed'
+
+
+# Diagnostic level of each event (contract of ``planner/replan_events``).
+EVENT_LEVELS = {ReplanEvent.SPLICE: 'ok', ReplanEvent.SPLICE_REFUSED: 'warn',
+                ReplanEvent.RECOVERY: 'ok', ReplanEvent.RECOVERY_FAILED: 'error'}
+
+
+class PlanKind(enum.Enum):
+    """What a planning job is for."""
+
+    FROM_REST = 'from_rest'
+    SPLICE = 'splice'
+    RECOVERY = 'recovery'
+
+
+@dataclass(frozen=True)
+class ReplanSettings:
+    """
+    Limits of the re-planning policy (``replan.*`` parameters).
+
+    Attributes
+    ----------
+    plan_time_s : float
+        Planning time expected before any plan has been measured [s]; the
+        lead of a splice never uses less.
+    splice_margin_s : float
+        Added to the expected planning time: the switch instant is that much
+        later than a plan is expected to be ready [s].
+    tracking_error_m, tracking_error_rad : float
+        Tracking errors that start a recovery while a motion runs.
+    goal_tolerance_m, goal_tolerance_rad : float
+        After the motion: a pose further off the goal starts a recovery.
+    settle_s : float
+        Time after a motion's end before the goal check applies [s].
+    max_recoveries : int
+        Recovery plans per goal.
+    recovery_interval_s : float
+        Least time from a recovery plan's end to the next recovery [s]: the
+        error dynamics absorb the start mismatch meanwhile.
+
+    """
+
+    plan_time_s: float = 0.3
+    splice_margin_s: float = 0.2
+    tracking_error_m: float = 0.05
+    tracking_error_rad: float = 0.5
+    goal_tolerance_m: float = 1e-3
+    goal_tolerance_rad: float = math.radians(0.1)
+    settle_s: float = 1.0
+    max_recoveries: int = 3
+    recovery_interval_s: float = 1.0
+
+    def __post_init__(self):
+        """Reject negative times and tolerances, and a negative recovery limit."""
+        for name in ('plan_time_s', 'splice_margin_s', 'tracking_error_m',
+                     'tracking_error_rad', 'goal_tolerance_m', 'goal_tolerance_rad',
+                     'settle_s', 'recovery_interval_s'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'replan.{name} must be finite and >= 0, got {value}')
+        if self.max_recoveries < 0:
+            raise ValueError(f'replan.max_recoveries must be >= 0, got {self.max_recoveries}')
+
+    @classmethod
+    def from_values(cls, values):
+        """Build from the ``replan.*`` entries of a parameter dictionary."""
+        fields = cls.__dataclass_fields__
+        return cls(**{name: values[f'replan.{name}'] for name in fields
+                      if f'replan.{name}' in values})
+
+
+@dataclass(frozen=True)
+class Motion:
+    """
+    A reference the planner published, on the policy's clock.
+
+    Attributes
+    ----------
+    reference : SampledReference
+        The samples as the controller received them.
+    start_t : float
+        Clock time of the reference's ``t = 0`` [s].
+    goal : Pose2D
+        The goal it ends at.
+
+    """
+
+    reference: object
+    start_t: float
+    goal: Pose2D
+
+    @property
+    def end_t(self):
+        """Return the clock time of the reference's end [s]."""
+        return self.start_t + self.reference.duration
+
+    def at(self, t):
+        """Return the extended state of the reference at clock time ``t`` (held at the ends)."""
+        return self.reference.at(t - self.start_t)
+
+
+@dataclass(frozen=True)
+class Measured:
+    """
+    A measured state: joints and the controller's compensator at one instant.
+
+    Attributes
+    ----------
+    t : float
+        Clock time of the measurement [s].
+    q, qd : numpy.ndarray
+        ``(x, y, theta)`` and rates.
+    xi, eta : float
+        The controller's compensator state.
+
+    """
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    xi: float
+    eta: float
+
+
+@dataclass(frozen=True)
+class PlanJob:
+    """
+    What to plan: the kind, the start (pose and motion), the goal and its start time.
+
+    ``moving`` is None for a plan from rest. ``start_t`` is the clock time of
+    the new reference's ``t = 0``: the switch instant of a splice, the
+    measurement instant of a recovery, unset (None) for a plan from rest
+    (the node stamps it when it publishes). ``reason`` says why.
+    """
+
+    kind: PlanKind
+    goal: Pose2D
+    start: Pose2D = None
+    moving: MovingStart = None
+    start_t: float = None
+    submitted_t: float = 0.0
+    reason: str = ''
+
+
+@dataclass(frozen=True)
+class Report:
+    """
+    One re-planning event to report.
+
+    Attributes
+    ----------
+    event : ReplanEvent
+        What happened.
+    reason : str
+        Why, in a sentence.
+    stamp_t : float
+        Clock time of the switch instant (the new reference's start) [s].
+    goal : Pose2D
+        The goal concerned.
+
+    """
+
+    event: ReplanEvent
+    reason: str
+    stamp_t: float
+    goal: Pose2D
+
+    @property
+    def level(self):
+        """Return the diagnostic level of the event."""
+        return EVENT_LEVELS[self.event]
+
+
+@dataclass(frozen=True)
+class GoalDecision:
+    """The policy's answer to a goal: a job to run, or the report of why not."""
+
+    job: PlanJob = None
+    report: Report = None
+
+
+def same_goal(a, b):
+    """Whether two goals are the same pose (angles modulo a turn)."""
+    dtheta = math.remainder(a.theta - b.theta, 2.0 * math.pi)
+    return (abs(a.x - b.x) <= SAME_GOAL_TOL and abs(a.y - b.y) <= SAME_GOAL_TOL
+            and abs(dtheta) <= SAME_GOAL_TOL)
+
+
+def moving_start_of(state):
+    """Return the pose and :class:`MovingStart` of an extended reference state."""
+    pose = Pose2D(*(float(v) for v in state.value[:3]))
+    moving = MovingStart(rates=tuple(float(v) for v in state.rate[:3]),
+                         xi=float(state.value[3]), eta=float(state.rate[3]))
+    return pose, moving
+
+
+class ReplanPolicy:
+    """
+    When to splice, the switch instant, when to recover, the limits, coalescing.
+
+    Parameters
+    ----------
+    settings : ReplanSettings
+        The limits.
+
+    """
+
+    def __init__(self, settings):
+        self.settings = settings
+        self.motions = []
+        self.in_flight = None
+        self.recoveries = 0
+        self._exhausted = False
+        self._quiet_until = -math.inf
+        self._plan_times = collections.deque(maxlen=PLAN_TIME_WINDOW)
+
+    @property
+    def expected_plan_time_s(self):
+        """Return the planning time to expect: the configured one or the longest recent plan."""
+        return max([self.settings.plan_time_s, *self._plan_times])
+
+    @property
+    def lead_s(self):
+        """Return the time from a goal's arrival to its switch instant [s]."""
+        return self.expected_plan_time_s + self.settings.splice_margin_s
+
+    def motion_at(self, t):
+        """Return the published motion in effect at clock time ``t`` (None before any)."""
+        current = None
+        for motion in self.motions:
+            if motion.start_t <= t or current is None:
+                current = motion
+        return current
+
+    @property
+    def target(self):
+        """Return the goal of the latest published motion (None before any)."""
+        return self.motions[-1].goal if self.motions else None
+
+    def on_goal(self, goal, now_t, at_rest):
+        """
+        Decide how to plan a new goal.
+
+        Parameters
+        ----------
+        goal : Pose2D
+            The goal.
+        now_t : float
+            Clock time of its arrival [s].
+        at_rest : bool
+            Whether the robot was measured at rest.
+
+        Returns
+        -------
+        GoalDecision
+            A job (it preempts any plan in flight), or a report when the
+            goal is ignored.
+
+        """
+        pending = self.in_flight.goal if self.in_flight is not None else None
+        for label, known in (('the current target', self.target),
+                             ('the goal being planned', pending)):
+            if known is not None and same_goal(goal, known):
+                return GoalDecision(report=Report(
+                    ReplanEvent.SPLICE_REFUSED,
+                    f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g}) equals {label}: '
+                    'ignored', now_t, goal))
+        switch_t = now_t + self.lead_s
+        running = self.motion_at(switch_t)
+        if running is None or (now_t >= self.motion_at(now_t).end_t and at_rest):
+            job = PlanJob(PlanKind.FROM_REST, goal, submitted_t=now_t, reason='new goal')
+        else:
+            pose, moving = moving_start_of(running.at(switch_t))
+            job = PlanJob(PlanKind.SPLICE, goal, pose, moving, switch_t, now_t,
+                          reason=f'splice at {switch_t - now_t:.3f} s ahead (expected planning '
+                                 f'time {self.expected_plan_time_s:.3f} s)')
+        self.in_flight = job
+        return GoalDecision(job=job)
+
+    def check(self, measured):
+        """
+        Look for lost tracking; return a recovery job, a failure report, or None.
+
+        Parameters
+        ----------
+        measured : Measured
+            The latest measurement with the controller's compensator.
+
+        Returns
+        -------
+        PlanJob or Report or None
+            A recovery job to run, the report that the recovery limit is
+            reached (once per goal), or None when all is well or a plan is
+            in flight.
+
+        """
+        motion = self.motion_at(measured.t)
+        if motion is None or self.in_flight is not None or self._exhausted or \
+                measured.t < self._quiet_until:
+            return None
+        reason = self._lost(motion, measured)
+        if not reason:
+            return None
+        if self.recoveries >= self.settings.max_recoveries:
+            self._exhausted = True
+            return Report(ReplanEvent.RECOVERY_FAILED,
+                          f'{reason}; the limit of {self.settings.max_recoveries} recovery '
+                          'plans for this goal is reached: the controller holds',
+                          measured.t, motion.goal)
+        self.recoveries += 1
+        pose = Pose2D(*(float(v) for v in measured.q[:3]))
+        moving = MovingStart(rates=tuple(float(v) for v in measured.qd[:3]),
+                             xi=float(measured.xi), eta=float(measured.eta))
+        job = PlanJob(PlanKind.RECOVERY, motion.goal, pose, moving, measured.t, measured.t,
+                      reason=f'recovery {self.recoveries} of {self.settings.max_recoveries}: '
+                             f'{reason}')
+        self.in_flight = job
+        return job
+
+    def _lost(self, motion, measured):
+        """Say why the robot is off its motion, or return ``''``."""
+        s = self.settings
+        q = np.asarray(measured.q, float)
+        if measured.t <= motion.end_t:
+            desired = motion.at(measured.t).value
+            distance = float(np.hypot(*(desired[:2] - q[:2])))
+            angle = abs(float(desired[2] - q[2]))
+            if distance > s.tracking_error_m:
+                return (f'tracking error {distance:.4g} m exceeds replan.tracking_error_m = '
+                        f'{s.tracking_error_m:g} m')
+            if angle > s.tracking_error_rad:
+                return (f'angle error {angle:.4g} rad exceeds replan.tracking_error_rad = '
+                        f'{s.tracking_error_rad:g} rad')
+            return ''
+        if measured.t < motion.end_t + s.settle_s:
+            return ''
+        end = motion.at(motion.end_t).value
+        distance = float(np.hypot(*(end[:2] - q[:2])))
+        angle = abs(math.remainder(float(end[2] - q[2]), 2.0 * math.pi))
+        if distance > s.goal_tolerance_m or angle > s.goal_tolerance_rad:
+            return (f'{distance:.4g} m and {math.degrees(angle):.4g} deg off the goal '
+                    f'{motion.end_t - motion.start_t + s.settle_s:.3f} s after the motion\'s '
+                    f'start (tolerance {s.goal_tolerance_m:g} m, '
+                    f'{math.degrees(s.goal_tolerance_rad):g} deg)')
+        return ''
+
+    def cancelled(self, job):
+        """Forget a job that was preempted or cancelled: it is no longer in flight."""
+        if self.in_flight is job:
+            self.in_flight = None
+
+    def finished(self, job, feasible, reason, now_t):
+        """
+        Take a finished plan; say whether it may be published and what to report.
+
+        Parameters
+        ----------
+        job : PlanJob
+            The job that ended.
+        feasible : bool
+            Whether a feasible plan came out.
+        reason : str
+            Why not, when not feasible.
+        now_t : float
+            Clock time at which the plan is ready [s].
+
+        Returns
+        -------
+        Report or None
+            The event (None for a plan from rest: it is no re-plan). The
+            plan may be published unless the event is a refusal or failure.
+
+        """
+        if self.in_flight is job:
+            self.in_flight = None
+        self._plan_times.append(max(now_t - job.submitted_t, 0.0))
+        if job.kind is PlanKind.FROM_REST:
+            return None
+        if job.kind is PlanKind.RECOVERY:
+            self._quiet_until = now_t + self.settings.recovery_interval_s
+            if not feasible:
+                return Report(ReplanEvent.RECOVERY_FAILED,
+                              f'{job.reason}; no feasible plan from the measured state '
+                              f'({reason}): the controller holds', job.start_t, job.goal)
+            return Report(ReplanEvent.RECOVERY, job.reason, job.start_t, job.goal)
+        if not feasible:
+            return Report(ReplanEvent.SPLICE_REFUSED,
+                          f'infeasible from the state at the switch instant ({reason}): the '
+                          'current motion goes on', job.start_t, job.goal)
+        if now_t >= job.start_t:
+            return Report(ReplanEvent.SPLICE_REFUSED,
+                          f'the plan was ready {now_t - job.submitted_t:.3f} s after the goal, '
+                          f'{now_t - job.start_t:.3f} s after its switch instant: the current '
+                          'motion goes on', job.start_t, job.goal)
+        return Report(ReplanEvent.SPLICE, f'spliced {job.start_t - job.submitted_t:.3f} s '
+                      'after the goal', job.start_t, job.goal)
+
+    def published(self, job, reference, start_t):
+        """
+        Record a published reference (the motion in effect from ``start_t``).
+
+        Later motions not yet started are dropped: the new one supersedes
+        them. A new goal (not a recovery) resets the recovery count.
+        """
+        kept = [m for m in self.motions if m.start_t < start_t][1 - MOTIONS_KEPT:]
+        self.motions = kept + [Motion(reference=reference, start_t=start_t, goal=job.goal)]
+        if job.kind is not PlanKind.RECOVERY:
+            self.recoveries = 0
+            self._exhausted = False
