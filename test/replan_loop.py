@@ -249,7 +249,7 @@ def scaled_robot(robot, mass_factor):
 
 
 def final_errors(record, goal_q):
-    """Return the final position [m] and angle [rad] error against an end pose (angle modulo a turn)."""
+    """Return the final position [m] and angle [rad] errors from an end pose (angle mod a turn)."""
     q = record.final_q
     return (float(np.hypot(*(q[:2] - goal_q[:2]))),
             abs(math.remainder(float(q[2] - goal_q[2]), 2.0 * math.pi)))

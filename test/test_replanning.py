@@ -32,7 +32,7 @@ DT = 0.005
 
 
 def line_reference(duration=4.0, speed=0.25):
-    """Return a reference moving along x at a constant rate, xi constant (not a plan: API tests)."""
+    """Return a reference moving along x at a constant rate, xi constant (API tests only)."""
     t = np.linspace(0.0, duration, 41)
     value = np.column_stack([0.5 + speed * t, np.ones_like(t), np.zeros_like(t),
                              np.full_like(t, -0.1)])

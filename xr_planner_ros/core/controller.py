@@ -386,7 +386,7 @@ class DFLController:
 
     @property
     def reference_offset(self):
-        """Return the time of the running reference's ``t = 0`` on the scale of :meth:`step` [s]."""
+        """Return the time of the running reference's ``t = 0`` on :meth:`step`'s scale [s]."""
         return self._time_offset
 
     @property
