@@ -28,10 +28,11 @@ import math
 import numpy as np
 
 from xr_planner_ros.core.controller import DFLController
+from xr_planner_ros.core.flatness import Pose2D
 from xr_planner_ros.core.model import PPRRobot
 from xr_planner_ros.core.plant import PPRPlant
 from xr_planner_ros.core.reference import flat_from_compensated_state, SampledReference
-from xr_planner_ros.core.replanning import Measured, PlanKind, ReplanPolicy
+from xr_planner_ros.core.replanning import Measured, PlanJob, PlanKind, ReplanPolicy
 
 RATE_HZ = 200.0
 START_DELAY_S = 0.1
@@ -92,11 +93,12 @@ class ReplanLoop:
         self.origin = None
         self.pending_start = None
         self.deliveries = []
+        self.k = 0
         self.record = LoopRecord(policy=self.policy)
 
     def run(self, goals, duration_s, kicks=()):
         """
-        Run ``duration_s`` of simulated time.
+        Run ``duration_s`` more of simulated time.
 
         Parameters
         ----------
@@ -114,8 +116,9 @@ class ReplanLoop:
 
         """
         goals, kicks = sorted(goals, key=lambda g: g[0]), sorted(kicks, key=lambda k: k[0])
-        for k in range(int(round(duration_s / self.dt))):
-            now = k * self.dt
+        for _ in range(int(round(duration_s / self.dt))):
+            now = self.k * self.dt
+            self.k += 1
             while kicks and kicks[0][0] <= now:
                 self.plant.kick(kicks.pop(0)[1])
             measured = self.plant.measure()
@@ -158,7 +161,6 @@ class ReplanLoop:
         self.deliveries.append((now + self.plan_delay_s, job, plan))
 
     def _rest_start(self):
-        from xr_planner_ros.core.flatness import Pose2D
         return Pose2D(*(float(v) for v in self.plant.q))
 
     def _deliver(self, now):
@@ -191,9 +193,20 @@ class ReplanLoop:
             return
         self.policy.published(job, reference, job.start_t)
 
-    def start(self, reference, start_t=0.0):
-        """Start the first motion (a plan from rest) at ``start_t``."""
+    def start(self, plan, start_t=0.0):
+        """Start the first motion (a plan from rest) at ``start_t``, as the planner would."""
+        reference = SampledReference.from_table(plan.table())
         self.pending_start = (start_t, reference)
+        self.policy.published(PlanJob(PlanKind.FROM_REST, plan.task.goal), reference, start_t)
+
+    @property
+    def now(self):
+        """Simulated time of the next step [s]."""
+        return self.k * self.dt
+
+    def run_to_end(self, after_s):
+        """Run until ``after_s`` past the end of the last published motion."""
+        return self.run([], self.policy.motions[-1].end_t + after_s - self.now)
 
     def _record_switch(self, t, old, old_offset):
         """Keep the jump of the reference's flat outputs 0..3 at a switch."""
