@@ -85,6 +85,16 @@
       rest_velocity_tol: 0.001    # |velocity| that counts as at rest
       diagnostics_period_s: 1.0
       separate_process: true      # plans in a child process, off the node's GIL
+    replan:                       # new goals mid-motion, lost tracking (docs/replanning.md)
+      plan_time_s: 0.3            # expected planning time before any is measured [s]
+      splice_margin_s: 0.2        # switch instant = now + expected planning time + this [s]
+      tracking_error_m: 0.05      # position error that starts a recovery [m]
+      tracking_error_rad: 0.5     # link angle error that starts a recovery [rad]
+      goal_tolerance_m: 0.001     # after the motion + settle_s: off the goal by more [m]
+      goal_tolerance_rad: 0.0017453292519943296   # ... or by more than 0.1 deg
+      settle_s: 1.0
+      max_recoveries: 3           # recovery plans per goal
+      recovery_interval_s: 1.0    # least time between two recoveries [s]
 
 /**/controller:
   ros__parameters:
@@ -108,6 +118,8 @@
       start_tolerance_rad: 0.02
       past_tolerance_s: 0.05
       diagnostics_period_s: 1.0
+      splice_tolerance: 1.0e-6          # spliced start vs running reference at the switch
+      replan_max_age_s: 2.0             # a re-plan from the measured state starts <= this ago
 
 /**/plant:
   ros__parameters:

@@ -34,3 +34,13 @@
       T_max: 60.0
       boundary_resolution: 1.0e-6
       seed: 0
+    replan:                       # new goals mid-motion, lost tracking (docs/replanning.md)
+      plan_time_s: 0.3            # expected planning time before any is measured [s]
+      splice_margin_s: 0.2        # switch instant = now + expected planning time + this [s]
+      tracking_error_m: 0.05      # position error that starts a recovery [m]
+      tracking_error_rad: 0.5     # link angle error that starts a recovery [rad]
+      goal_tolerance_m: 0.001     # after the motion + settle_s: off the goal by more [m]
+      goal_tolerance_rad: 0.0017453292519943296   # ... or by more than 0.1 deg
+      settle_s: 1.0
+      max_recoveries: 3           # recovery plans per goal
+      recovery_interval_s: 1.0    # least time between two recoveries [s]

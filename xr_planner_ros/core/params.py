@@ -219,6 +219,31 @@ PLANNER_PARAMS = (
               'extra check samples around each local minimum of |rho|', 0, 10000),
 )
 
+# Splicing new goals into a motion and recovering lost tracking (core/replanning.py).
+REPLAN_PARAMS = (
+    ParamSpec('replan.plan_time_s', 0.3,
+              'planning time expected of a splice before any is measured (the lead never '
+              'uses less; it follows the longest of the recent plans) [s]', 0.0, 600.0),
+    ParamSpec('replan.splice_margin_s', 0.2,
+              'a splice switches this long after the plan is expected to be ready [s]',
+              0.0, 600.0),
+    ParamSpec('replan.tracking_error_m', 0.05,
+              'position error from the reference that starts a recovery [m]', 0.0, BIG),
+    ParamSpec('replan.tracking_error_rad', 0.5,
+              'link angle error from the reference that starts a recovery [rad]', 0.0, BIG),
+    ParamSpec('replan.goal_tolerance_m', 1e-3,
+              'after the motion: further off the goal starts a recovery [m]', 0.0, BIG),
+    ParamSpec('replan.goal_tolerance_rad', math.radians(0.1),
+              'after the motion: a link angle further off the goal starts a recovery [rad]',
+              0.0, BIG),
+    ParamSpec('replan.settle_s', 1.0,
+              'time after a motion\'s end before the goal check starts a recovery [s]',
+              0.0, 3600.0),
+    ParamSpec('replan.max_recoveries', 3, 'recovery plans per goal (0: none)', 0, 1000),
+    ParamSpec('replan.recovery_interval_s', 1.0,
+              'least time from a recovery plan to the next recovery [s]', 0.0, 3600.0),
+)
+
 PLANNER_NODE_PARAMS = (
     ParamSpec('planner.start_delay_s', 0.5,
               'time between publishing a reference and its start [s]', 0.0, 60.0),
@@ -231,7 +256,7 @@ PLANNER_NODE_PARAMS = (
     ParamSpec('planner.separate_process', True,
               'compute plans in a child process, off the node\'s GIL (false: on a thread)',
               read_only=True),
-)
+) + REPLAN_PARAMS
 
 CONTROLLER_PARAMS = (
     ParamSpec('controller.rate_hz', 200.0, 'control rate [Hz]', 1.0, 5000.0, read_only=True),
@@ -274,6 +299,12 @@ CONTROLLER_PARAMS = (
               'how far in the past a reference may start [s]', 0.0, 60.0),
     ParamSpec('controller.diagnostics_period_s', 1.0, 'period of /diagnostics [s]', 0.01,
               3600.0, read_only=True),
+    ParamSpec('controller.splice_tolerance', 1e-6,
+              'largest difference of a spliced reference\'s start from the running one at '
+              'the switch instant (x, y, theta, xi and their rates; SI units)', 0.0, BIG),
+    ParamSpec('controller.replan_max_age_s', 2.0,
+              'a re-plan from the measured state may start (its stamp: the measurement) up '
+              'to this long in the past [s]', 0.0, 600.0),
 )
 
 PLANT_PARAMS = (
