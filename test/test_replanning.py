@@ -108,6 +108,16 @@ def test_a_goal_at_rest_after_the_motion_is_planned_from_rest():
         PlanKind.FROM_REST
 
 
+def test_without_a_measured_state_or_before_the_motion_a_goal_is_planned_from_rest():
+    """No joint_states, or a motion that has not begun with the robot still: from rest."""
+    policy = policy_with_motion(start_t=1.0)
+    assert policy.on_goal(OTHER, 2.0, at_rest=True, measured=False).job.kind is \
+        PlanKind.FROM_REST
+    assert policy.on_goal(GOAL.__class__(0.0, 0.0, 0.0), 0.5, at_rest=True).job.kind is \
+        PlanKind.FROM_REST
+    assert policy.on_goal(OTHER, 1.5, at_rest=True).job.kind is PlanKind.SPLICE
+
+
 def test_a_late_plan_is_refused_and_a_timely_one_spliced():
     """Ready after its switch instant: refused with the reason; before: a splice."""
     policy = policy_with_motion()

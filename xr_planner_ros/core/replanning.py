@@ -20,8 +20,8 @@ measurements; the policy says what to plan, from which state, when the new
 reference starts, and which event to report. It holds no ROS objects: its
 times are seconds on the node's clock (any origin, the same for all calls).
 
-*Splice.* A goal that arrives while a reference is running (or ending with
-the robot not yet at rest) is planned from the state of that reference at a
+*Splice.* A goal that arrives while a reference is running (or after its
+end with the robot not yet at rest) is planned from the state of that reference at a
 switch instant ``now + lead``, where ``lead`` is the expected planning time
 (the larger of ``replan.plan_time_s`` and the longest of the recent plans)
 plus ``replan.splice_margin_s``. The state is the reference's pose, rates and
@@ -311,7 +311,7 @@ class ReplanPolicy:
         """Return the goal of the latest published motion (None before any)."""
         return self.motions[-1].goal if self.motions else None
 
-    def on_goal(self, goal, now_t, at_rest):
+    def on_goal(self, goal, now_t, at_rest, measured=True):
         """
         Decide how to plan a new goal.
 
@@ -323,6 +323,10 @@ class ReplanPolicy:
             Clock time of its arrival [s].
         at_rest : bool
             Whether the robot was measured at rest.
+        measured : bool
+            Whether the robot's state is known (fresh joint_states); without
+            it nothing is known to be moving and the goal is planned from
+            rest.
 
         Returns
         -------
@@ -340,10 +344,12 @@ class ReplanPolicy:
                     f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g}) equals {label}: '
                     'ignored', now_t, goal))
         switch_t = now_t + self.lead_s
-        running = self.motion_at(switch_t)
-        if running is None or (now_t >= self.motion_at(now_t).end_t and at_rest):
+        current = self.motion_at(now_t)
+        under_way = current is not None and current.start_t <= now_t < current.end_t
+        if current is None or not measured or (at_rest and not under_way):
             job = PlanJob(PlanKind.FROM_REST, goal, submitted_t=now_t, reason='new goal')
         else:
+            running = self.motion_at(switch_t)
             pose, moving = moving_start_of(running.at(switch_t))
             job = PlanJob(PlanKind.SPLICE, goal, pose, moving, switch_t, now_t,
                           reason=f'splice at {switch_t - now_t:.3f} s ahead (expected planning '

@@ -72,10 +72,10 @@ class Solved:
     error: str = ''
 
 
-def solve(config, start, goal, cancel):
-    """Plan one motion and tabulate its reference (a ValueError becomes the error)."""
+def solve(config, start, goal, cancel, moving=None):
+    """Plan one motion (from a moving start if given) and tabulate it; a ValueError: the error."""
     try:
-        plan = Planner(config).plan(start, goal, cancel=cancel)
+        plan = Planner(config).plan(start, goal, cancel=cancel, moving=moving)
     except ValueError as exc:
         return Solved(error=str(exc))
     return Solved(plan=plan, table=plan.table() if plan.result.feasible else None)
@@ -84,9 +84,9 @@ def solve(config, start, goal, cancel):
 class InlineSolver:
     """Plans on the calling thread."""
 
-    def solve(self, config, start, goal, cancel):
+    def solve(self, config, start, goal, cancel, moving=None):
         """Return the :class:`Solved` of one job."""
-        return solve(config, start, goal, cancel)
+        return solve(config, start, goal, cancel, moving)
 
     def begin_close(self):
         """Nothing to release."""
@@ -149,14 +149,14 @@ class ProcessSolver:
         child.close()
         self._connection = parent
 
-    def solve(self, config, start, goal, cancel):
+    def solve(self, config, start, goal, cancel, moving=None):
         """Return the :class:`Solved` of one job, computed in the child."""
         with self._lock:
             if self._process is None or not self._process.is_alive():
                 self._start()
             self._cancel.clear()
             try:
-                self._send((config, start, goal))
+                self._send((config, start, goal, moving))
                 return self._wait(cancel)
             except _Stalled as exc:
                 self._replace()
@@ -281,7 +281,8 @@ def _serve(connection, cancel, heartbeat):
         if job is None:
             return
         try:
-            answer = solve(*job, stop)
+            config, start, goal, moving = job
+            answer = solve(config, start, goal, stop, moving)
         except Exception as exc:  # noqa: B902 - report any failure, keep serving
             answer = Solved(error=f'planning failed: {type(exc).__name__}: {exc}')
         try:

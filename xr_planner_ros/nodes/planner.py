@@ -17,9 +17,18 @@ Planner node: goals in, latched minimum-time references out.
 
 Topics (relative): subscribes ``goal_pose`` (geometry_msgs/PoseStamped, as
 RViz's 2D Goal Pose tool and nav2 send it; frame ``frame_id`` or empty),
-``goal`` (geometry_msgs/Pose2D, the older form) and ``joint_states``;
-publishes ``reference`` (trajectory_msgs/JointTrajectory, latched) and
-``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
+``goal`` (geometry_msgs/Pose2D, the older form), ``joint_states`` and
+``controller/compensator`` (sensor_msgs/JointState, see
+:mod:`~xr_planner_ros.nodes.replan_messages`); publishes ``reference``
+(trajectory_msgs/JointTrajectory, latched), ``planner/replan_events``
+(diagnostic_msgs/DiagnosticStatus) and ``/diagnostics``.
+
+Re-planning (:class:`~xr_planner_ros.core.replanning.ReplanPolicy`): a goal
+that arrives mid-motion is spliced in at a switch instant ahead (the
+reference is stamped with it); lost tracking is recovered by a plan from
+the measured state (stamped with the measurement's instant). Each splice,
+refusal, recovery and failed recovery goes to the log,
+``planner/replan_events`` and ``/diagnostics``. Services: ``plan`` (nav_msgs/GetPlan, a
 query that does not execute) and ``cancel`` (std_srvs/Trigger).
 
 Every ``plan`` request is answered: requests wait in a first-in first-out
@@ -39,7 +48,7 @@ from dataclasses import dataclass
 import enum
 import threading
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Pose2D as Pose2DMsg, PoseStamped
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
@@ -54,16 +63,20 @@ from trajectory_msgs.msg import JointTrajectory
 
 from .conversions import (diagnostic_array, goal_from_pose_stamped, path_message,
                           pose2d_message, pose_from_pose2d, pose_from_pose_stamped,
-                          reference_message, state_from_joint_state, time_msg)
+                          reference_from_message, reference_message, state_from_joint_state,
+                          time_msg)
 from .parameters import DeclaredParameters
 from .plan_process import InlineSolver, ProcessSolver
 from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
+from .replan_messages import (COMPENSATOR_TOPIC, compensator_from_message,
+                              REPLAN_EVENTS_TOPIC, replan_event_status)
 from .runner import exit_with, spin_node
 from ..core.config import planner_config
 from ..core.params import NODE_PARAMS
 from ..core.planner import Planner
 from ..core.optimize import Status
+from ..core.replanning import Measured, PlanKind, ReplanPolicy, ReplanSettings, Report
 
 NODE_NAME = 'planner'
 NS_PER_S = 1_000_000_000
@@ -79,6 +92,10 @@ PLANNER_THREADS = PLAN_QUEUE_SIZE + RESERVED_THREADS
 # many clients must reach the callback to be answered or refused); the
 # rest of the profile is that of services (reliable, volatile).
 PLAN_REQUEST_DEPTH = 4 * PLAN_QUEUE_SIZE
+# Replan events kept for a late subscriber (the recorder) and a burst of them.
+REPLAN_EVENTS_QOS = QoSProfile(depth=100)
+# Order of the diagnostic levels, to report the worse of two.
+LEVEL_ORDER = ('ok', 'warn', 'error')
 TOLERANCE_IGNORED = ('GetPlan tolerance is ignored: a plan ends exactly at the goal '
                      '(logged once)')
 
@@ -114,6 +131,12 @@ class PlannerNode(Node):
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.latest_state = None
         self.latest_state_ns = None
+        self.compensator = None
+        self.policy = ReplanPolicy(ReplanSettings.from_values(self.params.values))
+        self._policy_lock = threading.Lock()
+        self._clock_origin_ns = None
+        self.replan_status = {'splices': 0, 'splices_refused': 0, 'recoveries': 0,
+                              'recoveries_failed': 0}
         self.status = {'state': PlannerState.IDLE.value}
         # Goals and plan queries run on workers of their own (a query never
         # preempts a goal), each with its own solver.
@@ -131,7 +154,11 @@ class PlannerNode(Node):
         self.reference_pub = self.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
+        self.replan_pub = self.create_publisher(DiagnosticStatus, REPLAN_EVENTS_TOPIC,
+                                                REPLAN_EVENTS_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
+        self.create_subscription(JointState, COMPENSATOR_TOPIC, self._on_compensator,
+                                 STATE_QOS)
         self.create_subscription(Pose2DMsg, 'goal', self._on_goal, GOAL_QOS)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal_pose, GOAL_QOS)
         self.create_service(GetPlan, 'plan', self._on_get_plan,
@@ -165,6 +192,8 @@ class PlannerNode(Node):
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):
             self.planner = Planner(planner_config(self.params.values))
+            with self._policy_lock:
+                self.policy.settings = ReplanSettings.from_values(self.params.values)
 
     def _on_state(self, msg):
         try:
@@ -173,19 +202,135 @@ class PlannerNode(Node):
             self.get_logger().warn(f'ignoring joint_states: {exc}', throttle_duration_sec=5.0)
             return
         self.latest_state_ns = self._now_ns()
+        self._check_tracking()
+
+    def _on_compensator(self, msg):
+        try:
+            self.compensator = compensator_from_message(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f'ignoring {COMPENSATOR_TOPIC}: {exc}',
+                                   throttle_duration_sec=5.0)
+
+    def _check_tracking(self):
+        """Ask the policy whether tracking is lost (needs the compensator of about now)."""
+        state, stamped = self.latest_state, self.compensator
+        if stamped is None or abs(stamped.stamp_ns - state.stamp_ns) > \
+                self.params['planner.state_timeout_s'] * NS_PER_S:
+            return
+        measured = Measured(t=self._clock_s(state.stamp_ns), q=state.q, qd=state.qd,
+                            xi=stamped.compensator.xi, eta=stamped.compensator.eta)
+        with self._policy_lock:
+            found = self.policy.check(measured)
+        if isinstance(found, Report):
+            self._replan_event(found)
+        elif found is not None:
+            self._submit_job(found, found.start)
 
     def _on_goal(self, msg):
         try:
             goal = pose_from_pose2d(msg)
-            if self._now_ns() == 0:
+            now_ns = self._now_ns()
+            if now_ns == 0:
                 raise ValueError('the clock has not started (use_sim_time without /clock yet '
                                  'and no joint_states): cannot stamp a reference')
-            start = self._start_pose()
         except ValueError as exc:
             self._report(PlannerState.REFUSED, reason=str(exc))
             return
+        with self._policy_lock:
+            decision = self.policy.on_goal(goal, self._clock_s(now_ns), self._at_rest(),
+                                           measured=self._state_fresh(now_ns))
+        if decision.report is not None:
+            self._replan_event(decision.report)
+            return
+        job = decision.job
+        try:
+            start = self._start_pose() if job.kind is PlanKind.FROM_REST else job.start
+        except ValueError as exc:
+            with self._policy_lock:
+                self.policy.cancelled(job)
+            self._report(PlannerState.REFUSED, reason=str(exc))
+            return
+        self._submit_job(job, start)
+
+    def _submit_job(self, job, start):
+        """Plan a policy job on the goal worker; its outcome goes to :meth:`_job_done`."""
+        goal = job.goal
+
+        def done(outcome):
+            if outcome is None:
+                with self._policy_lock:
+                    self.policy.cancelled(job)
+                return
+            self._job_done(job, outcome)
+
         self._submit(self.worker, self.solvers['goal'], start, goal,
-                     f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', self._publish_reference)
+                     f'{job.kind.value} goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', done,
+                     moving=job.moving)
+
+    def _job_done(self, job, outcome):
+        """Report the re-planning event of a finished job and publish its reference."""
+        plan = outcome.plan
+        feasible = plan is not None and plan.result.feasible
+        reason = outcome.error or (plan.result.message if plan is not None else '')
+        now_ns = self._now_ns()
+        with self._policy_lock:
+            report = self.policy.finished(job, feasible, reason, self._clock_s(now_ns))
+        if report is not None:
+            self._replan_event(report)
+        if not feasible or (report is not None and report.level != 'ok'):
+            return
+        if job.kind is PlanKind.FROM_REST:
+            start_ns = now_ns + int(self.params['planner.start_delay_s'] * NS_PER_S)
+        else:
+            start_ns = self._clock_ns(job.start_t)
+        message = reference_message(outcome.table, 0, self.params['frame_id'],
+                                    plan.robot.joint_names)
+        message.header.stamp = time_msg(start_ns)
+        self._publish(self.reference_pub, message)
+        with self._policy_lock:
+            self.policy.published(job, reference_from_message(message).reference,
+                                  self._clock_s(start_ns))
+
+    def _replan_event(self, report):
+        """Log a re-planning event, publish it and keep it for ``/diagnostics``."""
+        stamp_ns = self._clock_ns(report.stamp_t)
+        key = {'splice': 'splices', 'splice_refused': 'splices_refused',
+               'recovery': 'recoveries', 'recovery_failed': 'recoveries_failed'}
+        self.replan_status[key[report.event.value]] += 1
+        self.replan_status.update({'replan_event': report.event.value,
+                                   'replan_reason': report.reason,
+                                   'replan_level': report.level,
+                                   'replan_stamp_ns': stamp_ns})
+        if not self.context.ok():
+            return
+        log = {'ok': self.get_logger().info, 'warn': self.get_logger().warning,
+               'error': self.get_logger().error}[report.level]
+        log(f'{report.event.value}: {report.reason}')
+        self._publish(self.replan_pub, replan_event_status(report, stamp_ns,
+                                                           self.get_namespace()))
+        self._publish_status()
+
+    def _state_fresh(self, now_ns):
+        """Whether the latest joint_states are recent enough to know the robot's motion."""
+        return self.latest_state is not None and (now_ns - self.latest_state_ns) <= \
+            self.params['planner.state_timeout_s'] * NS_PER_S
+
+    def _at_rest(self):
+        """Whether the latest state shows the robot at rest (no state: assumed at rest)."""
+        if self.latest_state is None:
+            return True
+        speed = float(np.max(np.abs(self.latest_state.qd)))
+        return speed <= self.params['planner.rest_velocity_tol']
+
+    def _clock_s(self, ns):
+        """Seconds since the first stamp the policy saw (keeps float precision)."""
+        if self._clock_origin_ns is None:
+            self._clock_origin_ns = int(ns)
+        return (int(ns) - self._clock_origin_ns) / NS_PER_S
+
+    def _clock_ns(self, t):
+        """ROS time [ns] of policy time ``t`` [s]."""
+        return self._clock_origin_ns + int(round(t * NS_PER_S))
 
     def _on_goal_pose(self, msg):
         try:
@@ -249,12 +394,12 @@ class PlannerNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _submit(self, worker, solver, start, goal, label, done):
+    def _submit(self, worker, solver, start, goal, label, done, moving=None):
         """Queue a planning job; a newer job on the same worker preempts an older one."""
         config = self.planner.config
 
         def run(cancel):
-            solved = solver.solve(config, start, goal, cancel)
+            solved = solver.solve(config, start, goal, cancel, moving)
             return Outcome(plan=solved.plan, error=solved.error, table=solved.table)
 
         def finish(outcome):
@@ -282,15 +427,6 @@ class PlannerNode(Node):
             self._report(PlannerState.PLANNED, result=result)
         else:
             self._report(PlannerState.FAILED, result=result, reason=result.message)
-
-    def _publish_reference(self, outcome):
-        if outcome is None or outcome.plan is None or not outcome.plan.result.feasible:
-            return
-        message = reference_message(outcome.table, 0, self.params['frame_id'],
-                                    outcome.plan.robot.joint_names)
-        start_ns = self._now_ns() + int(self.params['planner.start_delay_s'] * NS_PER_S)
-        message.header.stamp = time_msg(start_ns)
-        self._publish(self.reference_pub, message)
 
     def _path_of(self, outcome):
         if not outcome.plan.result.feasible:
@@ -352,9 +488,13 @@ class PlannerNode(Node):
         message = self.status.get('reason') or state
         if state == PlannerState.PLANNED.value:
             message = f'planned T={self.status["T"]:.6f} s'
+        replan = dict(self.replan_status)
+        if 'replan_event' in replan:
+            message = f'{message}; {replan["replan_event"]}: {replan["replan_reason"]}'
+            level = max(level, replan.pop('replan_level'), key=LEVEL_ORDER.index)
         self._publish(self.diagnostics_pub, diagnostic_array(
             self._now_ns(), f'{self.get_name()}: planner', self.get_namespace(), level,
-            message, self.status))
+            message, {**self.status, **replan}))
 
     def _publish(self, publisher, message):
         """Publish unless the context is down (jobs may end during shutdown)."""

@@ -1,0 +1,91 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Messages of re-planning: the controller's compensator and the replan events.
+
+``controller/compensator`` (sensor_msgs/JointState): the compensator of the
+dynamic feedback linearisation as one virtual joint ``xi``: ``position`` is
+``xi`` [m/s^2], ``velocity`` its rate ``eta`` [m/s^3]; the stamp is the
+control instant it belongs to (that of the joint_states it was used with).
+
+``planner/replan_events`` (diagnostic_msgs/DiagnosticStatus): ``name`` one of
+``splice``, ``splice_refused``, ``recovery``, ``recovery_failed``; ``level``
+OK, WARN or ERROR; ``message`` the reason; ``values`` ``stamp_ns`` (the switch
+instant, ROS time in integer ns), ``goal_x``, ``goal_y``, ``goal_theta``.
+"""
+
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from .conversions import LEVELS, time_msg, to_ns
+from ..core.controller import Compensator
+
+COMPENSATOR_JOINT = 'xi'
+COMPENSATOR_TOPIC = 'controller/compensator'
+REPLAN_EVENTS_TOPIC = 'planner/replan_events'
+
+
+@dataclass(frozen=True)
+class StampedCompensator:
+    """A compensator state and the instant it belongs to."""
+
+    stamp_ns: int
+    compensator: Compensator
+
+
+def compensator_message(compensator, stamp_ns):
+    """Return the ``JointState`` of a compensator state at ``stamp_ns``."""
+    msg = JointState()
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.name = [COMPENSATOR_JOINT]
+    msg.position = [float(compensator.xi)]
+    msg.velocity = [float(compensator.eta)]
+    return msg
+
+
+def compensator_from_message(msg):
+    """
+    Take the compensator state from its ``JointState``.
+
+    Raises
+    ------
+    ValueError
+        If the joint ``xi`` or its velocity is missing, or a value is not finite.
+
+    """
+    names = list(msg.name)
+    if COMPENSATOR_JOINT not in names:
+        raise ValueError(f'the compensator message must name {COMPENSATOR_JOINT!r}, got {names}')
+    i = names.index(COMPENSATOR_JOINT)
+    if len(msg.position) <= i or len(msg.velocity) <= i:
+        raise ValueError('the compensator message needs xi (position) and eta (velocity)')
+    xi, eta = float(msg.position[i]), float(msg.velocity[i])
+    if not (np.isfinite(xi) and np.isfinite(eta)):
+        raise ValueError('the compensator message holds non-finite values')
+    return StampedCompensator(stamp_ns=to_ns(msg.header.stamp),
+                              compensator=Compensator(xi=xi, eta=eta))
+
+
+def replan_event_status(report, stamp_ns, hardware_id=''):
+    """Return the ``DiagnosticStatus`` of a :class:`~xr_planner_ros.core.replanning.Report`."""
+    values = {'stamp_ns': str(int(stamp_ns)), 'goal_x': repr(float(report.goal.x)),
+              'goal_y': repr(float(report.goal.y)), 'goal_theta': repr(float(report.goal.theta))}
+    status = DiagnosticStatus(level=LEVELS[report.level], name=report.event.value,
+                              message=report.reason, hardware_id=hardware_id)
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    return status
