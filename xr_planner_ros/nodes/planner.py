@@ -272,6 +272,8 @@ class PlannerNode(Node):
         plan = outcome.plan
         feasible = plan is not None and plan.result.feasible
         reason = outcome.error or (plan.result.message if plan is not None else '')
+        message = reference_message(outcome.table, 0, self.params['frame_id'],
+                                    plan.robot.joint_names) if feasible else None
         now_ns = self._now_ns()
         with self._policy_lock:
             report = self.policy.finished(job, feasible, reason, self._clock_s(now_ns))
@@ -283,8 +285,6 @@ class PlannerNode(Node):
             start_ns = now_ns + int(self.params['planner.start_delay_s'] * NS_PER_S)
         else:
             start_ns = self._clock_ns(job.start_t)
-        message = reference_message(outcome.table, 0, self.params['frame_id'],
-                                    plan.robot.joint_names)
         message.header.stamp = time_msg(start_ns)
         self._publish(self.reference_pub, message)
         with self._policy_lock:
