@@ -77,6 +77,10 @@ class ControllerNodeSettings:
         How far in the past a reference may start [s].
     diagnostics_period_s : float
         Period of ``/diagnostics`` [s].
+    splice_tolerance : float
+        Largest difference of a spliced start from the running reference.
+    replan_max_age_s : float
+        How far in the past a re-plan from the measured state may start [s].
 
     """
 
@@ -89,6 +93,8 @@ class ControllerNodeSettings:
     start_tolerance_rad: float
     past_tolerance_s: float
     diagnostics_period_s: float
+    splice_tolerance: float = 1e-6
+    replan_max_age_s: float = 2.0
 
     @property
     def period_s(self):
@@ -106,7 +112,9 @@ class ControllerNodeSettings:
                    start_tolerance_m=v['controller.start_tolerance_m'],
                    start_tolerance_rad=v['controller.start_tolerance_rad'],
                    past_tolerance_s=v['controller.past_tolerance_s'],
-                   diagnostics_period_s=v['controller.diagnostics_period_s'])
+                   diagnostics_period_s=v['controller.diagnostics_period_s'],
+                   splice_tolerance=v['controller.splice_tolerance'],
+                   replan_max_age_s=v['controller.replan_max_age_s'])
 
 
 def joint_units(robot):

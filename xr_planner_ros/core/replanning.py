@@ -54,6 +54,7 @@ import math
 
 import numpy as np
 
+from .controller import Mode, SPLICE_MODES
 from .flatness import Pose2D
 from .planner import MovingStart
 
@@ -487,3 +488,68 @@ class ReplanPolicy:
         if job.kind is not PlanKind.RECOVERY:
             self.recoveries = 0
             self._exhausted = False
+
+
+class ReferenceAction(enum.Enum):
+    """What the controller does with a reference that arrives."""
+
+    START = 'start'
+    SPLICE = 'splice'
+    ADOPT = 'adopt'
+    REFUSE = 'refuse'
+
+
+@dataclass(frozen=True)
+class ReferenceDecision:
+    """The controller's answer to a reference: the action, and the reason of a refusal."""
+
+    action: ReferenceAction
+    reason: str = ''
+
+
+def classify_reference(controller, reference, start_t, now_t, splice_tolerance,
+                       past_tolerance_s, replan_max_age_s):
+    """
+    Decide how a controller takes a reference: start, splice, adopt, or refuse.
+
+    Parameters
+    ----------
+    controller : DFLController
+        The controller (its mode and running reference).
+    reference : SampledReference
+        The reference that arrived.
+    start_t, now_t : float or None
+        Its start and the current time on the controller's time scale (None
+        when no motion has started: the reference then starts from rest).
+    splice_tolerance : float
+        ``controller.splice_tolerance``.
+    past_tolerance_s, replan_max_age_s : float
+        How far in the past a reference from rest, and a re-plan from the
+        measured state, may start [s].
+
+    Returns
+    -------
+    ReferenceDecision
+        ``START`` (the node's checks of a reference from rest apply),
+        ``SPLICE`` (start in the future, meeting the running reference),
+        ``ADOPT`` (start in the past: a re-plan from the measured state) or
+        ``REFUSE`` with the reason.
+
+    """
+    if controller.mode not in SPLICE_MODES or start_t is None:
+        return ReferenceDecision(ReferenceAction.START)
+    if start_t > now_t:
+        refusal = controller.splice_refusal(reference, start_t, now_t, splice_tolerance)
+        if not refusal:
+            return ReferenceDecision(ReferenceAction.SPLICE)
+        if controller.mode is Mode.TRACKING:
+            return ReferenceDecision(ReferenceAction.REFUSE, f'splice refused: {refusal}')
+        return ReferenceDecision(ReferenceAction.START)
+    age = now_t - start_t
+    if controller.mode is Mode.HOLDING and age <= past_tolerance_s:
+        return ReferenceDecision(ReferenceAction.START)
+    if age <= replan_max_age_s:
+        return ReferenceDecision(ReferenceAction.ADOPT)
+    return ReferenceDecision(ReferenceAction.REFUSE,
+                             f'it starts {age:.3f} s in the past (a re-plan from the measured '
+                             f'state may start up to {replan_max_age_s:g} s ago)')

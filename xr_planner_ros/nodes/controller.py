@@ -26,7 +26,14 @@ joints (a message naming others is refused with the reason, and counted on
 passive-axis reference the control law tracks.
 
 Tracking begins at the first control instant at or after the reference's
-``header.stamp``; reference time is counted from that instant. With
+``header.stamp``; reference time is counted from that instant. During a
+motion or its hold a reference is taken as the re-planning policy says
+(:func:`~xr_planner_ros.core.replanning.classify_reference`): one that starts
+in the future and meets the running reference there is spliced in (the
+switch is made at its stamp), one that starts in the past (up to
+``controller.replan_max_age_s``) is a re-plan from the measured state and is
+tracked at once, its time counted from its stamp. The compensator state is
+published on ``controller/compensator`` at every step. With
 ``controller.lockstep`` every ``joint_states`` message is answered at once
 (deterministic runs with the plant's lockstep mode, the handshake of
 :mod:`xr_planner_ros.core.lockstep`), otherwise a timer runs
@@ -62,12 +69,14 @@ from .conversions import (axis_samples, command_message, diagnostic_array,
                           reference_from_message, state_from_joint_state)
 from .parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
+from .replan_messages import COMPENSATOR_TOPIC, compensator_message
 from .runner import exit_with, spin_node
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.lockstep import Answer, ControllerLockstep
 from ..core.loop_settings import configured_robot, ControllerNodeSettings
 from ..core.loop_timing import LoopTimer
 from ..core.params import NODE_PARAMS
+from ..core.replanning import classify_reference, ReferenceAction
 from ..core.units import NS_PER_S
 
 NODE_NAME = 'controller'
@@ -143,6 +152,8 @@ class ControllerNode(Node):
         self.origin_ns = self._now_ns()
         self.command_pub = self.create_publisher(Float64MultiArray, 'controller/commands',
                                                  COMMAND_QOS)
+        self.compensator_pub = self.create_publisher(JointState, COMPENSATOR_TOPIC, STATE_QOS)
+        self.replans = {'splices': 0, 'replans_adopted': 0}
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
         self.create_subscription(JointTrajectory, 'reference', self._on_reference,
@@ -163,6 +174,8 @@ class ControllerNode(Node):
     def _on_reference(self, msg):
         try:
             received = reference_from_message(msg, self.robot)
+            if self._replace_motion(received):
+                return
             self._check_reference(received)
         except ValueError as exc:
             self.rejection = str(exc)
@@ -173,6 +186,34 @@ class ControllerNode(Node):
         self.get_logger().info(
             f'reference accepted: {received.reference.duration:.4f} s, starts in '
             f'{(received.start_ns - self._now_ns()) / NS_PER_S:.3f} s')
+
+    def _replace_motion(self, received):
+        """Splice or adopt a reference into the motion; False: it starts from rest."""
+        origin = self.active_start_ns
+        start_t = now_t = None
+        if origin is not None:
+            start_t = (received.start_ns - origin) / NS_PER_S
+            now_t = (self._loop_now_ns() - origin) / NS_PER_S
+        s = self.settings
+        decision = classify_reference(self.controller, received.reference, start_t, now_t,
+                                      s.splice_tolerance, s.past_tolerance_s,
+                                      s.replan_max_age_s)
+        if decision.action is ReferenceAction.REFUSE:
+            raise ValueError(decision.reason)
+        if decision.action is ReferenceAction.START:
+            return False
+        if decision.action is ReferenceAction.SPLICE:
+            self.controller.splice(received.reference, start_t, now_t, s.splice_tolerance)
+            self.replans['splices'] += 1
+            what = f'spliced: switches in {start_t - now_t:.3f} s'
+        else:
+            self.controller.adopt(received.reference, start_t)
+            self.replans['replans_adopted'] += 1
+            what = f're-plan from the measured state adopted ({now_t - start_t:.3f} s old)'
+        self.rejection = ''
+        self.pending = None
+        self.get_logger().info(f'reference {what}: {received.reference.duration:.4f} s')
+        return True
 
     def _check_reference(self, received):
         """Reject a reference that starts in the past or away from the robot."""
@@ -272,6 +313,7 @@ class ControllerNode(Node):
         measured_t = (self.state.stamp_ns - origin) / NS_PER_S
         latency = 0.0 if self.settings.lockstep else self.latency.estimate
         mode = self.controller.mode
+        self.compensator_pub.publish(compensator_message(self.controller.compensator, now_ns))
         output = self.controller.step(t, self.state.q, self.state.qd, self.period_s,
                                       measured_t=min(measured_t, t), latency=latency)
         if self.controller.mode is Mode.READY and mode is Mode.RECOVERING:
@@ -321,7 +363,7 @@ class ControllerNode(Node):
                   'hold_point': '' if hold is None else ' '.join(f'{v:.6g}' for v in hold),
                   'refused_joint_states': self.refused_states,
                   'joint_states_refusal': self.state_refusal,
-                  'joints': ' '.join(self.robot.joint_names)}
+                  'joints': ' '.join(self.robot.joint_names), **self.replans}
         template = MODE_MESSAGES.get(mode, '{mode}')
         message = template.format(mode=mode.value, reason=controller.fault_reason)
         if self.rejection:
