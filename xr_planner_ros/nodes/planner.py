@@ -303,9 +303,14 @@ class PlannerNode(Node):
                                    'replan_stamp_ns': stamp_ns})
         if not self.context.ok():
             return
-        log = {'ok': self.get_logger().info, 'warn': self.get_logger().warning,
-               'error': self.get_logger().error}[report.level]
-        log(f'{report.event.value}: {report.reason}')
+        line = f'{report.event.value}: {report.reason}'
+        # rclpy's logger takes one severity per call site.
+        if report.level == 'error':
+            self.get_logger().error(line)
+        elif report.level == 'warn':
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
         self._publish(self.replan_pub, replan_event_status(report, stamp_ns,
                                                            self.get_namespace()))
         self._publish_status()
