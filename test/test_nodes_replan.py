@@ -41,7 +41,7 @@ from xr_planner_ros.nodes.conversions import reference_from_message, state_from_
 from xr_planner_ros.nodes.planner import PlannerNode, REPLAN_EVENTS_QOS
 from xr_planner_ros.nodes.plant import PlantNode
 from xr_planner_ros.nodes.qos import REFERENCE_QOS, STATE_QOS
-from xr_planner_ros.nodes.replan_messages import REPLAN_EVENTS_TOPIC
+from xr_planner_ros.nodes.replan_messages import COMPENSATOR_TOPIC, REPLAN_EVENTS_TOPIC
 
 STARTUP_TIMEOUT_S = 30.0
 PLAN_TIMEOUT_S = 60.0
@@ -152,3 +152,52 @@ def test_a_goal_flood_runs_one_plan_at_a_time_and_the_last_goal_wins(ros_isolati
     print(f'{FLOOD_GOALS} goals: {len(references.messages)} references published')
     assert len(references.messages) < FLOOD_GOALS
     assert last_goal_published(), 'the last goal wins'
+
+
+# The plant 5 % heavier than the model: tracking errors of a few mm, above this bound.
+RECOVERY_MASS_SCALE = 1.05
+RECOVERY_OVERRIDES = {'optimizer.passive_winding': 'any', 'replan.tracking_error_m': 0.003,
+                      'replan.max_recoveries': 1}
+
+
+def test_lost_tracking_is_recovered_from_the_measured_state(ros_isolation, ros_context,
+                                                            spinning):
+    """Error above the bound: a plan from joint_states + compensator, adopted by the controller."""
+    assert_ros_isolated(ros_isolation)
+    namespace = unique_namespace('replan_recovery')
+    probe = spinning(make_probe(ros_context, namespace))
+    states = TopicLog(probe, JointState, 'joint_states', STATE_QOS)
+    references = TopicLog(probe, JointTrajectory, 'reference', REFERENCE_QOS)
+    events = TopicLog(probe, DiagnosticStatus, REPLAN_EVENTS_TOPIC, REPLAN_EVENTS_QOS)
+    compensator = TopicLog(probe, JointState, COMPENSATOR_TOPIC, STATE_QOS)
+    controller_status = StatusLog(probe, 'controller', 'controller')
+    start(ros_context, spinning, PlantNode, namespace, 'plant',
+          {'plant.mass_scale': RECOVERY_MASS_SCALE})
+    planner = start(ros_context, spinning, PlannerNode, namespace, 'planner',
+                    RECOVERY_OVERRIDES)
+    wait_until(lambda: states.messages and probe.goal_pub.get_subscription_count(),
+               STARTUP_TIMEOUT_S, 'joint_states and a planner on goal')
+    wait_until(lambda: clock_started(planner), STARTUP_TIMEOUT_S, '/clock to reach the planner')
+    probe.goal_pub.publish(goal_message(PAPER_GOAL))
+    first = reference_from_message(references.wait_for_count(1, PLAN_TIMEOUT_S))
+    start(ros_context, spinning, ControllerNode, namespace, 'controller')
+
+    event = events.wait_for_count(1, RUN_TIMEOUT_S)
+    values = event_values(event)
+    print(f'{event.name}: {event.message}')
+    assert event.name in ('recovery', 'recovery_failed')
+    assert 'tracking error' in event.message
+    assert compensator.messages, 'the controller publishes its compensator'
+    assert int(values['stamp_ns']) > first.start_ns
+    if event.name == 'recovery':
+        recovery = reference_from_message(references.wait_for_count(2, PLAN_TIMEOUT_S))
+        assert recovery.start_ns == int(values['stamp_ns']), 'stamped at the measurement'
+        controller_status.wait_for_value('replans_adopted', '1', RUN_TIMEOUT_S)
+    last = reference_from_message(references.last)
+    end_ns = last.start_ns + int((last.reference.duration + HOLD_AFTER_S) * NS_PER_S)
+    wait_until(lambda: stamp_ns(states.last) >= end_ns, RUN_TIMEOUT_S, 'the motion to end')
+    final = state_from_joint_state(next(m for m in states.messages if stamp_ns(m) >= end_ns))
+    position, angle = pose_error(final, last.reference.at(last.reference.duration).value[:3])
+    print(f'final error {position:.3e} m, {math.degrees(angle):.3e} deg')
+    assert np.all(np.isfinite(final.q))
+    assert position <= GOAL_POSITION_TOL_M

@@ -285,3 +285,26 @@ def test_motion_end_and_state():
     motion = Motion(reference=line_reference(), start_t=2.0, goal=GOAL)
     assert motion.end_t == 6.0
     assert motion.at(3.0).value[0] == pytest.approx(0.75)
+
+
+def test_classify_reference_by_mode_and_start():
+    """Tracking: future start -> splice (or refuse); past start -> adopt up to the age limit."""
+    from xr_planner_ros.core.replanning import classify_reference, ReferenceAction
+    old = line_reference()
+    controller = tracking_controller(old)
+    new = shifted(old, 1.0)
+
+    def action(start_t, now_t, reference=new):
+        return classify_reference(controller, reference, start_t, now_t, 1e-6, 0.05, 2.0)
+
+    assert action(1.0, 0.5).action is ReferenceAction.SPLICE
+    refused = action(1.2, 0.5)
+    assert refused.action is ReferenceAction.REFUSE and 'splice refused' in refused.reason
+    assert action(0.5, 1.0).action is ReferenceAction.ADOPT
+    old_plan = action(0.5, 3.0)
+    assert old_plan.action is ReferenceAction.REFUSE and 'up to 2 s ago' in old_plan.reason
+    assert action(None, None).action is ReferenceAction.START
+    controller.mode = Mode.HOLDING
+    assert action(5.0, 4.5).action is ReferenceAction.START
+    assert action(4.49, 4.5).action is ReferenceAction.START
+    assert action(4.0, 4.5).action is ReferenceAction.ADOPT

@@ -530,23 +530,25 @@ def classify_reference(controller, reference, start_t, now_t, splice_tolerance,
     Returns
     -------
     ReferenceDecision
-        ``START`` (the node's checks of a reference from rest apply),
-        ``SPLICE`` (start in the future, meeting the running reference),
-        ``ADOPT`` (start in the past: a re-plan from the measured state) or
-        ``REFUSE`` with the reason.
+        ``START`` (the node's checks of a reference from rest apply: no
+        motion, or holding and a start in the future or only just past),
+        ``SPLICE`` (tracking, a start in the future that meets the running
+        reference), ``ADOPT`` (a start in the past: a re-plan from the
+        measured state) or ``REFUSE`` with the reason.
 
     """
     if controller.mode not in SPLICE_MODES or start_t is None:
         return ReferenceDecision(ReferenceAction.START)
+    holding = controller.mode is Mode.HOLDING
     if start_t > now_t:
+        if holding:
+            return ReferenceDecision(ReferenceAction.START)
         refusal = controller.splice_refusal(reference, start_t, now_t, splice_tolerance)
-        if not refusal:
-            return ReferenceDecision(ReferenceAction.SPLICE)
-        if controller.mode is Mode.TRACKING:
+        if refusal:
             return ReferenceDecision(ReferenceAction.REFUSE, f'splice refused: {refusal}')
-        return ReferenceDecision(ReferenceAction.START)
+        return ReferenceDecision(ReferenceAction.SPLICE)
     age = now_t - start_t
-    if controller.mode is Mode.HOLDING and age <= past_tolerance_s:
+    if holding and age <= past_tolerance_s:
         return ReferenceDecision(ReferenceAction.START)
     if age <= replan_max_age_s:
         return ReferenceDecision(ReferenceAction.ADOPT)
