@@ -288,7 +288,7 @@ class PlannerNode(Node):
         message.header.stamp = time_msg(start_ns)
         self._publish(self.reference_pub, message)
         with self._policy_lock:
-            self.policy.published(job, reference_from_message(message).reference,
+            self.policy.published(job, reference_from_message(message, plan.robot).reference,
                                   self._clock_s(start_ns))
 
     def _replan_event(self, report):
