@@ -76,7 +76,8 @@ from ..core.config import planner_config
 from ..core.params import NODE_PARAMS
 from ..core.planner import Planner
 from ..core.optimize import Status
-from ..core.replanning import Measured, PlanKind, ReplanPolicy, ReplanSettings, Report
+from ..core.replanning import (Measured, PlanKind, ReplanEvent, ReplanPolicy, ReplanSettings,
+                               Report)
 from ..core.units import NS_PER_S
 
 NODE_NAME = 'planner'
@@ -94,6 +95,10 @@ PLANNER_THREADS = PLAN_QUEUE_SIZE + RESERVED_THREADS
 PLAN_REQUEST_DEPTH = 4 * PLAN_QUEUE_SIZE
 # Replan events kept for a late subscriber (the recorder) and a burst of them.
 REPLAN_EVENTS_QOS = QoSProfile(depth=100)
+# The /diagnostics value that counts each re-planning event.
+EVENT_COUNTERS = {ReplanEvent.SPLICE: 'splices', ReplanEvent.SPLICE_REFUSED: 'splices_refused',
+                  ReplanEvent.RECOVERY: 'recoveries',
+                  ReplanEvent.RECOVERY_FAILED: 'recoveries_failed'}
 # Order of the diagnostic levels, to report the worse of two.
 LEVEL_ORDER = ('ok', 'warn', 'error')
 TOLERANCE_IGNORED = ('GetPlan tolerance is ignored: a plan ends exactly at the goal '
@@ -135,8 +140,7 @@ class PlannerNode(Node):
         self.policy = ReplanPolicy(ReplanSettings.from_values(self.params.values))
         self._policy_lock = threading.Lock()
         self._clock_origin_ns = None
-        self.replan_status = {'splices': 0, 'splices_refused': 0, 'recoveries': 0,
-                              'recoveries_failed': 0}
+        self.replan_status = {counter: 0 for counter in EVENT_COUNTERS.values()}
         self.status = {'state': PlannerState.IDLE.value}
         # Goals and plan queries run on workers of their own (a query never
         # preempts a goal), each with its own solver.
@@ -294,9 +298,7 @@ class PlannerNode(Node):
     def _replan_event(self, report):
         """Log a re-planning event, publish it and keep it for ``/diagnostics``."""
         stamp_ns = self._clock_ns(report.stamp_t)
-        key = {'splice': 'splices', 'splice_refused': 'splices_refused',
-               'recovery': 'recoveries', 'recovery_failed': 'recoveries_failed'}
-        self.replan_status[key[report.event.value]] += 1
+        self.replan_status[EVENT_COUNTERS[report.event]] += 1
         self.replan_status.update({'replan_event': report.event.value,
                                    'replan_reason': report.reason,
                                    'replan_level': report.level,
