@@ -201,7 +201,7 @@ class ReplanLoop:
 
     @property
     def now(self):
-        """Simulated time of the next step [s]."""
+        """Return the simulated time of the next step [s]."""
         return self.k * self.dt
 
     def run_to_end(self, after_s):

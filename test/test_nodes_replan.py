@@ -171,6 +171,7 @@ def test_lost_tracking_is_recovered_from_the_measured_state(ros_isolation, ros_c
     events = TopicLog(probe, DiagnosticStatus, REPLAN_EVENTS_TOPIC, REPLAN_EVENTS_QOS)
     compensator = TopicLog(probe, JointState, COMPENSATOR_TOPIC, STATE_QOS)
     controller_status = StatusLog(probe, 'controller', 'controller')
+    planner_status = StatusLog(probe, 'planner', 'planner')
     start(ros_context, spinning, PlantNode, namespace, 'plant',
           {'plant.mass_scale': RECOVERY_MASS_SCALE})
     planner = start(ros_context, spinning, PlannerNode, namespace, 'planner',
@@ -189,6 +190,9 @@ def test_lost_tracking_is_recovered_from_the_measured_state(ros_isolation, ros_c
     assert 'tracking error' in event.message
     assert compensator.messages, 'the controller publishes its compensator'
     assert int(values['stamp_ns']) > first.start_ns
+    counter = 'recoveries' if event.name == 'recovery' else 'recoveries_failed'
+    planner_status.wait_for(lambda level, message, values: values.get(counter) == '1'
+                            and event.name in message, RUN_TIMEOUT_S, f'{counter} == 1')
     if event.name == 'recovery':
         recovery = reference_from_message(references.wait_for_count(2, PLAN_TIMEOUT_S))
         assert recovery.start_ns == int(values['stamp_ns']), 'stamped at the measurement'
