@@ -30,7 +30,7 @@ import numpy as np
 from xr_planner_ros.core.controller import DFLController
 from xr_planner_ros.core.flatness import Pose2D
 from xr_planner_ros.core.model import PPRRobot
-from xr_planner_ros.core.plant import PPRPlant
+from xr_planner_ros.core.plant import Plant
 from xr_planner_ros.core.reference import flat_from_compensated_state, SampledReference
 from xr_planner_ros.core.replanning import Measured, PlanJob, PlanKind, ReplanPolicy
 
@@ -87,7 +87,7 @@ class ReplanLoop:
         self.controller = DFLController(planner.robot, controller_settings)
         self.policy = ReplanPolicy(replan_settings)
         start = planner.config.start
-        self.plant = PPRPlant(plant_robot, start.as_array(), substeps=2)
+        self.plant = Plant(plant_robot, start.as_array(), substeps=2)
         self.plan_delay_s = plan_delay_s
         self.dt = 1.0 / rate_hz
         self.origin = None

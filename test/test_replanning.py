@@ -21,7 +21,7 @@ import pytest
 
 from xr_planner_ros.core.controller import ControllerSettings, DFLController, Mode
 from xr_planner_ros.core.flatness import Pose2D
-from xr_planner_ros.core.plant import PPRPlant
+from xr_planner_ros.core.plant import Plant
 from xr_planner_ros.core.reference import SampledReference
 from xr_planner_ros.core.replanning import (Measured, Motion, PlanJob, PlanKind, ReplanEvent,
                                             ReplanPolicy, ReplanSettings)
@@ -272,8 +272,7 @@ def test_adopt_keeps_the_compensator_and_places_the_reference_in_time():
 def test_a_kick_changes_the_plant_rates_and_a_bad_one_is_refused():
     """The test hook adds to the joint rates; the wrong length raises with the reason."""
     from xr_planner_ros.core.model import PPRParameters, PPRRobot
-    plant = PPRPlant(PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0)),
-                     [0.5, 1.0, 0.0])
+    plant = Plant(PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0)), [0.5, 1.0, 0.0])
     plant.kick([0.0, 0.0, 1.5])
     assert plant.qd.tolist() == [0.0, 0.0, 1.5]
     with pytest.raises(ValueError, match='3 finite joint rate changes'):
