@@ -24,11 +24,12 @@ configuration: the URDF chain of ``robot_description`` or
 """
 
 from dataclasses import dataclass
+import math
 
 from .config import controller_settings, robot_parameters
 from .controller import ControllerSettings
 from .model import PPRRobot
-from .robots.configured import chain_limits, configured_chain
+from .robots.configured import configured_chain
 
 
 def configured_robot(values, search_dirs=None):
@@ -119,25 +120,85 @@ class ControllerNodeSettings:
 
 def joint_units(robot):
     """Units of the active joints' positions (``m`` prismatic, ``rad`` revolute)."""
-    return getattr(robot, 'joint_units', ('m',) * len(robot.active_joint_names))
+    return tuple('rad' if revolute else 'm' for revolute in robot.active_revolute)
 
 
 def end_stops(robot, values):
     """
     End stops ``(position_min, position_max)`` of the active joints.
 
-    A chain's come from its URDF ``<limit>``; the PPR robot's from
-    ``limits.position_min`` and ``limits.position_max``.
+    With ``plant.end_stops`` a chain's come from its URDF ``<limit>``
+    (``robot.active_limits()``), the PPR robot's from ``limits.position_min``
+    and ``limits.position_max``; without, the joints are unbounded.
     """
-    if getattr(robot, 'description', None) is not None:
-        limits = chain_limits(robot, values)
-        return tuple(limits.position_min), tuple(limits.position_max)
-    return tuple(values['limits.position_min']), tuple(values['limits.position_max'])
+    count = robot.active_count
+    if not values['plant.end_stops']:
+        return (-math.inf,) * count, (math.inf,) * count
+    if isinstance(robot, PPRRobot):
+        return tuple(values['limits.position_min']), tuple(values['limits.position_max'])
+    limits = robot.active_limits()
+    return tuple(limits.lower), tuple(limits.upper)
 
 
 def plant_robot(robot, values):
     """Return the plant's own model: ``robot``, every link's mass times ``plant.mass_scale``."""
-    scale = values['plant.mass_scale']
-    if hasattr(robot, 'scaled'):
-        return robot.scaled(scale)
-    return PPRRobot(robot.params.scaled(scale))
+    return robot.scaled(values['plant.mass_scale'])
+
+
+@dataclass(frozen=True)
+class PlantNodeSettings:
+    """
+    Everything the plant node reads from its parameters.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Integration and ``joint_states`` rate [Hz].
+    lockstep : bool
+        Advance one step per controller command.
+    initial_state : tuple
+        Initial joint positions (URDF order, the passive joint last).
+    substeps : int
+        RK4 sub-steps per step.
+    position_noise, velocity_noise : float
+        Measurement noise standard deviations.
+    noise_seed : int
+        Seed of the noise.
+    force_limit : float
+        Actuator saturation [N or N m].
+    end_stops : bool
+        Whether the active joints stop at their ranges.
+    command_timeout_s : float
+        Older commands mean zero effort [s].
+    max_step_s : float
+        Longest integration step after a stall [s].
+    diagnostics_period_s : float
+        Period of ``/diagnostics`` [s].
+
+    """
+
+    rate_hz: float
+    lockstep: bool
+    initial_state: tuple
+    substeps: int
+    position_noise: float
+    velocity_noise: float
+    noise_seed: int
+    force_limit: float
+    end_stops: bool
+    command_timeout_s: float
+    max_step_s: float
+    diagnostics_period_s: float
+
+    @classmethod
+    def from_values(cls, values):
+        """Build the snapshot from validated flat parameter values."""
+        v = values
+        return cls(rate_hz=v['plant.rate_hz'], lockstep=v['plant.lockstep'],
+                   initial_state=tuple(v['plant.initial_state']),
+                   substeps=v['plant.substeps'], position_noise=v['plant.position_noise'],
+                   velocity_noise=v['plant.velocity_noise'], noise_seed=v['plant.noise_seed'],
+                   force_limit=v['plant.force_limit'], end_stops=v['plant.end_stops'],
+                   command_timeout_s=v['plant.command_timeout_s'],
+                   max_step_s=v['plant.max_step_s'],
+                   diagnostics_period_s=v['plant.diagnostics_period_s'])

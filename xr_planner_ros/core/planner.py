@@ -19,12 +19,12 @@ import math
 
 import numpy as np
 
-from .constraints import ConstraintChecker
+from .constraints import ConstraintChecker, FINAL_PRECISION
 from .flatness import FlatTrajectoryBatch, RestToRestTask
+from .free_mode import fast_minimum_time, METHOD_NAME as FAST_METHOD
 from .model import PPRRobot
-from .fast import fast_minimum_time, METHOD_NAME as FAST_METHOD
-from .optimize import (evaluate_fixed, Method, minimum_time, PlannerMode, PlanResult,
-                       Status)
+from .paper_mode import evaluate_fixed, minimum_time
+from .result import Method, PlannerMode, PlanResult, Status
 
 # Samples of a published or exported trajectory: evenly spaced, plus dense
 # samples around each near-singular instant.
@@ -146,7 +146,7 @@ class Planner:
     Parameters
     ----------
     config : PlannerConfig
-        Typed configuration (see :func:`load_planner_config`).
+        Typed configuration (see :func:`~.config.load_planner_config`).
 
     """
 
@@ -181,14 +181,14 @@ class Planner:
                               eta_s=moving.eta, eta_g=b['eta_g'], start_rates=moving.rates,
                               start_measured=True)
 
-    def checker(self, task, winding=None, mode=None):
+    def checker(self, task, winding=None, mode=None, precision=FINAL_PRECISION):
         """Constraint checker of a task, with the safety margin of the mode."""
         mode = PlannerMode(mode or self.config.mode)
         margin = (self.config.fast.safety_margin if mode is PlannerMode.FAST
                   else self.config.optimizer.safety_margin)
         return ConstraintChecker(self.robot, task, self.config.limits,
                                  winding or self.config.winding, self.config.sampling,
-                                 safety_margin=margin)
+                                 safety_margin=margin, precision=precision)
 
     def plan(self, start, goal, method=None, winding=None, T=None, rng=None, cancel=None,
              mode=None, moving=None):
