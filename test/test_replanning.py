@@ -225,6 +225,7 @@ def test_the_controller_switches_at_the_instant_without_a_jump():
     controller.step(1.0, q, qd, DT)
     assert controller.reference is new and controller.reference_offset == 1.0
     assert controller.mode is Mode.TRACKING
+    np.testing.assert_allclose(controller.goal_joints, new.at(new.duration).value[:3])
     assert controller.compensator.xi == pytest.approx(before.xi, abs=1e-3)
 
 

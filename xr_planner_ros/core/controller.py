@@ -528,6 +528,8 @@ class DFLController:
         self.reference = reference
         self._time_offset = offset
         self.gains = self.settings.gains_for(reference.duration)
+        self.goal_joints = np.asarray(self.robot.joint_positions(
+            reference.at(reference.duration).value[:3]), dtype=float)
         self.mode = Mode.TRACKING
 
     def _reference_time(self, t, measured_t):
