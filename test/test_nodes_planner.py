@@ -471,10 +471,15 @@ def publish_sim_clock(probe, duration_s):
 def test_reference_does_not_start_before_the_sim_clock(start_planner):
     """use_sim_time, goal before any /clock: no reference may start before the clock does."""
     rig = start_planner('no_clock_yet', {'use_sim_time': True})
+    rig.status.wait_for(lambda level, message, values: values.get('clock_started') == 'false',
+                        PLAN_TIMEOUT_S, 'the planner to say its clock has not started')
     rig.send_goal(PAPER_GOAL)
     rig.status.wait_for(lambda level, message, values: values.get('state') in HANDLED_STATES,
                         PLAN_TIMEOUT_S, 'the goal to be handled')
     publish_sim_clock(rig.probe, ABSENCE_GRACE_S)
+    since = len(rig.status.entries)
+    rig.status.wait_for(lambda level, message, values: values.get('clock_started') == 'true',
+                        PLAN_TIMEOUT_S, 'the planner to say its clock has started', since)
     stamps_s = [seconds(stamp_ns(msg)) for msg in rig.references.messages]
     assert all(stamp >= seconds(SIM_START_NS) for stamp in stamps_s), \
         f'reference stamped at {stamps_s} s: before the simulated clock started (1 s)'

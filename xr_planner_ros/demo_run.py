@@ -299,11 +299,12 @@ def _drive(monitor, processes, goal, options):
     """Send the goal, wait for the motion, and measure it."""
     deadline = time.monotonic() + options.timeout_s
     startup = min(deadline, time.monotonic() + STARTUP_TIMEOUT_S)
-    # The planner's /diagnostics timer runs on its own clock: once it has
-    # reported, that clock has started (under use_sim_time, /clock reached it),
-    # so the goal cannot be refused for want of a time to stamp it with.
+    # The goal is sent once the planner reports that its clock has started
+    # (under use_sim_time: /clock or a joint state reached it), so it cannot be
+    # refused for want of a time to stamp the reference with.
     monitor.spin_until(lambda: monitor.states and monitor.planner_listens()
-                       and monitor.planner_status is not None, startup, processes)
+                       and (monitor.planner_status or {}).get('clock_started') == 'true',
+                       startup, processes)
     monitor.goal_pub.publish(Pose2D(x=float(goal[0]), y=float(goal[1]), theta=float(goal[2])))
 
     def planned():

@@ -489,9 +489,12 @@ class PlannerNode(Node):
         if 'replan_event' in replan:
             message = f'{message}; {replan["replan_event"]}: {replan["replan_reason"]}'
             level = max(level, replan.pop('replan_level'), key=LEVEL_ORDER.index)
+        now_ns = self._now_ns()
+        # Whether a goal can be stamped now (under sim time: /clock or a state arrived).
+        clock = {'clock_started': str(now_ns != 0).lower()}
         self._publish(self.diagnostics_pub, diagnostic_array(
-            self._now_ns(), f'{self.get_name()}: planner', self.get_namespace(), level,
-            message, {**self.status, **replan}))
+            now_ns, f'{self.get_name()}: planner', self.get_namespace(), level,
+            message, {**self.status, **replan, **clock}))
 
     def _publish(self, publisher, message):
         """Publish unless the context is down (jobs may end during shutdown)."""
