@@ -34,7 +34,9 @@ import sys
 from .core.config import (check_package_parameter_file, did_you_mean, load_planner_config,
                           parse_override)
 from .core.params import EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS, spec_table
-from .demo_run import DemoOptions, run_demo
+from .cpu_load import CpuLoad, MAX_LIFETIME_S
+from .demo_run import DemoOptions, run_demo, STARTUP_TIMEOUT_S, STOP_TIMEOUT_S
+from .goal_sequence import check_switch_fraction, DEFAULT_SWITCH_FRACTION, goal_lines
 from .resources import default_config_path
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -46,7 +48,14 @@ def build_parser():
     parser.add_argument('--config', default=None, help='ROS parameter file '
                         '(default: the installed config/ppr.yaml)')
     parser.add_argument('--goal', nargs=3, type=float, metavar=('X', 'Y', 'THETA_DEG'),
-                        help='goal pose (default: task.goal of the config)')
+                        action='append', help='goal pose (default: task.goal of the config); '
+                        'repeat for a sequence, each goal sent mid-motion of the previous')
+    parser.add_argument('--switch-fraction', type=float, default=DEFAULT_SWITCH_FRACTION,
+                        help='with several goals: part of the motion in progress after which '
+                        'the next goal is sent, in (0, 1) (default %(default)g)')
+    parser.add_argument('--load', type=int, default=0, metavar='N',
+                        help='run N bounded CPU-burner processes beside the nodes, from 0 to '
+                        'the number of CPUs (default 0)')
     timing = parser.add_mutually_exclusive_group()
     timing.add_argument('--lockstep', dest='lockstep', action='store_true', default=True,
                         help='deterministic run on simulated time: the plant steps on each '
@@ -82,10 +91,10 @@ def build_parser():
 
 def options_from(args):
     """Turn parsed arguments into :class:`DemoOptions`."""
-    goal = None
-    if args.goal:
-        goal = (args.goal[0], args.goal[1], math.radians(args.goal[2]))
-    return DemoOptions(config=str(args.config or default_config_path()), goal=goal,
+    goals = [(x, y, math.radians(theta_deg)) for x, y, theta_deg in args.goal or ()]
+    return DemoOptions(config=str(args.config or default_config_path()),
+                       goal=goals[0] if goals else None, next_goals=tuple(goals[1:]),
+                       switch_fraction=args.switch_fraction,
                        lockstep=args.lockstep, rate_hz=args.rate, mass_scale=args.mass_scale,
                        settle_s=args.settle, timeout_s=args.timeout,
                        namespace=args.namespace, out_dir=args.out,
@@ -105,6 +114,7 @@ def summary_text(summary):
         f"{summary['controller_period_p99_ms']:.3f} ms, max "
         f"{summary['controller_period_max_ms']:.3f} ms",
     ]
+    lines += goal_lines(summary)
     if summary.get('bag'):
         lines.append(f"bag: {summary['bag']}")
     return '\n'.join(lines)
@@ -128,6 +138,11 @@ def _json_ready(value):
     return value
 
 
+def burner_lifetime_s(timeout_s):
+    """Hard lifetime of each ``--load`` burner: the demo's own bound on its run."""
+    return min(MAX_LIFETIME_S, max(timeout_s, 0.0) + STARTUP_TIMEOUT_S + STOP_TIMEOUT_S)
+
+
 def check_input(options):
     """
     Refuse a parameter file or ``--set`` the nodes would refuse, before starting them.
@@ -143,6 +158,7 @@ def check_input(options):
         print(f'xr-demo: warning: section {pattern!r} of {options.config} applies to none of '
               f'the nodes {", ".join(NODE_PARAMS)}', file=sys.stderr)
     load_planner_config(options.config)
+    check_switch_fraction(options.switch_fraction)
     table = spec_table(EVERY_NODE_PARAMS)
     for text in options.overrides:
         name, value = parse_override(text)
@@ -158,10 +174,13 @@ def main(argv=None):
     options = options_from(args)
     try:
         check_input(options)
+        load = CpuLoad(args.load, burner_lifetime_s(args.timeout))
     except ValueError as exc:
         print(f'xr-demo: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
-    summary = run_demo(options)
+    with load:
+        summary = run_demo(options)
+    summary['load'] = args.load
     ok = succeeded(summary, args)
     summary['success'] = ok
     if args.json:

@@ -44,6 +44,8 @@ import yaml
 from .core.config import load_planner_config, parse_override
 from .core.params import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_PARAMS,
                           PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
+from .goal_sequence import (active_reference_errors, DEFAULT_SWITCH_FRACTION,
+                            goal_records_json, reference_end_ns, ReplanWatch, SequenceDriver)
 from .network import network_settings
 from .nodes.conversions import reference_from_message, state_from_joint_state
 from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
@@ -68,6 +70,10 @@ class DemoOptions:
         ROS parameter file.
     goal : tuple, optional
         ``(x, y, theta_rad)``; default ``task.goal`` of the config.
+    next_goals : tuple of tuple
+        Goals sent after ``goal``, each mid-motion of the previous one.
+    switch_fraction : float
+        Part of the motion in progress after which the next goal is sent.
     lockstep : bool
         Deterministic lockstep mode with simulated time.
     rate_hz : float, optional
@@ -97,6 +103,8 @@ class DemoOptions:
 
     config: str
     goal: tuple = None
+    next_goals: tuple = ()
+    switch_fraction: float = DEFAULT_SWITCH_FRACTION
     lockstep: bool = False
     rate_hz: float = None
     mass_scale: float = 1.0
@@ -273,22 +281,27 @@ def run_demo(options):
     network.apply(os.environ)
     rclpy.init()
     monitor = DemoMonitor(options.namespace, options.lockstep)
+    watch = ReplanWatch(monitor.node)
     recorder = _start_recorder(monitor, log_dir, options)
     processes = start_processes(options, log_dir)
     summary = {'logs': str(log_dir), 'mode': 'lockstep' if options.lockstep else 'wall time',
                'network': network.confinement.value}
     try:
-        summary.update(_drive(monitor, processes, goal, options))
+        if options.next_goals:
+            summary.update(_drive_sequence(monitor, watch, processes, goal, options))
+        else:
+            summary.update(_drive(monitor, processes, goal, options))
     except (TimeoutError, RuntimeError, ValueError) as exc:
         summary.update(_failure(str(exc), monitor))
     finally:
+        summary.update(watch.summary())
         summary['bag'] = _close_recorder(recorder)
         monitor.destroy()
         summary['exit_codes'] = stop_processes(processes)
         rclpy.try_shutdown()
     if summary['bag'] and summary.get('error') is None:
         summary.update(_final_error(last_recorded_state(summary['bag'], options.namespace),
-                                    goal))
+                                    (options.next_goals or (goal,))[-1]))
     if any(code != 0 for code in summary['exit_codes'].values()) and not summary.get('error'):
         summary['error'] = f"a node exited with an error: {summary['exit_codes']}"
     return summary
@@ -297,12 +310,7 @@ def run_demo(options):
 def _drive(monitor, processes, goal, options):
     """Send the goal, wait for the motion, and measure it."""
     deadline = time.monotonic() + options.timeout_s
-    startup = min(deadline, time.monotonic() + STARTUP_TIMEOUT_S)
-    # The planner's /diagnostics timer runs on its own clock: once it has
-    # reported, that clock has started (under use_sim_time, /clock reached it),
-    # so the goal cannot be refused for want of a time to stamp it with.
-    monitor.spin_until(lambda: monitor.states and monitor.planner_listens()
-                       and monitor.planner_status is not None, startup, processes)
+    _wait_for_nodes(monitor, processes, deadline)
     monitor.goal_pub.publish(Pose2D(x=float(goal[0]), y=float(goal[1]), theta=float(goal[2])))
 
     def planned():
@@ -314,10 +322,37 @@ def _drive(monitor, processes, goal, options):
     monitor.spin_until(planned, deadline, processes)
     received = monitor.reference
     T = received.reference.duration
-    end_ns = received.start_ns + int((T + options.settle_s) * NS_PER_S)
-    monitor.spin_until(lambda: monitor.states[-1].stamp_ns >= end_ns and
-                       monitor.controller_status is not None, deadline, processes)
+    # A recovery plan replaces the reference: wait for the end of the latest one.
+    monitor.spin_until(lambda: monitor.states[-1].stamp_ns >= reference_end_ns(
+        monitor.reference, options.settle_s) and monitor.controller_status is not None,
+        deadline, processes)
     return _measure(monitor, received, goal, T)
+
+
+def _drive_sequence(monitor, watch, processes, goal, options):
+    """Send ``goal`` then ``options.next_goals``, each mid-motion; measure the run."""
+    deadline = time.monotonic() + options.timeout_s
+    _wait_for_nodes(monitor, processes, deadline)
+    driver = SequenceDriver(monitor, watch, processes, options.switch_fraction)
+    records = driver.run((goal,) + tuple(options.next_goals), options.settle_s, deadline)
+    figures = _measure(monitor, driver.references[0], records[-1].goal, records[0].T)
+    errors = active_reference_errors(monitor.states, driver.references)
+    if errors.size:
+        figures['max_tracking_error_m'] = float(errors.max())
+        figures['rms_tracking_error_m'] = float(np.sqrt(np.mean(errors ** 2)))
+    figures['method'] = driver.method or figures['method']
+    figures['goals'] = goal_records_json(records)
+    return figures
+
+
+def _wait_for_nodes(monitor, processes, deadline):
+    """Wait until the nodes run and the planner listens and reports."""
+    startup = min(deadline, time.monotonic() + STARTUP_TIMEOUT_S)
+    # The planner's /diagnostics timer runs on its own clock: once it has
+    # reported, that clock has started (under use_sim_time, /clock reached it),
+    # so the goal cannot be refused for want of a time to stamp it with.
+    monitor.spin_until(lambda: monitor.states and monitor.planner_listens()
+                       and monitor.planner_status is not None, startup, processes)
 
 
 def last_recorded_state(bag, namespace):
