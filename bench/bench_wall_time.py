@@ -49,6 +49,7 @@ import json
 import math
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import tempfile
@@ -56,6 +57,7 @@ import time
 
 from _common import default_config, default_planner, output
 import numpy as np
+from xr_planner_ros.core.units import NS_PER_S
 
 CASES = ('paper', 'fast', 'sequence')
 DEFAULT_RUNS = 10
@@ -68,6 +70,7 @@ NAMESPACE = '/xr_demo'
 SETTLE_S = 2.0
 DEMO_TIMEOUT_S = 240.0
 RUN_TIMEOUT_S = DEMO_TIMEOUT_S + 120.0
+DEMO_STOP_TIMEOUT_S = 60.0
 DEFAULT_DOMAIN_ID = 46
 TOLERANCE_MM = 1.0
 TOLERANCE_DEG = 0.1
@@ -79,7 +82,6 @@ GOAL_THETA_RANGE_DEG = (-60.0, 60.0)
 MAX_DRAWS_PER_GOAL = 20
 # Commands within this many control periods of a splice count as "at" it.
 SPLICE_WINDOW_PERIODS = 2
-NS_PER_S = 1_000_000_000
 MS_PER_S = 1e3
 
 
@@ -146,22 +148,46 @@ def run_once(case, index, goals, out_dir, args):
     result = RunResult(case=case, index=index, goals=[list(g) for g in goals])
     started = time.monotonic()
     try:
-        process = subprocess.run(demo_arguments(case, goals, out_dir, args),
-                                 capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
-                                 env=ros_environment(args.domain_id))
-        summary = json.loads(process.stdout)
+        returncode, stdout, stderr = run_demo_process(
+            demo_arguments(case, goals, out_dir, args), ros_environment(args.domain_id))
+        summary = json.loads(stdout)
     except subprocess.TimeoutExpired:
         result.error = f'xr-demo did not end within {RUN_TIMEOUT_S:g} s'
         return result
     except json.JSONDecodeError:
-        result.error = f'xr-demo printed no JSON (exit {process.returncode}): ' \
-            f'{process.stderr.strip()[-300:]}'
+        result.error = f'xr-demo printed no JSON (exit {returncode}): {stderr.strip()[-300:]}'
         return result
     result.wall_s = time.monotonic() - started
     fill_from_summary(result, summary)
     if summary.get('bag') and summary.get('error') is None:
         fill_from_bag(result, summary)
     return result
+
+
+def run_demo_process(command, env):
+    """
+    Run one ``xr-demo``; return its exit code, stdout and stderr.
+
+    If this process is interrupted (Ctrl-C, SIGTERM, the run's timeout), the
+    demo gets SIGINT and the time to stop its nodes and burners.
+    """
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, env=env)
+    try:
+        stdout, stderr = process.communicate(timeout=RUN_TIMEOUT_S)
+    except BaseException:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.communicate(timeout=DEMO_STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.communicate()
+        raise
+    return process.returncode, stdout, stderr
+
+
+def _exit_on_sigterm(signum, frame):
+    sys.exit(f'bench_wall_time: stopped by signal {signum}')
 
 
 def fill_from_summary(result, summary):
@@ -436,6 +462,7 @@ def build_parser():
 def main(argv=None):
     """Entry point."""
     args = build_parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     if args.quick:
         args.runs, args.sequences, args.goals = 1, 1, QUICK_GOALS
     config = default_config()

@@ -43,7 +43,8 @@ import numpy as np
 from rcl_interfaces.msg import Log
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-NS_PER_S = 1_000_000_000
+from .core.units import NS_PER_S
+
 REPLAN_EVENTS_TOPIC = 'planner/replan_events'
 ROSOUT_TOPIC = '/rosout'
 PLANNER_NODE = 'planner'
