@@ -108,6 +108,7 @@ class RunResult:
     max_cp_jump_at_splice_m: float = math.nan
     max_cp_velocity_jump_at_splice_mps: float = math.nan
     wall_s: float = math.nan
+    load_average: float = math.nan
 
 
 def demo_command():
@@ -158,6 +159,7 @@ def run_once(case, index, goals, out_dir, args):
         result.error = f'xr-demo printed no JSON (exit {returncode}): {stderr.strip()[-300:]}'
         return result
     result.wall_s = time.monotonic() - started
+    result.load_average = os.getloadavg()[0]
     fill_from_summary(result, summary)
     if summary.get('bag') and summary.get('error') is None:
         fill_from_bag(result, summary)
@@ -376,6 +378,7 @@ def case_summary(case, results, tolerance_mm, tolerance_deg):
         'extra_motion_s_with_recovery': _stats(recovered),
         'extra_motion_s': _stats([r.extra_motion_s for r in results]),
         'wall_s': _stats([r.wall_s for r in results]),
+        'load_average': _stats([r.load_average for r in results]),
     }
 
 
@@ -394,7 +397,8 @@ def print_run(r, tolerance_mm, tolerance_deg):
     print(f'{r.case:8} #{r.index:02d} {verdict}  final {_fmt(r.final_position_error_m, 1e3)} mm '
           f'{_fmt(angle_deg)} deg  '
           f'recoveries {r.recoveries}  splices {r.splices}  '
-          f'extra {_fmt(r.extra_motion_s)} s  wall {_fmt(r.wall_s)} s{outcomes}{error}',
+          f'extra {_fmt(r.extra_motion_s)} s  wall {_fmt(r.wall_s)} s  '
+          f'load avg {_fmt(r.load_average)}{outcomes}{error}',
           flush=True)
 
 
@@ -418,6 +422,10 @@ def print_table(payload):
               f"({_fmt(s['max_force_step_n'])}) | {_fmt(s['max_cp_jump_at_splice_mm'])}, "
               f"{_fmt(s['max_cp_velocity_jump_at_splice_mm_s'])} | "
               f"{_fmt(s['extra_motion_s']['median'])} |")
+    loads = [s['load_average']['median'] for s in payload['cases']]
+    print('machine load average (1 min) at the end of the runs, median per case: '
+          + ', '.join(f"{s['case']} {_fmt(load)}" for s, load in zip(payload['cases'], loads))
+          + f' ({os.cpu_count()} CPUs)')
     cost = [s for s in payload['cases'] if s['extra_motion_s_with_recovery']['median']]
     for s in cost:
         print(f"{s['case']}: runs with a recovery took "
