@@ -318,6 +318,12 @@ def draw_sequences(count, goals_per_sequence, seed):
     return sequences
 
 
+def saved_sequences(path, count):
+    """The first ``count`` goal sequences of a ``--save`` file."""
+    sequences = json.loads(Path(path).read_text(encoding='utf-8'))['sequences'][:count]
+    return [[tuple(goal) for goal in sequence] for sequence in sequences]
+
+
 def draw_goal(planner, pose, previous, rng):
     """Draw goals until one is feasible in fast mode from rest at ``previous``."""
     for _ in range(MAX_DRAWS_PER_GOAL):
@@ -464,6 +470,9 @@ def build_parser():
     parser.add_argument('--out', help='folder for the runs\' logs and bags (default: temporary)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--save', help='also write the JSON object to this file')
+    parser.add_argument('--sequences-from', metavar='JSON',
+                        help="take the goal sequences from an earlier run's --save file "
+                        '(the same sequences, no feasibility checks)')
     return parser
 
 
@@ -478,7 +487,9 @@ def main(argv=None):
     out_root = Path(args.out or tempfile.mkdtemp(prefix='bench_wall_time_'))
     jobs = {'paper': [[task]] * args.runs, 'fast': [[task]] * args.runs}
     if 'sequence' in args.cases:
-        jobs['sequence'] = draw_sequences(args.sequences, args.goals, args.seed)
+        jobs['sequence'] = (saved_sequences(args.sequences_from, args.sequences)
+                            if args.sequences_from else
+                            draw_sequences(args.sequences, args.goals, args.seed))
     cases = []
     for case in args.cases:
         results = run_case(case, jobs[case], out_root, args)
