@@ -213,7 +213,8 @@ def fill_from_bag(result, summary):
     references = read_references(summary['bag'])
     if references:
         end_ns = max(reference_end_ns(ref) for ref in references)
-        result.extra_motion_s = (end_ns - references[0].start_ns) / NS_PER_S - result.T
+        extra_ns = end_ns - references[0].start_ns - round(result.T * NS_PER_S)
+        result.extra_motion_s = extra_ns / NS_PER_S
     run = load_run(summary['bag'], NAMESPACE)
     forces = run.commands.forces if run.commands is not None else np.zeros((0, 2))
     steps = np.abs(np.diff(forces, axis=0)).max(axis=1) if len(forces) > 1 else np.zeros(0)
