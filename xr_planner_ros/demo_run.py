@@ -152,7 +152,9 @@ class DemoMonitor:
                 continue
             values = {kv.key: kv.value for kv in status.values}
             if status.name.endswith(': planner'):
-                self.planner_status = values
+                # A zero stamp: the planner has no clock yet and would refuse a goal.
+                if msg.header.stamp.sec or msg.header.stamp.nanosec:
+                    self.planner_status = values
             elif status.name.endswith(': controller'):
                 self.controller_status = values
 

@@ -202,7 +202,8 @@ def axis_samples(robot, q, qd=None, qdd=None):
     q = np.atleast_2d(np.asarray(q, dtype=float))
     qd, qdd = (np.zeros_like(q) if a is None else np.atleast_2d(np.asarray(a, dtype=float))
                for a in (qd, qdd))
-    to_axis = getattr(robot, 'to_axis', None)
+    # The PPR class itself (the default robot) is the identity, not a bound robot.
+    to_axis = None if isinstance(robot, type) else getattr(robot, 'to_axis', None)
     if to_axis is None:
         if tuple(robot.joint_names) != PPRRobot.joint_names:
             raise ValueError(f'robot with joints {robot.joint_names} has no to_axis')
