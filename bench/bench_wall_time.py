@@ -112,7 +112,7 @@ class RunResult:
 
 
 def demo_command():
-    """The installed ``xr-demo`` beside this Python, else the module."""
+    """Return the installed ``xr-demo`` beside this Python, else the module."""
     script = Path(sys.executable).with_name('xr-demo')
     if script.exists():
         return [str(script)]
@@ -137,7 +137,7 @@ def demo_arguments(case, goals, out_dir, args):
 
 
 def ros_environment(domain_id):
-    """This environment with the bench's domain and loopback-only discovery."""
+    """Return this environment with the bench's domain and loopback-only discovery."""
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -320,7 +320,7 @@ def draw_sequences(count, goals_per_sequence, seed):
 
 
 def saved_sequences(path, count):
-    """The first ``count`` goal sequences of a ``--save`` file."""
+    """Return the first ``count`` goal sequences of a ``--save`` file."""
     sequences = json.loads(Path(path).read_text(encoding='utf-8'))['sequences'][:count]
     return [[tuple(goal) for goal in sequence] for sequence in sequences]
 

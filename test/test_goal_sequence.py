@@ -35,7 +35,7 @@ GOAL_B = (1.2, 1.8, math.radians(30.0))
 
 
 def straight_reference(start_ns, goal, duration=2.0):
-    """A received reference from the origin to ``goal`` (linear, enough for the goal)."""
+    """Make a received reference from the origin to ``goal`` (linear, enough for the goal)."""
     t = np.linspace(0.0, duration, 5)
     value = np.outer(t / duration, [*goal, 0.0])
     zeros = np.zeros_like(value)
@@ -44,12 +44,12 @@ def straight_reference(start_ns, goal, duration=2.0):
 
 
 def watch_with(events=(), log=()):
-    """A stand-in for ReplanWatch with the given events and planner log lines."""
+    """Make a stand-in for ReplanWatch with the given events and planner log lines."""
     return SimpleNamespace(events=list(events), log=list(log))
 
 
 def event(name, goal, message='why'):
-    """A replan event naming ``goal``."""
+    """Make a replan event naming ``goal``."""
     return ReplanEvent(name=name.value, level=0, message=message, stamp_ns=1, goal=goal)
 
 
