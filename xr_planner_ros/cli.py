@@ -33,7 +33,7 @@ import sys
 import numpy as np
 
 from .core.config import check_package_parameter_file, degrees_pose, load_planner_config
-from .core.optimize import Method, PlannerMode
+from .core.result import Method, PlannerMode
 from .core.params import NODE_PARAMS
 
 CSV_COLUMNS = ('t', 'x', 'y', 'theta', 'x_dot', 'y_dot', 'theta_dot', 'x_ddot', 'y_ddot',
@@ -79,7 +79,7 @@ def build_parser():
 
 
 def run(args):
-    """Plan as the parsed arguments say; returns ``(plan, config)``."""
+    """Plan as the parsed arguments say; returns ``(plan, planner)``."""
     from .core.planner import Planner
     overrides = list(args.set)
     if args.method:
@@ -125,7 +125,7 @@ def write_figures(args, plan, planner, optima):
     The references are the other mode's plan (unless ``--T`` fixed the
     time; dropped when infeasible) and the optimum of the plan's winding.
     """
-    from . import plots
+    from . import plan_figures as plots
     optimum = plots.pick_optimum(optima, plan.result.winding) if optima else None
     plots.write_plan_figures(plan, planner, args.plot)
     plans = [plan]
@@ -212,7 +212,7 @@ def main(argv=None):
     try:
         optima = None
         if args.optimum:
-            from . import plots
+            from . import plan_figures as plots
             optima = plots.load_optima(args.optimum)
         plan, planner = run(args)
         has_trajectory = np.isfinite(plan.result.T)

@@ -44,6 +44,7 @@ from rcl_interfaces.msg import Log
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .core.units import NS_PER_S
+from .nodes.conversions import axis_samples
 
 REPLAN_EVENTS_TOPIC = 'planner/replan_events'
 ROSOUT_TOPIC = '/rosout'
@@ -329,8 +330,8 @@ def resolve_outcome(record, later, references, watch):
             record.reason = lines[0].split(':', 1)[1].strip()
 
 
-def active_reference_errors(states, references):
-    """Position errors of states against the reference active at each stamp."""
+def active_reference_errors(states, references, robot=None):
+    """Passive-axis position errors of joint states against the reference active at each."""
     errors = []
     starts = [ref.start_ns for ref in references]
     for state in states:
@@ -341,7 +342,8 @@ def active_reference_errors(states, references):
         t = (state.stamp_ns - ref.start_ns) / NS_PER_S
         if t <= ref.reference.duration:
             desired = ref.reference.at(t).value
-            errors.append(math.hypot(*(desired[:2] - state.q[:2])))
+            axis = axis_samples(robot, state.q).q[0]
+            errors.append(math.hypot(*(desired[:2] - axis[:2])))
     return np.array(errors)
 
 

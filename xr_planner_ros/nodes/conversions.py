@@ -167,12 +167,28 @@ def reference_message(table, start_ns, frame_id, joint_names=None):
     rate = np.column_stack([qd, table.eta])
     accel = np.column_stack([qdd, table.sigma1])
     effort = np.column_stack([table.forces, np.zeros((table.t.size, 2))])
-    for i, t in enumerate(table.t):
+    for i in increasing_at_ns(table.t):
         msg.points.append(JointTrajectoryPoint(
             positions=value[i].tolist(), velocities=rate[i].tolist(),
             accelerations=accel[i].tolist(), effort=effort[i].tolist(),
-            time_from_start=duration_msg(t)))
+            time_from_start=duration_msg(table.t[i])))
     return msg
+
+
+def increasing_at_ns(t):
+    """
+    Return the indices of the sample times that increase once rounded to nanoseconds.
+
+    ``time_from_start`` has nanosecond resolution: a sample closer than that
+    to the one before (the planner's dense grid near a singular instant can
+    place two 1e-13 s apart) would repeat its time; it is left out.
+    """
+    kept, last_ns = [], None
+    for i, ns in enumerate(np.round(np.asarray(t, dtype=float) * NS_PER_S).astype(np.int64)):
+        if last_ns is None or ns > last_ns:
+            kept.append(i)
+            last_ns = ns
+    return kept
 
 
 @dataclass(frozen=True)
@@ -196,19 +212,16 @@ def axis_samples(robot, q, qd=None, qdd=None):
     """
     Passive-axis state of joint samples (rows in ``robot.joint_names`` order).
 
-    Missing rates are zero. The identity for the PPR robot; a chain maps
-    through ``robot.to_axis``.
+    Missing rates are zero. Rows here, ``robot.to_axis`` takes columns; the
+    identity for the PPR robot, and for ``robot`` None (the PPR robot's
+    joints).
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     qd, qdd = (np.zeros_like(q) if a is None else np.atleast_2d(np.asarray(a, dtype=float))
                for a in (qd, qdd))
-    # The PPR class itself (the default robot) is the identity, not a bound robot.
-    to_axis = None if isinstance(robot, type) else getattr(robot, 'to_axis', None)
-    if to_axis is None:
-        if tuple(robot.joint_names) != PPRRobot.joint_names:
-            raise ValueError(f'robot with joints {robot.joint_names} has no to_axis')
+    if robot is None:
         return AxisSamples(q=q, qd=qd, qdd=qdd)
-    axis = to_axis(q.T, qd.T, qdd.T)
+    axis = robot.to_axis(q.T, qd.T, qdd.T)
     return AxisSamples(q=np.asarray(axis.q, dtype=float).T,
                        qd=np.asarray(axis.qd, dtype=float).T,
                        qdd=np.asarray(axis.qdd, dtype=float).T)
@@ -243,9 +256,8 @@ def reference_from_message(msg, robot=None):
         increase; the message says which.
 
     """
-    robot = robot or PPRRobot
     names = list(msg.joint_names)
-    joints = tuple(robot.joint_names)
+    joints = tuple((robot or PPRRobot).joint_names)
     order = _columns(names, joints + (XI_NAME,), 'the reference')
     if len(msg.points) < 2:
         raise ValueError('reference has fewer than two points')
@@ -257,7 +269,7 @@ def reference_from_message(msg, robot=None):
             raise ValueError(f'reference {field} do not match joint_names')
         arrays.append(np.asarray(rows, dtype=float)[:, order])
     forces = None
-    active = len(robot.active_joint_names)
+    active = len((robot or PPRRobot).active_joint_names)
     if all(len(p.effort) == len(names) for p in msg.points):
         forces = np.asarray([p.effort for p in msg.points], dtype=float)[:, order[:active]]
     count = len(joints)

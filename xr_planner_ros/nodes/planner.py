@@ -35,7 +35,6 @@ rest-to-rest motion is planned to that pose), or there is none and the
 reason is reported. A non-zero tolerance is logged once as ignored.
 """
 
-from dataclasses import dataclass
 import enum
 import threading
 
@@ -52,7 +51,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from .conversions import (diagnostic_array, goal_from_pose_stamped, path_message,
+from .conversions import (axis_samples, diagnostic_array, goal_from_pose_stamped, path_message,
                           pose2d_message, pose_from_pose2d, pose_from_pose_stamped,
                           reference_message, state_from_joint_state, time_msg)
 from .parameters import DeclaredParameters
@@ -63,7 +62,7 @@ from .runner import exit_with, spin_node
 from ..core.config import planner_config
 from ..core.params import NODE_PARAMS
 from ..core.planner import Planner
-from ..core.optimize import Status
+from ..core.result import Status
 from ..core.units import NS_PER_S
 
 NODE_NAME = 'planner'
@@ -92,15 +91,6 @@ class PlannerState(enum.Enum):
     FAILED = 'failed'
     CANCELLED = 'cancelled'
     REFUSED = 'refused'
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """What one planning job produced: a plan and its reference table, or why there is none."""
-
-    plan: object = None
-    error: str = ''
-    table: object = None
 
 
 class PlannerNode(Node):
@@ -168,7 +158,7 @@ class PlannerNode(Node):
 
     def _on_state(self, msg):
         try:
-            self.latest_state = state_from_joint_state(msg)
+            self.latest_state = state_from_joint_state(msg, self.planner.robot)
         except ValueError as exc:
             self.get_logger().warn(f'ignoring joint_states: {exc}', throttle_duration_sec=5.0)
             return
@@ -254,8 +244,7 @@ class PlannerNode(Node):
         config = self.planner.config
 
         def run(cancel):
-            solved = solver.solve(config, start, goal, cancel)
-            return Outcome(plan=solved.plan, error=solved.error, table=solved.table)
+            return solver.solve(config, start, goal, cancel)
 
         def finish(outcome):
             if outcome is None and not worker.busy:
@@ -315,7 +304,7 @@ class PlannerNode(Node):
         if speed > self.params['planner.rest_velocity_tol']:
             raise ValueError(f'the robot is moving (|velocity| up to {speed:.3g}): plans '
                              'start at rest')
-        q = self.latest_state.q
+        q = axis_samples(self.planner.robot, self.latest_state.q).q[0]
         return type(self.planner.config.start)(float(q[0]), float(q[1]), float(q[2]))
 
     def _request_start(self, pose_stamped):
