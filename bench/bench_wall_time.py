@@ -209,7 +209,7 @@ def fill_from_summary(result, summary):
 
 def fill_from_bag(result, summary):
     """Splice jumps and the motion's length, from the run's bag."""
-    from xr_planner_ros.bag.report import load_run
+    from xr_planner_ros.bag.run_data import load_run
     references = read_references(summary['bag'])
     if references:
         end_ns = max(reference_end_ns(ref) for ref in references)
