@@ -109,6 +109,7 @@ class RunResult:
     max_cp_velocity_jump_at_splice_mps: float = math.nan
     wall_s: float = math.nan
     load_average: float = math.nan
+    bag_error: str = None
 
 
 def demo_command():
@@ -162,7 +163,10 @@ def run_once(case, index, goals, out_dir, args):
     result.load_average = os.getloadavg()[0]
     fill_from_summary(result, summary)
     if summary.get('bag') and summary.get('error') is None:
-        fill_from_bag(result, summary)
+        try:
+            fill_from_bag(result, summary)
+        except Exception as exc:  # noqa: B902 - one unreadable bag must not end the bench
+            result.bag_error = f'{type(exc).__name__}: {exc}'
     return result
 
 
@@ -403,6 +407,8 @@ def print_run(r, tolerance_mm, tolerance_deg):
     angle_deg = abs(math.degrees(r.final_angle_error_rad))
     outcomes = f" goals: {', '.join(r.goal_outcomes)}" if len(r.goal_outcomes) > 1 else ''
     error = f' error: {r.error}' if r.error else ''
+    if r.bag_error:
+        error += f' bag: {r.bag_error}'
     print(f'{r.case:8} #{r.index:02d} {verdict}  final {_fmt(r.final_position_error_m, 1e3)} mm '
           f'{_fmt(angle_deg)} deg  '
           f'recoveries {r.recoveries}  splices {r.splices}  '
