@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xr_planner_ros.core.config import load_planner_config
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.controller import ControllerSettings, DFLController, Mode
 from xr_planner_ros.core.model import PPRParameters, PPRRobot
 from xr_planner_ros.core.planner import Planner
@@ -98,7 +98,7 @@ def loops(plans):
 
 
 def mujoco_model(name, g0):
-    """Load the preset's URDF in MuJoCo (see test_robots_dynamics.mujoco_model)."""
+    """Return the preset's URDF in MuJoCo (see test_robots_dynamics.mujoco_model)."""
     pytest.importorskip('mujoco', reason='mujoco is a test dependency (pip install mujoco)')
     from test_robots_dynamics import mujoco_model as compile_urdf
     return compile_urdf(ROOT / 'urdf' / f'{name}.urdf', g0)
