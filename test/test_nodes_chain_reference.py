@@ -103,3 +103,18 @@ def test_the_ppr_reference_keeps_every_sample():
     """The paper's plan has no samples closer than a nanosecond: all of them are sent."""
     _, table = table_of(ROOT / 'config' / 'ppr.yaml')
     assert len(reference_message(table, 0, 'world').points) == table.t.size
+
+
+def test_the_planner_node_refuses_a_goal_out_of_the_arms_reach(start_planner):  # noqa: F811
+    """A goal the RRR arm cannot reach gets the reason on /diagnostics and no reference."""
+    config = load_planner_config(RRR_CONFIG)
+    rig = start_planner('chain_out_of_reach', {
+        'robot.urdf_file': str(ROOT / 'urdf' / 'rrr.urdf'),
+        'optimizer.passive_winding': 'any',
+        'task.start': [config.start.x, config.start.y, config.start.theta]})
+    rig.send_goal((5.0, 5.0, 0.0))
+    level, message, values = rig.status.wait_for(
+        lambda level, message, values: values.get('state') in ('refused', 'failed'),
+        PLAN_TIMEOUT_S, 'the out-of-reach goal to be refused')
+    assert "out of the arm's reach" in message, message
+    assert rig.references.messages == []
