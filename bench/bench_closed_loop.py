@@ -60,7 +60,7 @@ def cases(quick):
 
 def run_case(plan, mismatch, pole, noise, plain):
     """Simulate one case."""
-    settings = ControllerSettings(poles=(pole,) * 4)
+    settings = ControllerSettings.defaults(poles=(pole,) * 4)
     if plain:
         settings = replace(settings, **PLAIN)
     plant = PPRRobot(plan.robot.params.scaled(1.0 + mismatch))

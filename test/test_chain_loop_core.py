@@ -92,7 +92,7 @@ def loops(plans):
         if (name, factor) not in cache:
             plan = plans(name)
             cache[name, factor] = simulate_closed_loop(
-                plan, plan.robot.scaled(factor), ControllerSettings(), rate_hz=RATE_HZ)
+                plan, plan.robot.scaled(factor), ControllerSettings.defaults(), rate_hz=RATE_HZ)
         return cache[name, factor]
     return get
 
@@ -217,7 +217,7 @@ def test_closed_loop_with_five_percent_mass_error_stays_bounded(loops, name):
 def started_controller(plans, name='rrr', **settings):
     """Return a controller of the preset's robot tracking its plan, and the plan."""
     plan = plans(name)
-    controller = DFLController(plan.robot, ControllerSettings(**settings))
+    controller = DFLController(plan.robot, ControllerSettings.defaults(**settings))
     controller.start(SampledReference.from_table(plan.table()))
     return controller, plan
 

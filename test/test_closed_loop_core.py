@@ -74,7 +74,7 @@ def run_closed_loop(plan, reference, mass_factor):
     The controller uses the nominal model; the plant's masses are scaled.
     """
     nominal = plan.robot
-    controller = DFLController(nominal, ControllerSettings())
+    controller = DFLController(nominal, ControllerSettings.defaults())
     plant = PPRPlant(PPRRobot(nominal.params.scaled(mass_factor)),
                      q0=plan.task.start.as_array())
     controller.start(reference)
@@ -112,7 +112,7 @@ def test_reference_interpolates_the_exact_plan(plan, reference):
 
 def test_idle_and_fault_give_zero_force(plan, reference):
     """Command zero force before a reference starts and after a fault."""
-    controller = DFLController(plan.robot, ControllerSettings())
+    controller = DFLController(plan.robot, ControllerSettings.defaults())
     q0, rest = plan.task.start.as_array(), np.zeros(3)
     idle = controller.step(0.0, q0, rest, 1.0 / CONTROL_RATE_HZ)
     assert idle.mode is Mode.IDLE
@@ -128,7 +128,7 @@ def test_idle_and_fault_give_zero_force(plan, reference):
 
 def test_fault_holds_until_a_new_reference_starts(plan, reference):
     """Stay at zero force in fault, step after step; track again after ``start``."""
-    controller = DFLController(plan.robot, ControllerSettings())
+    controller = DFLController(plan.robot, ControllerSettings.defaults())
     q0, rest, dt = plan.task.start.as_array(), np.zeros(3), 1.0 / CONTROL_RATE_HZ
     controller.start(reference)
     controller.fault()
@@ -141,7 +141,7 @@ def test_fault_holds_until_a_new_reference_starts(plan, reference):
 
 def test_controller_rejects_a_non_positive_period(plan):
     """Reject dt <= 0 with a message."""
-    controller = DFLController(plan.robot, ControllerSettings())
+    controller = DFLController(plan.robot, ControllerSettings.defaults())
     with pytest.raises(ValueError, match='control period must be positive'):
         controller.step(0.0, np.zeros(3), np.zeros(3), 0.0)
 
@@ -155,12 +155,12 @@ def test_controller_rejects_a_non_positive_period(plan):
 def test_controller_settings_reject_unstable_poles(poles):
     """Reject poles that are not four negative numbers."""
     with pytest.raises(ValueError, match='poles must be four negative numbers'):
-        ControllerSettings(poles=poles)
+        ControllerSettings.defaults(poles=poles)
 
 
 def test_gains_are_the_characteristic_polynomial_of_the_poles():
     """Check four poles at -2 give (k0, k1, k2, k3) = (16, 32, 24, 8)."""
-    gains = ControllerSettings(poles=(POLE,) * 4).gains
+    gains = ControllerSettings.defaults(poles=(POLE,) * 4).gains
     np.testing.assert_allclose(gains, POLE_GAINS, rtol=1e-12)
 
 

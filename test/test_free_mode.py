@@ -176,7 +176,7 @@ def test_closed_loop_tracks_the_fastest_plan(fast_plans, mass_factor):
     """Lockstep DFL closed loop on the fastest plan ends at the goal."""
     plan = min(fast_plans.values(), key=lambda p: p.result.T)
     plant_robot = PPRRobot(plan.robot.params.scaled(mass_factor))
-    outcome = simulate_closed_loop(plan, plant_robot, ControllerSettings())
+    outcome = simulate_closed_loop(plan, plant_robot, ControllerSettings.defaults())
     assert not outcome.diverged
     assert outcome.final_position_error_m <= CLOSED_LOOP_POSITION_TOL_M
     assert abs(outcome.final_angle_error_rad) <= CLOSED_LOOP_ANGLE_TOL_RAD
@@ -267,7 +267,7 @@ def test_fast_mode_refuses_a_given_T_or_another_method(fast_planner):
 
 def test_controller_speeds_up_its_poles_for_short_motions():
     """Poles scale so that |slowest pole| T >= pole_time_product; long motions keep them."""
-    settings = ControllerSettings(poles=(-1.0, -1.0, -2.0, -2.0), pole_time_product=10.0)
+    settings = ControllerSettings.defaults(poles=(-1.0, -1.0, -2.0, -2.0), pole_time_product=10.0)
     assert settings.poles_for(20.0) == settings.poles
     short = settings.poles_for(2.5)
     assert min(abs(p) for p in short) * 2.5 == pytest.approx(10.0)

@@ -149,8 +149,8 @@ def test_bad_end_stops_are_refused(kwargs, match):
 
 def settings():
     """Return controller settings with the recovery defaults spelled out."""
-    return ControllerSettings(recovery_ramp_s=RAMP_S, rest_time_s=REST_TIME_S,
-                              rest_velocity_tol=REST_TOL)
+    return ControllerSettings.defaults(recovery_ramp_s=RAMP_S, rest_time_s=REST_TIME_S,
+                                       rest_velocity_tol=REST_TOL)
 
 
 class Loop:
@@ -282,7 +282,7 @@ def test_start_refusal_says_when_a_reference_may_start(mode, refused):
 def test_recovery_settings_refuse_negative_or_nan(name, value):
     """Recovery settings must be finite and >= 0."""
     with pytest.raises(ValueError, match=name):
-        ControllerSettings(**{name: value})
+        ControllerSettings.defaults(**{name: value})
 
 
 @pytest.mark.parametrize('sim_age, wall_age, expected', [

@@ -63,8 +63,9 @@ def first_plan(planner):
 
 def loop_for(planner, plan, mass_factor=1.0, plan_delay_s=PLAN_DELAY_S, **replan):
     """Return a loop that starts ``plan`` at t = 0."""
-    loop = ReplanLoop(planner, scaled_robot(planner.robot, mass_factor), ControllerSettings(),
-                      ReplanSettings(**replan), plan_delay_s=plan_delay_s)
+    loop = ReplanLoop(planner, scaled_robot(planner.robot, mass_factor),
+                      ControllerSettings.defaults(), ReplanSettings.defaults(**replan),
+                      plan_delay_s=plan_delay_s)
     loop.start(plan)
     return loop
 

@@ -21,6 +21,7 @@ import pytest
 
 from xr_planner_ros.core.controller import ControllerSettings, DFLController, Mode
 from xr_planner_ros.core.flatness import Pose2D
+from xr_planner_ros.core.parameter_table import default_values, REPLAN_PARAMS
 from xr_planner_ros.core.plant import Plant
 from xr_planner_ros.core.reference import SampledReference
 from xr_planner_ros.core.replanning import (Measured, Motion, PlanJob, PlanKind, ReplanEvent,
@@ -42,7 +43,7 @@ def line_reference(duration=4.0, speed=0.25):
 
 def policy_with_motion(settings=None, start_t=0.0):
     """Return a policy that has published the line reference at ``start_t``."""
-    policy = ReplanPolicy(settings or ReplanSettings())
+    policy = ReplanPolicy(settings or ReplanSettings.defaults())
     policy.published(PlanJob(PlanKind.FROM_REST, GOAL), line_reference(), start_t)
     return policy
 
@@ -54,7 +55,7 @@ def measured(t, q, qd=(0.25, 0.0, 0.0)):
 
 def test_a_goal_mid_motion_is_spliced_at_the_lead_from_the_reference_state():
     """Switch instant = now + expected planning time + margin; start = reference there."""
-    settings = ReplanSettings(plan_time_s=0.3, splice_margin_s=0.2)
+    settings = ReplanSettings.defaults(plan_time_s=0.3, splice_margin_s=0.2)
     policy = policy_with_motion(settings)
     decision = policy.on_goal(OTHER, 1.0, at_rest=False)
     job = decision.job
@@ -68,7 +69,7 @@ def test_a_goal_mid_motion_is_spliced_at_the_lead_from_the_reference_state():
 
 def test_the_lead_follows_the_longest_recent_plan():
     """A plan that took longer than expected lengthens the next splice's lead."""
-    settings = ReplanSettings(plan_time_s=0.3, splice_margin_s=0.2)
+    settings = ReplanSettings.defaults(plan_time_s=0.3, splice_margin_s=0.2)
     policy = policy_with_motion(settings)
     job = policy.on_goal(OTHER, 1.0, at_rest=False).job
     report = policy.finished(job, False, 'infeasible', 1.8)
@@ -104,7 +105,7 @@ def test_a_goal_at_rest_after_the_motion_is_planned_from_rest():
     """Nothing runs any more and the robot is still: today's plan from rest."""
     policy = policy_with_motion()
     assert policy.on_goal(OTHER, 10.0, at_rest=True).job.kind is PlanKind.FROM_REST
-    assert ReplanPolicy(ReplanSettings()).on_goal(OTHER, 0.0, True).job.kind is \
+    assert ReplanPolicy(ReplanSettings.defaults()).on_goal(OTHER, 0.0, True).job.kind is \
         PlanKind.FROM_REST
 
 
@@ -131,7 +132,7 @@ def test_a_late_plan_is_refused_and_a_timely_one_spliced():
 
 def test_a_tracking_error_above_the_bound_asks_for_a_plan_from_the_measured_state():
     """The recovery job starts at the measurement, with its rates and compensator."""
-    policy = policy_with_motion(ReplanSettings(tracking_error_m=0.05))
+    policy = policy_with_motion(ReplanSettings.defaults(tracking_error_m=0.05))
     assert policy.check(measured(1.0, (0.75 + 0.04, 1.0, 0.0))) is None
     job = policy.check(measured(1.0, (0.75 + 0.06, 1.0, 0.0), qd=(0.3, 0.0, 0.1)))
     assert job.kind is PlanKind.RECOVERY
@@ -143,7 +144,7 @@ def test_a_tracking_error_above_the_bound_asks_for_a_plan_from_the_measured_stat
 
 def test_recoveries_are_limited_per_goal_and_spaced():
     """At most max_recoveries, recovery_interval_s apart; the next is reported as failed."""
-    settings = ReplanSettings(max_recoveries=2, recovery_interval_s=0.5)
+    settings = ReplanSettings.defaults(max_recoveries=2, recovery_interval_s=0.5)
     policy = policy_with_motion(settings)
     off = (3.0, 1.0, 0.0)
     reports = []
@@ -164,7 +165,7 @@ def test_recoveries_are_limited_per_goal_and_spaced():
 
 def test_off_the_goal_after_the_motion_asks_for_a_recovery_after_settling():
     """After T + settle_s a pose off the goal by more than the tolerance is lost."""
-    policy = policy_with_motion(ReplanSettings(settle_s=1.0, goal_tolerance_m=1e-3))
+    policy = policy_with_motion(ReplanSettings.defaults(settle_s=1.0, goal_tolerance_m=1e-3))
     end = (0.5 + 0.25 * 4.0, 1.0, 0.0)
     assert policy.check(measured(4.5, (end[0] + 0.01, 1.0, 0.0))) is None, 'settling'
     assert policy.check(measured(5.5, end, qd=(0, 0, 0))) is None, 'on the goal'
@@ -186,10 +187,11 @@ def test_a_published_motion_takes_over_at_its_start_and_drops_superseded_ones():
 def test_settings_reject_negative_values():
     """A negative time or a negative recovery limit is refused with its name."""
     with pytest.raises(ValueError, match='replan.splice_margin_s'):
-        ReplanSettings(splice_margin_s=-1.0)
+        ReplanSettings.defaults(splice_margin_s=-1.0)
     with pytest.raises(ValueError, match='replan.max_recoveries'):
-        ReplanSettings(max_recoveries=-1)
-    values = {'replan.splice_margin_s': 0.4, 'replan.max_recoveries': 5, 'other': 1}
+        ReplanSettings.defaults(max_recoveries=-1)
+    values = {**default_values(REPLAN_PARAMS), 'replan.splice_margin_s': 0.4,
+              'replan.max_recoveries': 5, 'other': 1}
     assert ReplanSettings.from_values(values).splice_margin_s == 0.4
 
 
@@ -197,7 +199,7 @@ def tracking_controller(reference):
     """Return a controller on the paper's robot tracking ``reference`` from its start."""
     from xr_planner_ros.core.model import PPRParameters, PPRRobot
     controller = DFLController(PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0)),
-                               ControllerSettings())
+                               ControllerSettings.defaults())
     controller.start(reference)
     return controller
 
@@ -238,7 +240,7 @@ def test_the_controller_refuses_a_splice_that_would_jump_or_comes_too_late():
     assert 'in the past' in controller.splice_refusal(new, 1.0, 1.0)
     with pytest.raises(ValueError, match='would jump'):
         controller.splice(new, 1.5, 0.0)
-    idle = DFLController(controller.robot, ControllerSettings())
+    idle = DFLController(controller.robot, ControllerSettings.defaults())
     assert 'no motion to splice into' in idle.splice_refusal(new, 1.0, 0.0)
     with pytest.raises(ValueError, match='needs a motion'):
         idle.adopt(new, 0.0)
@@ -308,3 +310,14 @@ def test_classify_reference_by_mode_and_start():
     assert action(5.0, 4.5).action is ReferenceAction.START
     assert action(4.49, 4.5).action is ReferenceAction.START
     assert action(4.0, 4.5).action is ReferenceAction.ADOPT
+
+
+def test_settings_have_no_defaults_of_their_own():
+    """The parameter table is the one home of the defaults of both loop settings."""
+    from dataclasses import fields, MISSING
+    from xr_planner_ros.core.parameter_table import CONTROLLER_PARAMS
+    for cls in (ControllerSettings, ReplanSettings):
+        assert all(f.default is MISSING for f in fields(cls)), cls.__name__
+    assert ReplanSettings.defaults() == ReplanSettings.from_values(default_values(REPLAN_PARAMS))
+    assert ControllerSettings.defaults().poles == tuple(
+        default_values(CONTROLLER_PARAMS)['controller.poles'])

@@ -83,6 +83,7 @@ import enum
 import numpy as np
 
 from .integrate import rk4_step, simpson_average
+from .parameter_table import CONTROLLER_PARAMS, fields_from_values, table_defaults
 from .reference import (decoupling_terms, flat_from_compensated_state, flat_reference,
                         passive_acceleration, rotation)
 
@@ -184,21 +185,22 @@ class ControllerSettings:
 
     """
 
-    poles: tuple = (-1.0, -1.0, -1.0, -1.0)
-    hold_kp: float = 25.0
-    hold_kd: float = 10.0
-    rho_floor: float = 1e-4
-    force_limit: float = 0.0
-    zoh_compensation: bool = True
-    disturbance_gain: float = 1.0
-    pole_time_product: float = 10.0
-    recovery_ramp_s: float = 0.5
-    rest_velocity_tol: float = 1e-3
-    rest_time_s: float = 0.2
-    singularity_min: float = 1e-3
+    poles: tuple
+    hold_kp: float
+    hold_kd: float
+    rho_floor: float
+    force_limit: float
+    zoh_compensation: bool
+    disturbance_gain: float
+    pole_time_product: float
+    recovery_ramp_s: float
+    rest_velocity_tol: float
+    rest_time_s: float
+    singularity_min: float
 
     def __post_init__(self):
         """Reject poles that are not stable or not four, and bad guards."""
+        object.__setattr__(self, 'poles', tuple(self.poles))
         if len(self.poles) != 4 or any(not np.isfinite(p) or p >= 0.0 for p in self.poles):
             raise ValueError(f'controller poles must be four negative numbers, got {self.poles}')
         if self.rho_floor <= 0.0:
@@ -213,6 +215,16 @@ class ControllerSettings:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f'controller {name} must be >= 0, got {value}')
+
+    @classmethod
+    def from_values(cls, values):
+        """Typed snapshot from validated flat values (``controller.<field>``)."""
+        return fields_from_values(cls, values, 'controller.')
+
+    @classmethod
+    def defaults(cls, **overrides):
+        """Return the parameter table's defaults, with ``overrides`` (tests, benches)."""
+        return table_defaults(cls, CONTROLLER_PARAMS, **overrides)
 
     @property
     def gains(self):

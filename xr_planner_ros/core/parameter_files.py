@@ -544,18 +544,7 @@ def robot_parameters(values):
 
 def controller_settings(values):
     """:class:`ControllerSettings` from validated flat values."""
-    v = values
-    return ControllerSettings(
-        poles=tuple(v['controller.poles']), hold_kp=v['controller.hold_kp'],
-        hold_kd=v['controller.hold_kd'], rho_floor=v['controller.rho_floor'],
-        force_limit=v['controller.force_limit'],
-        zoh_compensation=v['controller.zoh_compensation'],
-        disturbance_gain=v['controller.disturbance_gain'],
-        pole_time_product=v['controller.pole_time_product'],
-        recovery_ramp_s=v['controller.recovery_ramp_s'],
-        rest_velocity_tol=v['controller.rest_velocity_tol'],
-        rest_time_s=v['controller.rest_time_s'],
-        singularity_min=v['controller.singularity_min'])
+    return ControllerSettings.from_values(values)
 
 
 def load_values(path, specs, node_name, overrides=()):

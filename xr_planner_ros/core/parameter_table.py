@@ -21,7 +21,7 @@ parameter is described and validated in one place. Names are the dotted
 names of the ROS parameter file (``robot.m1``, ``limits.force``...).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 import math
 
 
@@ -411,3 +411,18 @@ class TableSection:
     def from_values(cls, values):
         """Typed snapshot of the section from validated flat values (see ``default_values``)."""
         return cls(**values_under(values, cls.SECTION))
+
+
+def fields_from_values(cls, values, prefix):
+    """
+    Build dataclass ``cls`` from ``values[prefix + field]``, one entry per field.
+
+    For settings whose fields are part of a table section (other parameters
+    of the section are not fields); a missing entry is a KeyError naming it.
+    """
+    return cls(**{field.name: values[prefix + field.name] for field in fields(cls)})
+
+
+def table_defaults(cls, specs, **overrides):
+    """``cls.from_values`` of the table's defaults of ``specs``, with ``overrides``."""
+    return replace(cls.from_values(default_values(specs)), **overrides)

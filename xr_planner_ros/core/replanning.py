@@ -56,6 +56,7 @@ import numpy as np
 
 from .controller import Mode, SPLICE_MODES
 from .flatness import Pose2D
+from .parameter_table import fields_from_values, REPLAN_PARAMS, table_defaults
 from .planner import MovingStart
 
 # Recent planning times the lead takes its longest from.
@@ -115,15 +116,15 @@ class ReplanSettings:
 
     """
 
-    plan_time_s: float = 0.3
-    splice_margin_s: float = 0.2
-    tracking_error_m: float = 0.05
-    tracking_error_rad: float = 0.5
-    goal_tolerance_m: float = 1e-3
-    goal_tolerance_rad: float = math.radians(0.1)
-    settle_s: float = 1.0
-    max_recoveries: int = 3
-    recovery_interval_s: float = 1.0
+    plan_time_s: float
+    splice_margin_s: float
+    tracking_error_m: float
+    tracking_error_rad: float
+    goal_tolerance_m: float
+    goal_tolerance_rad: float
+    settle_s: float
+    max_recoveries: int
+    recovery_interval_s: float
 
     def __post_init__(self):
         """Reject negative times and tolerances, and a negative recovery limit."""
@@ -138,10 +139,13 @@ class ReplanSettings:
 
     @classmethod
     def from_values(cls, values):
-        """Build from the ``replan.*`` entries of a parameter dictionary."""
-        fields = cls.__dataclass_fields__
-        return cls(**{name: values[f'replan.{name}'] for name in fields
-                      if f'replan.{name}' in values})
+        """Typed snapshot from validated flat values (``replan.<field>``)."""
+        return fields_from_values(cls, values, 'replan.')
+
+    @classmethod
+    def defaults(cls, **overrides):
+        """Return the parameter table's defaults, with ``overrides`` (tests, examples)."""
+        return table_defaults(cls, REPLAN_PARAMS, **overrides)
 
 
 @dataclass(frozen=True)
