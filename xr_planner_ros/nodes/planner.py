@@ -258,8 +258,9 @@ class PlannerNode(Node):
                 return
             self._job_done(job, outcome)
 
+        kind = '' if job.kind is PlanKind.FROM_REST else f'{job.kind.value} '
         self._submit(self.worker, self.solvers['goal'], start, goal,
-                     f'{job.kind.value} goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', done,
+                     f'{kind}goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', done,
                      moving=job.moving)
 
     def _job_done(self, job, outcome):
