@@ -354,4 +354,3 @@ def test_ctrl_c_twice_to_the_process_group_ends_every_node_with_code_0(wall_laun
     """Ctrl-C twice in a row to the whole group (a terminal): every node exits with code 0."""
     code, codes = interrupt_launch(wall_launch, group=True, times=2)
     assert_clean_exit(code, codes, NODES + (ROBOT_STATE_PUBLISHER,), log_text(wall_launch))
-
