@@ -43,10 +43,10 @@ import numpy as np
 from rcl_interfaces.msg import Log
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from .core.replanning import REPLAN_EVENTS_TOPIC, ReplanEvent as ReplanEventName
 from .core.units import NS_PER_S
 from .nodes.conversions import axis_samples
 
-REPLAN_EVENTS_TOPIC = 'planner/replan_events'
 ROSOUT_TOPIC = '/rosout'
 PLANNER_NODE = 'planner'
 EVENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -57,15 +57,6 @@ GOAL_MATCH_TOL = 1e-6
 GOAL_KEYS = ('goal_x', 'goal_y', 'goal_theta')
 # Planner log lines that answer a goal with no plan (see nodes/planner.py).
 REFUSAL_PREFIXES = ('refused:', 'failed:')
-
-
-class ReplanEventName(Enum):
-    """``name`` of a ``planner/replan_events`` status (the contract)."""
-
-    SPLICE = 'splice'
-    SPLICE_REFUSED = 'splice_refused'
-    RECOVERY = 'recovery'
-    RECOVERY_FAILED = 'recovery_failed'
 
 
 class GoalOutcome(Enum):

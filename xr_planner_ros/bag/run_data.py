@@ -41,6 +41,7 @@ import numpy as np
 
 from ..core.model import PPRRobot
 from ..core.reference import EXTENDED_NAMES, SampledReference
+from ..core.replanning import REPLAN_EVENTS_TOPIC, ReplanEvent as ReplanKind
 from ..core.robots import ChainRobot, load_chain_description, UrdfError
 from ..core.visual import RobotGeometry
 from .storage import BagError, BagSource, jazzy_typestore, NANOSECONDS_PER_SECOND
@@ -49,7 +50,6 @@ JOINT_STATES_TOPIC = 'joint_states'
 REFERENCE_TOPIC = 'reference'
 COMMANDS_TOPIC = 'controller/commands'
 ROBOT_DESCRIPTION_TOPIC = 'robot_description'
-REPLAN_EVENTS_TOPIC = 'planner/replan_events'
 COMPENSATOR_JOINT = EXTENDED_NAMES[-1]
 POSITION_AXES = slice(0, 2)
 THETA_AXIS = 2
@@ -73,15 +73,6 @@ class RobotSource(enum.Enum):
     URDF = '--urdf'
     CONFIG = '--config'
     PPR_DEFAULT = 'the PPR robot of the default parameters (joints x, y, theta)'
-
-
-class ReplanKind(enum.Enum):
-    """The ``name`` of a ``planner/replan_events`` status (the replanning contract)."""
-
-    SPLICE = 'splice'
-    SPLICE_REFUSED = 'splice_refused'
-    RECOVERY = 'recovery'
-    RECOVERY_FAILED = 'recovery_failed'
 
 
 @dataclass(frozen=True)

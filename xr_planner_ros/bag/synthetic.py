@@ -43,6 +43,7 @@ from rosbags.interfaces import QosDurability
 
 from ..core.model import PPRRobot
 from ..core.reference import EXTENDED_NAMES
+from ..core.replanning import EVENT_LEVELS, REPLAN_EVENTS_TOPIC, ReplanEvent
 
 from .storage import (CDR, jazzy_typestore, NANOSECONDS_PER_SECOND, offered_qos_record,
                       open_writer, StorageFormat)
@@ -54,7 +55,6 @@ POSE2D = 'geometry_msgs/msg/Pose2D'
 DIAGNOSTICS = 'diagnostic_msgs/msg/DiagnosticArray'
 DIAGNOSTIC_STATUS = 'diagnostic_msgs/msg/DiagnosticStatus'
 STRING = 'std_msgs/msg/String'
-REPLAN_EVENTS_TOPIC = 'planner/replan_events'
 ROBOT_DESCRIPTION_TOPIC = 'robot_description'
 
 TOPIC_TYPES = {
@@ -111,11 +111,6 @@ class SyntheticEvent:
     goal: Tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
-EVENT_LEVELS = {'splice': 'OK', 'recovery': 'OK', 'splice_refused': 'WARN',
-                'recovery_failed': 'ERROR'}
-"""Level of each event kind (the replanning contract)."""
-
-
 def event_message(types, start_ns: int, event: SyntheticEvent):
     """Build the ``DiagnosticStatus`` of ``event`` (``stamp_ns`` its switch instant)."""
     status_class = types(DIAGNOSTIC_STATUS)
@@ -124,7 +119,7 @@ def event_message(types, start_ns: int, event: SyntheticEvent):
     values = [key_value(key='stamp_ns', value=str(stamp))] + [
         key_value(key=key, value=repr(float(value)))
         for key, value in zip(('goal_x', 'goal_y', 'goal_theta'), event.goal)]
-    return status_class(level=getattr(status_class, EVENT_LEVELS[event.kind]),
+    return status_class(level=getattr(status_class, EVENT_LEVELS[ReplanEvent(event.kind)].upper()),
                         name=event.kind, message=event.message, hardware_id='',
                         values=values)
 

@@ -67,6 +67,10 @@ MOTIONS_KEPT = 8
 SAME_GOAL_TOL = 1e-9
 
 
+# Topic of the re-planning events, relative to the planner's namespace.
+REPLAN_EVENTS_TOPIC = 'planner/replan_events'
+
+
 class ReplanEvent(enum.Enum):
     """Re-planning events, the ``name`` of a ``planner/replan_events`` status."""
 

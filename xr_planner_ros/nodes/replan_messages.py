@@ -34,10 +34,10 @@ from sensor_msgs.msg import JointState
 
 from .conversions import LEVELS, time_msg, to_ns
 from ..core.controller import Compensator
+from ..core.replanning import REPLAN_EVENTS_TOPIC  # noqa: F401 (the nodes import it here)
 
 COMPENSATOR_JOINT = 'xi'
 COMPENSATOR_TOPIC = 'controller/compensator'
-REPLAN_EVENTS_TOPIC = 'planner/replan_events'
 
 
 @dataclass(frozen=True)
