@@ -58,6 +58,7 @@ import time
 from _common import default_config, default_planner, output
 import numpy as np
 from xr_planner_ros.core.units import NS_PER_S
+from xr_planner_ros.demo import demo_command
 
 CASES = ('paper', 'fast', 'sequence')
 DEFAULT_RUNS = 10
@@ -110,15 +111,6 @@ class RunResult:
     wall_s: float = math.nan
     load_average: float = math.nan
     bag_error: str = None
-
-
-def demo_command():
-    """Return the installed ``xr-demo`` beside this Python, else the module."""
-    script = Path(sys.executable).with_name('xr-demo')
-    if script.exists():
-        return [str(script)]
-    return [sys.executable, '-c', 'import sys; from xr_planner_ros.demo import main; '
-            'sys.exit(main())']
 
 
 def demo_arguments(case, goals, out_dir, args):

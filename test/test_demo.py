@@ -26,11 +26,11 @@ import os
 from pathlib import Path
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
 from test_nodes_harness import assert_ros_isolated, GOAL_ANGLE_TOL_RAD, GOAL_POSITION_TOL_M
+from xr_planner_ros.demo import demo_command
 
 DEMO_TIMEOUT_S = 240.0
 FAILING_DEMO_TIMEOUT_S = 120.0
@@ -44,15 +44,6 @@ REQUIRED_KEYS = ('T', 'final_position_error_m', 'final_angle_error_rad',
                  'max_tracking_error_m', 'controller_rate_hz', 'controller_period_p99_ms')
 PAPER_T_APPROX_S = 16.28
 PAPER_T_TOL_S = 0.05
-
-
-def demo_command():
-    """Command of the installed ``xr-demo``, or its module when it is not installed."""
-    script = Path(sys.executable).with_name('xr-demo')
-    if script.exists():
-        return [str(script)]
-    return [sys.executable, '-c', 'import sys; from xr_planner_ros.demo import main; '
-            'sys.exit(main())']
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ profile off, see docs/network.md).
 import argparse
 import json
 import math
+from pathlib import Path
 import sys
 
 from .core.parameter_files import (check_package_parameter_file, did_you_mean, load_planner_config,
@@ -40,6 +41,15 @@ from .goal_sequence import check_switch_fraction, DEFAULT_SWITCH_FRACTION, goal_
 from .resources import default_config_path
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def demo_command():
+    """Return the command that runs ``xr-demo``: the script beside this Python, else the module."""
+    script = Path(sys.executable).with_name('xr-demo')
+    if script.exists():
+        return [str(script)]
+    return [sys.executable, '-c', 'import sys; from xr_planner_ros.demo import main; '
+            'sys.exit(main())']
 
 
 def build_parser():
