@@ -109,7 +109,7 @@
       force_limit: 0.0                  # 0: no saturation in the controller
       zoh_compensation: true
       disturbance_gain: 1.0
-      state_timeout_s: 0.1              # older joint_states: fault, zero force
+      state_timeout_s: 0.1              # no new joint_states this long: fault, zero force
       wall_state_timeout_s: 2.0         # no joint_states on the steady clock: fault
       recovery_ramp_s: 0.5              # after a fault: hold effort ramped up over this
       rest_velocity_tol: 0.001          # |velocity| that counts as at rest after a fault
@@ -121,6 +121,8 @@
       diagnostics_period_s: 1.0
       splice_tolerance: 1.0e-6          # spliced start vs running reference at the switch
       replan_max_age_s: 2.0             # a re-plan from the measured state starts <= this ago
+      actuation_lead_s: 0.02             # wall time: a command acts this long after its step
+      preview_steps: 8                   # wall time: expected efforts sent beyond the command
 
 /**/plant:
   ros__parameters:

@@ -59,9 +59,16 @@ than ``|rho|``:
   joint free) over the interval, estimates the effort per active joint the
   model misses (mismatch); it is low-pass filtered (``disturbance_gain``)
   and added to the command. It needs no assumption on actuation latency.
-- *Delay compensation*: a measurement older than the control instant is
-  carried forward to it with the nominal model (joint space) under the
-  effort being applied.
+- *Delay compensation*: a measurement older than the instant the new effort
+  acts (the control instant plus the expected latency) is carried forward
+  to it with the nominal model (joint space), under the efforts that were
+  in effect meanwhile: each command from its own effect time, so a
+  measurement older than one period is predicted through every command
+  sent since.
+- *Irregular periods*: the compensator ``(xi, eta)`` is advanced by one
+  period at each step; a step that comes late (a timer delayed by a busy
+  machine) or early first carries it over the difference with its own
+  dynamics, so it stays on the time of the plant it drives.
 
 Faults and recovery (:class:`Mode`): stale measurements or a diverged law
 put the controller in ``FAULT`` (zero force). When fresh measurements
@@ -77,11 +84,13 @@ controller then stays ``RECOVERING`` (that needs a plan from a moving
 state).
 """
 
+import collections
 from dataclasses import dataclass
 import enum
 
 import numpy as np
 
+from .actuation import EffortSchedule
 from .integrate import rk4_step, simpson_average
 from .parameter_table import CONTROLLER_PARAMS, fields_from_values, table_defaults
 from .reference import (decoupling_terms, flat_from_compensated_state, flat_reference,
@@ -91,9 +100,19 @@ from .reference import (decoupling_terms, flat_from_compensated_state, flat_refe
 OBSERVER_MAX_INTERVAL_S = 0.05
 # Sent commands the latency estimator keeps before forgetting stale ones.
 MAX_PENDING_COMMANDS = 256
+# Latency samples the estimate is the median of.
+LATENCY_WINDOW = 64
 # Largest difference, per component, of a spliced reference's start from the
 # running reference at the switch instant (x, y, theta, xi and their rates).
 SPLICE_TOLERANCE = 1e-6
+# Commands the delay prediction remembers (their effect times and efforts).
+COMMAND_HISTORY = 64
+# A step later or earlier than the previous one planned by more than this carries
+# the compensator over the difference [s] (below it the schedules agree).
+COMPENSATOR_TIME_TOL = 1e-9
+# Measurements are carried forward, and the compensator over a gap between
+# steps, by at most this long [s] (older states are a fault in the nodes).
+PREDICTION_MAX_S = 0.1
 
 
 class Mode(enum.Enum):
@@ -271,6 +290,10 @@ class ControlOutput:
         Whether a force hit the saturation.
     det : float
         ``det J`` at the measured state while tracking (NaN otherwise).
+    preview : tuple of numpy.ndarray
+        While tracking, with ``preview_steps``: the efforts expected for the
+        periods after this one (the law's trend over this period carried
+        on), for a plant to apply if the next command comes late.
 
     """
 
@@ -282,32 +305,41 @@ class ControlOutput:
     rho_limited: bool = False
     saturated: bool = False
     det: float = float('nan')
+    preview: tuple = ()
 
 
 class LatencyEstimator:
     """
     Estimate the delay between sending a command and the plant applying it.
 
-    The plant reports, with each measurement, the force it held since the
-    previous measurement. The first measurement that reports a sent force
-    shows that it arrived at the previous measurement's time stamp.
+    The plant reports, with each measurement, the effort it held since the
+    previous measurement. The first measurement that reports a sent effort
+    shows that it arrived at the previous measurement's time stamp: one
+    sample. The estimate is the median of the recent samples, so that the
+    long ones a stall gives do not move it (the loop is sensitive to a
+    wrong latency: a command predicted to act a few milliseconds off its
+    real instant makes a fast motion miss its reference).
 
     Parameters
     ----------
-    smoothing : float
-        Weight of a new sample in the running estimate, in (0, 1].
+    window : int
+        Samples the median is taken over.
     max_latency : float
         Samples above this are ignored [s].
 
     """
 
-    def __init__(self, smoothing=0.1, max_latency=0.05):
-        self.smoothing = smoothing
+    def __init__(self, window=LATENCY_WINDOW, max_latency=0.05):
         self.max_latency = max_latency
         self.estimate = 0.0
-        self.samples = 0
+        self._recent = collections.deque(maxlen=window)
         self._sent = {}
         self._previous_stamp = None
+
+    @property
+    def samples(self):
+        """Return the number of samples the estimate is taken over."""
+        return len(self._recent)
 
     def sent(self, t, forces):
         """Record a command sent at time ``t``; forget those too old to be echoed."""
@@ -317,13 +349,12 @@ class LatencyEstimator:
 
     def measured(self, stamp, applied):
         """Process a measurement taken at ``stamp`` reporting ``applied``."""
-        sent_t = self._sent.pop(tuple(float(f) for f in applied[:2]), None)
+        sent_t = self._sent.pop(tuple(float(f) for f in applied), None)
         if sent_t is not None and self._previous_stamp is not None:
             sample = self._previous_stamp - sent_t
             if 0.0 <= sample <= self.max_latency:
-                weight = 1.0 if self.samples == 0 else self.smoothing
-                self.estimate += weight * (sample - self.estimate)
-                self.samples += 1
+                self._recent.append(sample)
+                self.estimate = float(np.median(self._recent))
             self._sent = {k: v for k, v in self._sent.items() if v > sent_t}
         self._previous_stamp = stamp
 
@@ -415,6 +446,9 @@ class DFLController:
         self._suspended = None
         self._time_offset = 0.0
         self._splices = []
+        self._history = EffortSchedule(self.active_count, size=COMMAND_HISTORY)
+        self._compensator_t = None
+        self._compensator_rate = 0.0
 
     @property
     def poles(self):
@@ -435,6 +469,10 @@ class DFLController:
 
         The reference is in passive-axis coordinates ``(x, y, theta, xi)``;
         the hold after it aims at the joint positions of its final pose.
+        Time 0 of :meth:`step` is the reference's start: the compensator
+        starts there with the reference's ``(xi, eta)``, and the first step
+        (which may come a little later, or earlier by up to its latency)
+        carries it to the instant its effort acts.
         """
         first = reference.at(0.0)
         self.reference = reference
@@ -447,6 +485,7 @@ class DFLController:
         self._suspended = None
         self._time_offset = 0.0
         self._splices = []
+        self._compensator_t = 0.0
         self.mode = Mode.TRACKING
 
     @property
@@ -615,7 +654,7 @@ class DFLController:
         self._rest_since = None
         return True
 
-    def observe(self, measured_t, q, qd, applied=None):
+    def observe(self, measured_t, q, qd, applied=None, max_interval=OBSERVER_MAX_INTERVAL_S):
         """
         Update the disturbance observer with one measurement.
 
@@ -627,7 +666,13 @@ class DFLController:
             Measured joint positions and rates (``robot.joint_names`` order).
         applied : numpy.ndarray, optional
             Efforts the plant held since the previous measurement (its
-            reported effort); default: the last commanded efforts.
+            reported effort). Without it (timed actuation: several efforts
+            may have acted in between), the efforts sent, each from its
+            effect time.
+        max_interval : float
+            Longest interval from the previous measurement the estimate uses
+            [s]: over a longer one (a measurement dropped in between) the
+            reported effort need not be the only one that acted.
 
         Notes
         -----
@@ -645,17 +690,21 @@ class DFLController:
         if self.mode is not Mode.TRACKING or gain == 0.0 or previous is None:
             return
         interval = measured_t - previous[0]
-        if not 0.0 < interval <= OBSERVER_MAX_INTERVAL_S:
+        if not 0.0 < interval <= min(max_interval, OBSERVER_MAX_INTERVAL_S):
             return
         n = self.active_count
-        force = self._applied if applied is None else np.asarray(applied, float)[:n]
-        _, predicted_rate = self._predict(previous[1], previous[2], force, interval)
+        if applied is None:
+            _, predicted_rate = self._predict_through(previous[1], previous[2], previous[0],
+                                                      float(measured_t))
+        else:
+            _, predicted_rate = self._predict(previous[1], previous[2],
+                                              np.asarray(applied, float)[:n], interval)
         shortfall = predicted_rate[:n] - qd[:n]
         estimate = self.robot.reduced_inertia(q, qd) @ shortfall / interval
         if np.all(np.isfinite(estimate)):
             self.correction = (1.0 - gain) * self.correction + gain * estimate
 
-    def step(self, t, q, qd, dt, measured_t=None, latency=0.0):
+    def step(self, t, q, qd, dt, measured_t=None, latency=0.0, preview_steps=0):
         """
         Compute the forces for ``[t, t + dt)`` and advance the compensator.
 
@@ -676,6 +725,8 @@ class DFLController:
         latency : float
             Expected delay until the new force acts [s]: the law is
             evaluated at ``t + latency``, where the force will take effect.
+        preview_steps : int
+            Periods of :attr:`ControlOutput.preview` while tracking.
 
         Returns
         -------
@@ -686,6 +737,18 @@ class DFLController:
         """
         if not dt > 0.0:
             raise ValueError(f'control period must be positive, got {dt}')
+        lead = max(float(latency), 0.0)
+        measured = float(t) if measured_t is None else float(measured_t)
+        output = self._step(t, q, qd, dt, measured_t, lead, measured, preview_steps)
+        effect = float(t) + lead
+        self._history.add(effect, output.forces)
+        for index, efforts in enumerate(output.preview, start=1):
+            self._history.add(effect + index * dt, efforts)
+        return output
+
+    def _step(self, t, q, qd, dt, measured_t, lead, measured, preview_steps):
+        """:meth:`step` after its checks; ``measured`` is the measurement time on its scale."""
+        acting = float(t) + lead
         t, measured_t = self._reference_time(t, measured_t)
         if self.mode in (Mode.RECOVERING, Mode.READY):
             output = self._recover(float(t), np.asarray(q, float), np.asarray(qd, float))
@@ -696,18 +759,19 @@ class DFLController:
         if t >= self.reference.duration:
             self.mode = Mode.HOLDING
         q, qd = np.asarray(q, float), np.asarray(qd, float)
+        if 0.0 < acting - measured <= PREDICTION_MAX_S:
+            q, qd = self._predict_through(q, qd, measured, acting)
         if self.mode is Mode.HOLDING:
             output = self._hold(q, qd)
+            self._compensator_t = None
         else:
-            acting_t = t + max(float(latency), 0.0)
-            lag = acting_t - (t if measured_t is None else float(measured_t))
-            if lag > 0.0:
-                q, qd = self._predict(q, qd, self._applied, lag)
+            self._catch_up_compensator(acting)
             try:
-                output = self._track(acting_t, q, qd, dt)
+                output = self._track(t + lead, q, qd, dt, preview_steps)
             except SingularityError as error:
                 self.fault(str(error))
                 return self._idle_output()
+            self._compensator_t = acting + dt
         self._applied = output.forces
         return output
 
@@ -717,17 +781,26 @@ class DFLController:
         return ControlOutput(forces=np.zeros(self.active_count), mode=self.mode, rho=nan,
                              position_error_m=nan, angle_error_rad=nan)
 
-    def _track(self, t, q, qd, dt):
-        """One sampled step of the linearising law, with ZOH and mismatch compensation."""
+    def _track(self, t, q, qd, dt, preview_steps=0):
+        """
+        One sampled step of the linearising law, with ZOH and mismatch compensation.
+
+        The preview carries the law's change over the period (its effort at
+        the end of the interval less that at the start) on, period by period.
+        """
         state = np.concatenate([q, qd, [self.xi, self.eta]])
         first = self._law(t, state)
         if self.settings.zoh_compensation:
-            forces, predicted = self._interval_average(t, state, first, dt)
+            forces, predicted, last = self._interval_average(t, state, first, dt)
         else:
-            forces = first.forces
+            forces, last = first.forces, first
             predicted = state + dt * first.derivative
             predicted[6] = self.xi + self.eta * dt + 0.5 * first.derivative[7] * dt * dt
+        self._compensator_rate = float(last.derivative[7])
         self.xi, self.eta = float(predicted[6]), float(predicted[7])
+        trend = last.forces - first.forces
+        preview = tuple(self._saturate(forces + self.correction + k * trend)[0]
+                        for k in range(1, preview_steps + 1))
         forces, saturated = self._saturate(forces + self.correction)
         desired = self.reference.at(t).value
         axis = first.axis
@@ -735,13 +808,34 @@ class DFLController:
             forces=forces, mode=Mode.TRACKING, rho=first.rho,
             position_error_m=float(np.hypot(*(desired[:2] - axis[:2]))),
             angle_error_rad=float(desired[2] - axis[2]), rho_limited=first.rho_limited,
-            saturated=saturated, det=first.det)
+            saturated=saturated, det=first.det, preview=preview)
 
     def _interval_average(self, t, state, first, dt):
-        """Simpson average of the law's effort along an RK4 prediction over ``dt``."""
+        """Simpson average of the law's effort along an RK4 prediction; its end stage."""
         step = rk4_step(self._law, state, dt, t=t, first=first,
                         derivative=_law_derivative)
-        return simpson_average([k.forces for k in step.stages]), step.state
+        return simpson_average([k.forces for k in step.stages]), step.state, step.stages[-1]
+
+    def _predict_through(self, q, qd, start, end):
+        """
+        Nominal joint state at ``end`` from one measured at ``start``, under the sent efforts.
+
+        Each remembered command acts from its effect time; before the first
+        one, nothing was commanded (zero effort).
+        """
+        for segment in self._history.segments(start, end):
+            q, qd = self._predict(q, qd, segment.efforts, segment.duration)
+        return q, qd
+
+    def _catch_up_compensator(self, t):
+        """Carry the compensator from the time it was advanced to, to ``t`` (a late step)."""
+        if self._compensator_t is None:
+            return
+        gap = t - self._compensator_t
+        if COMPENSATOR_TIME_TOL < abs(gap) <= PREDICTION_MAX_S:
+            rate = self._compensator_rate
+            self.xi += self.eta * gap + 0.5 * rate * gap * gap
+            self.eta += rate * gap
 
     def _predict(self, q, qd, force, lag):
         """Nominal joint state ``lag`` seconds later under a constant effort (one RK4 step)."""

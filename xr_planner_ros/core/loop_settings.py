@@ -82,6 +82,11 @@ class ControllerNodeSettings:
         Largest difference of a spliced start from the running reference.
     replan_max_age_s : float
         How far in the past a re-plan from the measured state may start [s].
+    actuation_lead_s : float
+        Wall time: the time from a control instant to its effort acting;
+        zero for commands that act on arrival [s].
+    preview_steps : int
+        Timed commands: expected efforts each carries beyond its own.
 
     """
 
@@ -94,13 +99,20 @@ class ControllerNodeSettings:
     start_tolerance_rad: float
     past_tolerance_s: float
     diagnostics_period_s: float
-    splice_tolerance: float = 1e-6
-    replan_max_age_s: float = 2.0
+    splice_tolerance: float
+    replan_max_age_s: float
+    actuation_lead_s: float
+    preview_steps: int
 
     @property
     def period_s(self):
         """Control period [s]."""
         return 1.0 / self.rate_hz
+
+    @property
+    def timed_actuation(self):
+        """Whether commands state their effect time (wall time with a lead)."""
+        return not self.lockstep and self.actuation_lead_s > 0.0
 
     @classmethod
     def from_values(cls, values):
@@ -115,7 +127,9 @@ class ControllerNodeSettings:
                    past_tolerance_s=v['controller.past_tolerance_s'],
                    diagnostics_period_s=v['controller.diagnostics_period_s'],
                    splice_tolerance=v['controller.splice_tolerance'],
-                   replan_max_age_s=v['controller.replan_max_age_s'])
+                   replan_max_age_s=v['controller.replan_max_age_s'],
+                   actuation_lead_s=v['controller.actuation_lead_s'],
+                   preview_steps=v['controller.preview_steps'])
 
 
 def joint_units(robot):

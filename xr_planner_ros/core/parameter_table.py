@@ -306,6 +306,15 @@ CONTROLLER_PARAMS = (
     ParamSpec('controller.splice_tolerance', 1e-6,
               'largest difference of a spliced reference\'s start from the running one at '
               'the switch instant (x, y, theta, xi and their rates; SI units)', 0.0, BIG),
+    ParamSpec('controller.actuation_lead_s', 0.02,
+              'wall time: each command acts this long after its control instant (the plant '
+              'follows the timed commands of controller/effort_trajectory); 0: commands act '
+              'on arrival and the controller predicts with the measured latency [s]',
+              0.0, 1.0, read_only=True),
+    ParamSpec('controller.preview_steps', 8,
+              'wall time, timed commands: periods of expected efforts each command carries '
+              'beyond its own, which the plant applies if the next command is late', 0, 1000,
+              read_only=True),
     ParamSpec('controller.replan_max_age_s', 2.0,
               'a re-plan from the measured state may start (its stamp: the measurement) up '
               'to this long in the past [s]', 0.0, 600.0),

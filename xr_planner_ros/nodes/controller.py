@@ -25,8 +25,10 @@ joints (a message naming others is refused with the reason, and counted on
 ``/diagnostics``). The reference's joint samples are turned into the
 passive-axis reference the control law tracks.
 
-Tracking begins at the first control instant at or after the reference's
-``header.stamp``; reference time is counted from that instant. During a
+Reference time is counted from the reference's ``header.stamp`` (the
+planner's timeline); tracking begins at the first control instant whose
+effort acts at or after it (the instant plus the measured command latency,
+zero in lockstep). During a
 motion or its hold a reference is taken as the re-planning policy says
 (:func:`~xr_planner_ros.core.replanning.classify_reference`): one that starts
 in the future and meets the running reference there is spliced in (the
@@ -41,10 +43,20 @@ at ``controller.rate_hz``. Loop statistics on ``/diagnostics`` are always
 measured on the steady (wall) clock: in lockstep they are the simulation's
 throughput.
 
-Watchdogs: joint_states older than ``controller.state_timeout_s`` on the
-node clock, or none for ``controller.wall_state_timeout_s`` on the steady
-clock (simulated time stops with a dead lockstep plant), send the controller to
-fault; fresh states start its recovery (see
+In wall time with ``controller.actuation_lead_s > 0`` each command is also
+published as a timed command on ``controller/effort_trajectory``
+(trajectory_msgs/JointTrajectory, one point with the efforts; its stamp is
+the control instant plus the lead, the instant the plant applies them; see
+:mod:`xr_planner_ros.core.actuation`), and the controller predicts the
+robot to that instant through the efforts it sent. ``joint_states`` and
+commands are read newest-first (a queue of one) in wall time.
+
+Watchdogs: no new joint_states over ``controller.state_timeout_s`` (in wall
+time, of the loop's own running time: a stall of this process does not
+count; in lockstep, on the node clock), or none for
+``controller.wall_state_timeout_s`` on the steady clock (simulated time
+stops with a dead lockstep plant), send the controller to fault; fresh
+states start its recovery (see
 :class:`~xr_planner_ros.core.controller.Mode`). ``/diagnostics`` and the
 steady watchdog run on the steady clock, so they go on when sim time stops.
 In lockstep a fault publishes no command of its own: each command steps the
@@ -66,11 +78,12 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from .conversions import (axis_samples, command_message, diagnostic_array,
-                          reference_from_message, state_from_joint_state)
+                          reference_from_message, state_from_joint_state, timed_effort_message)
 from .declared_parameters import DeclaredParameters
-from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, REFERENCE_QOS, STATE_QOS
+from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, loop_qos, REFERENCE_QOS, STATE_QOS
 from .replan_messages import COMPENSATOR_TOPIC, compensator_message
 from .runner import exit_with, spin_node
+from ..core.actuation import StarvationWatchdog, TIMED_COMMAND_TOPIC
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.lockstep import Answer, ControllerLockstep
 from ..core.loop_settings import configured_robot, ControllerNodeSettings
@@ -82,6 +95,10 @@ from ..core.units import NS_PER_S
 NODE_NAME = 'controller'
 # The steady watchdog looks this many times per wall_state_timeout_s.
 WATCHDOG_CHECKS_PER_TIMEOUT = 4
+# Without timed commands the observer uses consecutive states only: at most this
+# many control periods apart (the plant publishes one per command; a longer gap
+# means one was dropped, and its reported effort was not the only one).
+OBSERVED_PERIODS = 1.5
 # Refused joint_states are logged at most this often [s] (all are counted).
 REFUSAL_LOG_PERIOD_S = 5.0
 MODE_LEVELS = {Mode.FAULT: 'error', Mode.RECOVERING: 'warn'}
@@ -152,13 +169,18 @@ class ControllerNode(Node):
         self.origin_ns = self._now_ns()
         self.command_pub = self.create_publisher(Float64MultiArray, 'controller/commands',
                                                  COMMAND_QOS)
+        self.timed_pub = self.create_publisher(JointTrajectory, TIMED_COMMAND_TOPIC,
+                                               COMMAND_QOS) \
+            if self.settings.timed_actuation else None
+        self.starvation = StarvationWatchdog(self.period_s)
         self.compensator_pub = self.create_publisher(JointState, COMPENSATOR_TOPIC, STATE_QOS)
         self.replans = {'splices': 0, 'replans_adopted': 0}
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
         self.create_subscription(JointTrajectory, 'reference', self._on_reference,
                                  REFERENCE_QOS)
-        self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_state,
+                                 loop_qos(self.settings.lockstep))
         if not self.settings.lockstep:
             self.create_timer(self.period_s, self._on_timer)
         self.create_timer(self.settings.diagnostics_period_s, self._publish_diagnostics,
@@ -245,18 +267,34 @@ class ControllerNode(Node):
         self.state = state
         self.state_received_ns = self._now_ns()
         self.state_received_steady_ns = self.steady.now().nanoseconds
+        self.starvation.state_received()
         if self.controller.states_returned(continuous):
             what = 'the lockstep plant is back with the next step (simulated time stood ' \
                 'still): resumed' if continuous else 'joint_states are back: holding the ' \
                 'position'
             self._mode_changed(f'{what} (after: {self.controller.fault_reason})')
-        if state.effort is not None:
+        if state.effort is not None and not self.settings.timed_actuation:
             self.latency.measured(self._seconds(state.stamp_ns), state.effort)
-            if self.active_start_ns is not None:
-                self.controller.observe((state.stamp_ns - self.active_start_ns) / NS_PER_S,
-                                        state.q, state.qd, state.effort)
+        if self.active_start_ns is not None and \
+                (state.effort is not None or self.settings.timed_actuation):
+            self._observe(state)
         if self.settings.lockstep:
             self._control_lockstep()
+
+    def _observe(self, state):
+        """
+        Feed the disturbance observer one state.
+
+        With timed commands the controller knows every effort that acted
+        since the previous state; otherwise only the one the plant reports,
+        so the states must be consecutive.
+        """
+        t = (state.stamp_ns - self.active_start_ns) / NS_PER_S
+        if self.settings.timed_actuation:
+            self.controller.observe(t, state.q, state.qd)
+        else:
+            self.controller.observe(t, state.q, state.qd, state.effort,
+                                    max_interval=OBSERVED_PERIODS * self.period_s)
 
     def _refuse_state(self, reason):
         """Count a refused joint_states message; log it (throttled) and report the first."""
@@ -270,17 +308,27 @@ class ControllerNode(Node):
 
     def _on_timer(self):
         now_ns = self._now_ns()
-        self.loop.tick(self.steady.now().nanoseconds)
+        steady_ns = self.steady.now().nanoseconds
+        self.loop.tick(steady_ns)
+        self.starvation.stepped(steady_ns / NS_PER_S)
         self._watchdog()
         self._control(now_ns)
 
     def _watchdog(self):
-        """Fault on stale joint_states, on the node clock and on the steady clock."""
+        """
+        Fault on stale joint_states: too long without one, and on the steady clock.
+
+        In wall time the first limit counts only the time the loop ran
+        (:class:`~xr_planner_ros.core.actuation.StarvationWatchdog`): after a
+        stall of this process the state in its queue is old through no fault
+        of the plant. In lockstep it is the node clock's (simulated) age.
+        """
         if self.state is None:
             return
+        age_s = (self._now_ns() - self.state_received_ns) / NS_PER_S \
+            if self.settings.lockstep else self.starvation.starved_s
         reason = stale_reason(
-            (self._now_ns() - self.state_received_ns) / NS_PER_S,
-            (self.steady.now().nanoseconds - self.state_received_steady_ns) / NS_PER_S,
+            age_s, (self.steady.now().nanoseconds - self.state_received_steady_ns) / NS_PER_S,
             self.settings.state_timeout_s, self.settings.wall_state_timeout_s)
         if reason and self.controller.states_stale(reason):
             self.get_logger().error(f'fault: {reason}; commanding zero force')
@@ -299,10 +347,14 @@ class ControllerNode(Node):
 
     def _control(self, now_ns):
         """One control step at time ``now_ns`` with the latest state."""
-        if self.pending is not None and now_ns >= self.pending.start_ns:
-            self._activate_pending(now_ns)
+        if self.pending is not None and now_ns + self._lead_ns() >= self.pending.start_ns:
+            self._activate_pending()
         efforts = self.zero_effort if self.state is None else self._step(now_ns)
         self.latency.sent(self._seconds(now_ns), efforts)
+        if self.timed_pub is not None:
+            self.timed_pub.publish(timed_effort_message(
+                efforts, self.robot.active_joint_names, now_ns + self._lead_ns(),
+                self._preview(), self.period_s))
         self.last_command = command_message(efforts, self.robot.active_joint_names)
         self.command_pub.publish(self.last_command)
 
@@ -311,11 +363,13 @@ class ControllerNode(Node):
         origin = self.active_start_ns or now_ns
         t = (now_ns - origin) / NS_PER_S
         measured_t = (self.state.stamp_ns - origin) / NS_PER_S
-        latency = 0.0 if self.settings.lockstep else self.latency.estimate
+        latency = self._lead_ns() / NS_PER_S
         mode = self.controller.mode
         self.compensator_pub.publish(compensator_message(self.controller.compensator, now_ns))
+        preview_steps = self.settings.preview_steps if self.settings.timed_actuation else 0
         output = self.controller.step(t, self.state.q, self.state.qd, self.period_s,
-                                      measured_t=min(measured_t, t), latency=latency)
+                                      measured_t=min(measured_t, t), latency=latency,
+                                      preview_steps=preview_steps)
         if self.controller.mode is Mode.READY and mode is Mode.RECOVERING:
             self._mode_changed('at rest: ready for a new goal')
         self.stats.update(output)
@@ -327,8 +381,35 @@ class ControllerNode(Node):
                                 'commanding zero force')
         return self.zero_effort
 
-    def _activate_pending(self, now_ns):
-        """Start the pending reference, unless a motion is under way or the robot moved."""
+    def _preview(self):
+        """Return the expected efforts after this step's (none unless tracking, finite)."""
+        output = self.last_output
+        if self.state is None or output is None or not output.preview or \
+                not np.all(np.isfinite(output.preview)):
+            return ()
+        return output.preview
+
+    def _lead_ns(self):
+        """
+        Time from a control instant to its effort acting [ns].
+
+        Zero in lockstep; the actuation lead with timed commands; else the
+        measured command latency.
+        """
+        if self.settings.lockstep:
+            return 0
+        if self.settings.timed_actuation:
+            return int(round(self.settings.actuation_lead_s * NS_PER_S))
+        return int(self.latency.estimate * NS_PER_S)
+
+    def _activate_pending(self):
+        """
+        Start the pending reference, unless a motion is under way or the robot moved.
+
+        Its time is counted from its stamp, so the controller and the planner
+        share one timeline; it starts at the first control instant whose
+        effort acts at or after the stamp.
+        """
         pending, self.pending = self.pending, None
         try:
             refusal = self.controller.start_refusal()
@@ -340,7 +421,7 @@ class ControllerNode(Node):
             self.get_logger().error(f'rejected reference at its start: {exc}')
             return
         self.controller.start(pending.reference)
-        self.active_start_ns = now_ns
+        self.active_start_ns = pending.start_ns
         self.stats = TrackingStats()
 
     def _mode_changed(self, what):

@@ -447,6 +447,61 @@ def efforts_from_command(msg, joints):
     return data
 
 
+@dataclass(frozen=True)
+class TimedEfforts:
+    """Efforts of one point of a timed command and the node-clock instant they act from."""
+
+    effect_ns: int
+    efforts: np.ndarray
+
+
+def timed_effort_message(forces, joints, effect_ns, preview=(), period_s=0.0):
+    """
+    ``JointTrajectory`` of a timed command: the efforts, acting from ``effect_ns``.
+
+    The header stamp is the effect time; ``joint_names`` are the active
+    joints, in the order of the efforts. Each preview effort is one more
+    point, ``period_s`` after the one before.
+    """
+    msg = JointTrajectory()
+    msg.header.stamp = time_msg(effect_ns)
+    msg.joint_names = list(joints)
+    msg.points = [JointTrajectoryPoint(effort=[float(f) for f in efforts],
+                                       time_from_start=duration_msg(index * period_s))
+                  for index, efforts in enumerate([forces, *preview])]
+    return msg
+
+
+def timed_efforts_from_message(msg, joints):
+    """
+    Return the :class:`TimedEfforts` of a timed command's points, checked against ``joints``.
+
+    Raises
+    ------
+    ValueError
+        If it names other joints, holds no point, points out of time order,
+        or an effort of another count or not finite.
+
+    """
+    if list(msg.joint_names) != list(joints):
+        raise ValueError(f'timed command must name the active joints {list(joints)}, got '
+                         f'{list(msg.joint_names)}')
+    if not msg.points:
+        raise ValueError('timed command holds no point')
+    stamp_ns = to_ns(msg.header.stamp)
+    points = []
+    for point in msg.points:
+        efforts = np.asarray(point.effort, dtype=float)
+        if efforts.shape != (len(joints),) or not np.all(np.isfinite(efforts)):
+            raise ValueError(f'timed command must hold {len(joints)} finite efforts per '
+                             f'point (for {", ".join(joints)}), got {list(point.effort)}')
+        effect_ns = stamp_ns + int(round(duration_s(point.time_from_start) * NS_PER_S))
+        if points and effect_ns <= points[-1].effect_ns:
+            raise ValueError('timed command points must be in increasing time order')
+        points.append(TimedEfforts(effect_ns=effect_ns, efforts=efforts))
+    return points
+
+
 def diagnostic_array(stamp_ns, name, hardware_id, level, message, values):
     """``DiagnosticArray`` with one status; ``level`` is one of :data:`LEVELS`."""
     status = DiagnosticStatus(level=LEVELS[level], name=name, message=message,

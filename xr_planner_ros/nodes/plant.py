@@ -28,7 +28,18 @@ a non-finite one, is refused with the reason (logged, counted on
 ``/diagnostics``); the plant then keeps the last valid command, which turns
 into zero effort after ``plant.command_timeout_s``.
 
-In wall mode a steady timer integrates the forward dynamics at
+In wall mode with timed commands (``controller/effort_trajectory``, see
+:mod:`xr_planner_ros.core.actuation`; the controller sends them with
+``controller.actuation_lead_s > 0``) each effort acts from the instant its
+command states, until the next one's, and zero effort follows
+``plant.command_timeout_s`` after the last; a steady timer integrates the
+whole elapsed time (in steps of at most ``plant.max_step_s``: the robot
+moves on while this process stalls) and publishes a state every period, its
+``effort`` the one in effect. A command that arrives after its instant acts
+from its arrival, and is counted on ``/diagnostics``. From the first timed
+command on, the bare commands are not followed.
+
+Otherwise, in wall mode a steady timer integrates the forward dynamics at
 ``plant.rate_hz`` under the latest command (zero effort once it is older
 than ``plant.command_timeout_s``); a state is published whenever a new
 command switches the effort and, when no command came, once per period.
@@ -53,12 +64,15 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
 import numpy as np
 
-from .conversions import diagnostic_array, efforts_from_command, joint_state_message, time_msg
+from .conversions import (diagnostic_array, efforts_from_command, joint_state_message,
+                          time_msg, timed_efforts_from_message)
 from .declared_parameters import DeclaredParameters
-from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
+from .qos import CLOCK_QOS, DIAGNOSTICS_QOS, loop_qos, STATE_QOS
 from .runner import exit_with, spin_node
+from ..core.actuation import EffortSchedule, TIMED_COMMAND_TOPIC
 from ..core.lockstep import HANDSHAKE_PERIOD_S, PlantLockstep, SIM_START_NS
 from ..core.loop_settings import (configured_robot, end_stops, joint_units, plant_robot,
                                   PlantNodeSettings)
@@ -114,8 +128,14 @@ class PlantNode(Node):
                           clock=self.steady)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS) \
             if self.publish_clock else None
-        self.create_subscription(Float64MultiArray, 'controller/commands', self._on_command,
-                                 COMMAND_QOS)
+        self.command_sub = self.create_subscription(
+            Float64MultiArray, 'controller/commands', self._on_command, loop_qos(p.lockstep))
+        self.schedule = EffortSchedule(len(self.active_joints), hold_s=p.command_timeout_s)
+        self.timed = False
+        self.late_timed_commands = 0
+        if self.lockstep is None:
+            self.create_subscription(JointTrajectory, TIMED_COMMAND_TOPIC,
+                                     self._on_timed_command, loop_qos(p.lockstep))
         if self.lockstep is not None:
             self.create_timer(HANDSHAKE_PERIOD_S, self._handshake, clock=self.steady)
         else:
@@ -125,6 +145,7 @@ class PlantNode(Node):
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):
             self.settings = PlantNodeSettings.from_values(self.params.values)
+            self.schedule.hold_s = self.settings.command_timeout_s
 
     def _on_command(self, msg):
         try:
@@ -137,10 +158,45 @@ class PlantNode(Node):
             self._advance(efforts, self.period_ns)
             self._publish_state()
             return
-        now = self.steady.now().nanoseconds
+        now, stamp = self._wall_now()
         self._integrate_until(now)
-        self._publish_state()
+        self._publish_state(stamp)
         self.command, self.command_received_ns = efforts, now
+
+    def _on_timed_command(self, msg):
+        """
+        Wall mode: schedule a timed command's efforts, each point from its instant.
+
+        The time up to now is integrated first, under the efforts then in
+        effect; a command whose first instant has passed is counted as late,
+        and its points due already act from now. From the first timed
+        command on, the bare commands are not followed.
+        """
+        try:
+            points = timed_efforts_from_message(msg, self.active_joints)
+        except ValueError as exc:
+            self._refuse_command(str(exc))
+            return
+        if not self.timed:
+            self._follow_timed_commands()
+        now, stamp = self._wall_now()
+        self._integrate_timed(now)
+        offset_ns = now - self._stamp_at(stamp)
+        if points[0].effect_ns + offset_ns < now:
+            self.late_timed_commands += 1
+        for point in points:
+            self.schedule.add(max(point.effect_ns + offset_ns, now) / NS_PER_S, point.efforts)
+
+    def _follow_timed_commands(self):
+        """From now on follow the timed commands; stop reading the bare ones (they repeat them)."""
+        self.timed = True
+        self.destroy_subscription(self.command_sub)
+        self.command_sub = None
+        self.get_logger().info(f'following the timed commands of {TIMED_COMMAND_TOPIC}')
+
+    def _stamp_at(self, stamp_ns):
+        """Return the stamp-clock time of the instant whose node-clock time is ``stamp_ns``."""
+        return self.sim_ns if self.publish_clock else stamp_ns
 
     def _refuse_command(self, reason):
         """Count a refused command; log it (throttled) and report a new reason at once."""
@@ -153,12 +209,19 @@ class PlantNode(Node):
 
     def _on_timer(self):
         """Wall mode: keep joint_states flowing when no command switched the effort."""
-        now = self.steady.now().nanoseconds
+        now, stamp = self._wall_now()
         if self.last_publish_ns is not None and \
                 now - self.last_publish_ns < PUBLISH_SLACK * self.period_ns:
             return
-        self._integrate_until(now)
-        self._publish_state()
+        if self.timed:
+            self._integrate_timed(now)
+        else:
+            self._integrate_until(now)
+        self._publish_state(stamp)
+
+    def _wall_now(self):
+        """Wall mode: the steady time to integrate to, and the node-clock stamp of that instant."""
+        return self.steady.now().nanoseconds, self.get_clock().now().nanoseconds
 
     def _integrate_until(self, now_ns):
         """Wall mode: integrate from the last step to ``now_ns`` under the held effort."""
@@ -169,6 +232,27 @@ class PlantNode(Node):
         self.last_step_ns = now_ns
         if step_ns > 0:
             self._advance(self._current_command(now_ns), step_ns)
+
+    def _integrate_timed(self, now_ns):
+        """
+        Wall mode, timed commands: integrate to ``now_ns`` (steady) along the schedule.
+
+        The whole elapsed time is integrated, in steps of at most
+        ``plant.max_step_s``: the robot moves on while this process stalls.
+        """
+        if self.last_step_ns is None:
+            self.last_step_ns = now_ns
+            return
+        start_s, end_s = self.last_step_ns / NS_PER_S, now_ns / NS_PER_S
+        self.last_step_ns = now_ns
+        for segment in self.schedule.segments(start_s, end_s):
+            remaining_ns = int(round(segment.duration * NS_PER_S))
+            max_step_ns = int(self.settings.max_step_s * NS_PER_S)
+            while remaining_ns > 0:
+                step_ns = min(remaining_ns, max_step_ns)
+                self._advance(segment.efforts, step_ns)
+                remaining_ns -= step_ns
+        self.schedule.forget_before(end_s)
 
     def _current_command(self, now_ns):
         """Return the latest command, or zero effort when it is stale."""
@@ -208,6 +292,8 @@ class PlantNode(Node):
                   'last_contact': self.last_contact,
                   'end_stops': 'on' if self.settings.end_stops else 'off',
                   'refused_commands': self.refused_commands,
+                  'actuation': 'timed' if self.timed else 'on arrival',
+                  'late_timed_commands': self.late_timed_commands,
                   'command_refusal': self.command_refusal,
                   'joints': ' '.join(self.joint_names)}
         stamp = self.sim_ns if self.publish_clock else self.get_clock().now().nanoseconds
@@ -219,10 +305,19 @@ class PlantNode(Node):
         if self.lockstep.handshaking:
             self._publish_state()
 
-    def _publish_state(self):
-        """Publish the state; ``effort`` is the effort held since the last publication."""
+    def _publish_state(self, stamp=None):
+        """
+        Publish the state; ``effort`` is the effort held since the last publication.
+
+        The stamp is the simulated time when the plant publishes the clock,
+        else ``stamp`` (the node-clock time the state was integrated to) or,
+        without it, the clock's time now.
+        """
         self.last_publish_ns = self.steady.now().nanoseconds
-        stamp = self.sim_ns if self.publish_clock else self.get_clock().now().nanoseconds
+        if self.publish_clock:
+            stamp = self.sim_ns
+        elif stamp is None:
+            stamp = self.get_clock().now().nanoseconds
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMsg(clock=time_msg(stamp)))
         m = self.plant.measure()

@@ -1,0 +1,185 @@
+# Copyright 2026 xr_planner_ros contributors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Timed actuation: efforts that act from a stated instant, and a starved-loop watchdog.
+
+In wall time the controller does not know when a bare command reaches the
+plant: the transport and the scheduling of two processes on a busy machine
+vary from one to tens of milliseconds, and a control law that predicts the
+robot to the instant its effort acts is sensitive to that instant. So in
+wall time each command also states its *effect time*: the control instant
+plus a fixed actuation lead (``controller.actuation_lead_s``), longer than
+the usual transport. The plant holds each effort from its effect time to
+the next one's, so both ends of the loop share one timeline; the
+controller predicts the robot through the efforts it sent, exactly.
+
+:class:`EffortSchedule` is that timeline, on both sides: the plant follows
+it, the controller predicts with it. A command that arrives after its
+effect time acts from its arrival (the plant counts it as late).
+
+:class:`StarvationWatchdog` tells a dead state stream from the
+controller's own stall: after a pause of the whole process the state
+waiting in its queue is older than any timeout, through no fault of the
+plant, so only the time the loop ran without a new state counts.
+"""
+
+import collections
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+# Topic of the timed commands (trajectory_msgs/JointTrajectory, one point:
+# the efforts and, in the header stamp, the instant they act from), relative
+# to the controller's namespace.
+TIMED_COMMAND_TOPIC = 'controller/effort_trajectory'
+
+
+@dataclass(frozen=True)
+class Segment:
+    """An interval ``[start, end)`` over which one effort acts."""
+
+    start: float
+    end: float
+    efforts: np.ndarray
+
+    @property
+    def duration(self):
+        """Return the length of the interval [s]."""
+        return self.end - self.start
+
+
+class EffortSchedule:
+    """
+    Efforts in effect over time: each from its effect time to the next one's.
+
+    Parameters
+    ----------
+    active_count : int
+        Efforts per entry (one per active joint).
+    size : int
+        Entries kept (the oldest are forgotten).
+    hold_s : float
+        After the last entry's effect time, its effort holds this long;
+        then the effort is zero (the plant's command timeout). Infinite by
+        default.
+
+    """
+
+    def __init__(self, active_count, size=64, hold_s=math.inf):
+        self.zero = np.zeros(active_count)
+        self.hold_s = hold_s
+        self._entries = collections.deque(maxlen=size)
+
+    def __len__(self):
+        """Return the number of entries kept."""
+        return len(self._entries)
+
+    @property
+    def last_time(self):
+        """Return the effect time of the latest entry (None when empty)."""
+        return self._entries[-1][0] if self._entries else None
+
+    def add(self, t, efforts):
+        """
+        Make ``efforts`` act from time ``t``.
+
+        Entries at or after ``t`` are superseded and dropped (a new command
+        replaces those not yet in effect).
+        """
+        while self._entries and self._entries[-1][0] >= t:
+            self._entries.pop()
+        self._entries.append((float(t), np.asarray(efforts, float)))
+
+    def in_effect(self, t):
+        """Return the effort acting at time ``t`` (zero before the first entry)."""
+        current = self.zero
+        for index, (start, efforts) in enumerate(self._entries):
+            if start > t:
+                break
+            current = efforts
+            if index == len(self._entries) - 1 and t >= start + self.hold_s:
+                current = self.zero
+        return current
+
+    def segments(self, start, end, before=None):
+        """
+        Split ``[start, end)`` into intervals of constant effort.
+
+        Parameters
+        ----------
+        start, end : float
+            The interval [s].
+        before : numpy.ndarray, optional
+            The effort before the first entry kept (default zero).
+
+        Returns
+        -------
+        list of Segment
+            In time order, covering the interval; empty if ``end <= start``.
+
+        """
+        if not end > start:
+            return []
+        times = [t for t, _ in self._entries if start < t < end]
+        if self._entries:
+            release = self._entries[-1][0] + self.hold_s
+            if start < release < end:
+                times.append(release)
+        cuts = [start, *sorted(times), end]
+        fallback = self.zero if before is None else np.asarray(before, float)
+        segments = []
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            efforts = fallback if not self._entries or a < self._entries[0][0] \
+                else self.in_effect(a)
+            segments.append(Segment(a, b, efforts))
+        return segments
+
+    def forget_before(self, t):
+        """Drop the entries that ended before ``t`` (the one in effect at ``t`` stays)."""
+        while len(self._entries) > 1 and self._entries[1][0] <= t:
+            self._entries.popleft()
+
+
+class StarvationWatchdog:
+    """
+    Time the control loop ran without a new state, its own stalls not counted.
+
+    Each control step adds its interval since the previous one, at most
+    ``step_s`` (a step that comes late was stalled itself, and could not
+    have received anything); a new state resets the count.
+
+    Parameters
+    ----------
+    step_s : float
+        The control period [s].
+
+    """
+
+    def __init__(self, step_s):
+        self.step_s = step_s
+        self.starved_s = 0.0
+        self._last_step = None
+
+    def state_received(self):
+        """Reset the count: a new state arrived."""
+        self.starved_s = 0.0
+
+    def stepped(self, t):
+        """Count a control step at time ``t`` [s]; return the starved time [s]."""
+        if self._last_step is not None:
+            self.starved_s += min(max(t - self._last_step, 0.0), self.step_s)
+        self._last_step = t
+        return self.starved_s
