@@ -48,6 +48,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from xr_planner_ros.core.units import NS_PER_S
 
 DOMAIN_BASE, DOMAIN_SPAN = 100, 100
 DEFAULT_SECONDS = 4.0
@@ -62,7 +63,6 @@ SETTLE_S = 1.0
 PROCESS_TIMEOUT_S = 60.0
 REPLAY_DELAY_S = 0.5
 FAST_REPLAY_RATE = 1e6
-NS_PER_S = 1_000_000_000
 NS_PER_MS = 1_000_000
 POLL_S = 0.01
 TOOL_MODULES = {'record': 'xr_planner_ros.bag.record', 'replay': 'xr_planner_ros.bag.replay'}

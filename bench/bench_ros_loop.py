@@ -61,6 +61,7 @@ from rclpy.utilities import get_rmw_implementation_identifier
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from xr_planner_ros.core.loop_timing import LoopSummary, LoopTimer, summarise_periods
+from xr_planner_ros.core.units import NS_PER_S
 from xr_planner_ros.demo_run import stop_processes
 from xr_planner_ros.nodes.qos import COMMAND_QOS, DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS
 
@@ -84,7 +85,6 @@ STATE_SETTLE_S = 0.5
 SPIN_STEP_S = 0.01
 LIVENESS_PERIOD_S = 0.2
 LOG_TAIL_CHARS = 2000
-NS_PER_S = 1_000_000_000
 MS_PER_S = 1e3
 LATENCY_PERCENTILE = 90
 CONTROLLER_SUFFIX = ': controller'

@@ -42,13 +42,12 @@ from xr_planner_ros.core.model import PPRRobot
 from xr_planner_ros.core.parameter_files import load_values, robot_parameters
 from xr_planner_ros.core.parameter_table import FRAME_PARAMS, ROBOT_PARAMS, VISUALIZER_PARAMS
 from xr_planner_ros.core.reference import EXTENDED_NAMES
+from xr_planner_ros.core.units import NS_PER_S
 from xr_planner_ros.core.visual import planned_paths, RateGate, RobotGeometry, Trace
 from xr_planner_ros.nodes.conversions import (joint_positions, marker_array_message,
                                               planar_path_message, reference_from_message)
 from xr_planner_ros.nodes.visualizer import NODE_NAME
 from xr_planner_ros.resources import default_config_path
-
-NS_PER_S = 1_000_000_000
 FIGURE_SIZE = (7.5, 6.5)
 DPI = 120
 SNAPSHOTS = 7

@@ -32,7 +32,7 @@ from xr_planner_ros.core.constraints import SamplingSettings, Winding
 from xr_planner_ros.core.free_mode import FastSettings
 from xr_planner_ros.core.model import PPRRobot
 from xr_planner_ros.core.parameter_files import (degrees_pose, load_planner_config, parse_override,
-                                                 read_parameter_file)
+                                                 read_parameter_file, TaskBoundary)
 from xr_planner_ros.core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS,
                                                  default_values, PLANNER_NODE_PARAMS,
                                                  PLANNER_PARAMS, PLANT_PARAMS, SHARED_PARAMS,
@@ -143,7 +143,7 @@ def test_defaults_are_the_papers_task():
     assert (config.start.x, config.start.y, config.start.theta) == PAPER_START
     assert (config.goal.x, config.goal.y) == PAPER_GOAL[:2]
     assert config.goal.theta == pytest.approx(PAPER_GOAL[2], rel=1e-15)
-    assert config.boundary == {'xi_s': -0.1, 'xi_g': -0.1, 'eta_s': 0.0, 'eta_g': 0.0}
+    assert config.boundary == TaskBoundary(xi_s=-0.1, xi_g=-0.1, eta_s=0.0, eta_g=0.0)
     assert PPRRobot(config.robot).K == pytest.approx(UNIFORM_BAR_K, rel=1e-12)
 
 
@@ -156,7 +156,7 @@ def test_defaults_are_the_papers_task():
     ('optimizer.pso.particles=10', lambda c: c.optimizer.pso.particles, 10),
     ('optimizer.scan.step=0.05', lambda c: c.optimizer.scan.step, 0.05),
     ('sampling.n_local=5', lambda c: c.sampling.n_local, 5),
-    ('boundary.xi_g=-0.2', lambda c: c.boundary['xi_g'], -0.2),
+    ('boundary.xi_g=-0.2', lambda c: c.boundary.xi_g, -0.2),
     ('optimizer.seed=42', lambda c: c.seed, 42),
 ])
 def test_overrides_by_dotted_name(override, attribute, expected):
@@ -234,7 +234,7 @@ def test_degrees_pose_converts_to_radians():
 
 
 SETTINGS_CLASSES = (PSOSettings, ScanSettings, SQPSettings, EvolutionarySettings,
-                    OptimizerSettings, FastSettings, SamplingSettings)
+                    OptimizerSettings, FastSettings, SamplingSettings, TaskBoundary)
 
 
 @pytest.mark.parametrize('cls', SETTINGS_CLASSES, ids=lambda cls: cls.__name__)

@@ -279,7 +279,7 @@ def test_controller_speeds_up_its_poles_for_short_motions():
 def test_fast_mode_with_a_nonzero_eta_plans_without_time_scaling(fast_planner):
     """A non-zero eta at the ends breaks the time-scaling; the penalised search still plans."""
     config = fast_planner.config
-    boundary = {**config.boundary, 'eta_s': 0.05, 'eta_g': 0.05}
+    boundary = replace(config.boundary, eta_s=0.05, eta_g=0.05)
     planner = Planner(replace(config, boundary=boundary))
     plan = planner.plan(config.start, config.goal)
     assert plan.result.feasible, plan.result.message

@@ -64,7 +64,7 @@ def test_a_start_at_rest_given_as_moving_plans_exactly_as_before(planner, paper_
     """Zero rates with the configured xi, eta: the same T to the last bit."""
     config = planner.config
     boundary = config.boundary
-    moving = MovingStart(rates=(0.0, 0.0, 0.0), xi=boundary['xi_s'], eta=boundary['eta_s'])
+    moving = MovingStart(rates=(0.0, 0.0, 0.0), xi=boundary.xi_s, eta=boundary.eta_s)
     again = planner.plan(config.start, config.goal, moving=moving)
     assert again.result.T == paper_plan.result.T
     assert again.result.evaluations == paper_plan.result.evaluations

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Typed settings of the loop's nodes (controller, plant), and the robot they run.
+Typed settings of the nodes (planner, controller, plant), and the robot they run.
 
 Each snapshot is built from the validated flat parameter values (the table
 :data:`~xr_planner_ros.core.parameter_table.NODE_PARAMS` holds the defaults, ranges
@@ -26,9 +26,10 @@ configuration: the URDF chain of ``robot_description`` or
 from dataclasses import dataclass
 import math
 
-from .parameter_files import controller_settings, robot_parameters
+from .parameter_files import controller_settings, planner_config, PlannerConfig, robot_parameters
 from .controller import ControllerSettings
 from .model import PPRRobot
+from .replanning import ReplanSettings
 from .robots.configured import configured_chain
 
 
@@ -55,6 +56,61 @@ def configured_robot(values, search_dirs=None):
         search_dirs = (share_directory(),)
     chain = configured_chain(values, search_dirs)
     return PPRRobot(robot_parameters(values)) if chain is None else chain
+
+
+@dataclass(frozen=True)
+class PlannerNodeSettings:
+    """
+    Everything the planner node reads from its parameters.
+
+    Attributes
+    ----------
+    config : PlannerConfig
+        Robot, task, limits and search settings of the core planner.
+    replan : ReplanSettings
+        Splicing and recovery settings (``replan.*``).
+    frame_id : str
+        Frame of published paths.
+    start_delay_s : float
+        Time between publishing a reference and its start [s].
+    state_timeout_s : float
+        ``joint_states`` older than this are stale [s].
+    rest_velocity_tol : float
+        Largest joint speed that counts as at rest [m/s, rad/s].
+    diagnostics_period_s : float
+        Period of ``/diagnostics`` [s].
+    separate_process : bool
+        Plans run in a child process (false: on a thread).
+
+    """
+
+    config: PlannerConfig
+    replan: ReplanSettings
+    frame_id: str
+    start_delay_s: float
+    state_timeout_s: float
+    rest_velocity_tol: float
+    diagnostics_period_s: float
+    separate_process: bool
+
+    @classmethod
+    def from_values(cls, values, search_dirs=None):
+        """
+        Build the snapshot from validated flat parameter values.
+
+        Raises
+        ------
+        ValueError
+            For a combination the core refuses (e.g. ``T_min >= T_max``).
+
+        """
+        v = values
+        return cls(config=planner_config(v, search_dirs), replan=ReplanSettings.from_values(v),
+                   frame_id=v['frame_id'], start_delay_s=v['planner.start_delay_s'],
+                   state_timeout_s=v['planner.state_timeout_s'],
+                   rest_velocity_tol=v['planner.rest_velocity_tol'],
+                   diagnostics_period_s=v['planner.diagnostics_period_s'],
+                   separate_process=v['planner.separate_process'])
 
 
 @dataclass(frozen=True)

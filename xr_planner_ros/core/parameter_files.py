@@ -35,7 +35,7 @@ from .flatness import Pose2D
 from .free_mode import FastSettings
 from .model import PPRParameters
 from .parameter_table import (ALL_PLANNER_PARAMS, EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS,
-                              spec_table, values_under)
+                              spec_table, TableSection)
 from .result import PlannerMode
 from .robots.configured import chain_limits, configured_chain
 from .search_settings import OptimizerSettings
@@ -430,6 +430,28 @@ def resolve(values, specs, overrides=()):
 
 
 @dataclass(frozen=True)
+class TaskBoundary(TableSection):
+    """
+    Compensator values at the ends of a rest-to-rest task (``boundary.*``).
+
+    Attributes
+    ----------
+    xi_s, xi_g : float
+        CP acceleration along the link at start and goal [m/s^2].
+    eta_s, eta_g : float
+        Its rate at start and goal [m/s^3].
+
+    """
+
+    SECTION = 'boundary.'
+
+    xi_s: float
+    xi_g: float
+    eta_s: float
+    eta_g: float
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """
     Everything the planner needs, typed.
@@ -438,8 +460,8 @@ class PlannerConfig:
     ----------
     robot : PPRParameters
         Robot parameters.
-    boundary : dict
-        ``xi_s, xi_g, eta_s, eta_g``.
+    boundary : TaskBoundary
+        Compensator values at start and goal.
     limits : Limits
         Joint, velocity, acceleration, force and regularity limits.
     winding : Winding
@@ -463,7 +485,7 @@ class PlannerConfig:
     """
 
     robot: PPRParameters
-    boundary: dict
+    boundary: TaskBoundary
     limits: Limits
     winding: Winding
     optimizer: OptimizerSettings
@@ -495,7 +517,7 @@ def planner_config(values, search_dirs=None):
                         force=v['limits.force'], rho_min=v['limits.rho_min'],
                         singularity_min=v['limits.singularity_min'])
     return PlannerConfig(
-        robot=robot, boundary=values_under(v, 'boundary.'), limits=limits,
+        robot=robot, boundary=TaskBoundary.from_values(v), limits=limits,
         winding=Winding(v['optimizer.passive_winding']),
         optimizer=OptimizerSettings.from_values(v), sampling=SamplingSettings.from_values(v),
         start=Pose2D(*v['task.start']), goal=Pose2D(*v['task.goal']),

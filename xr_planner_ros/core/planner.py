@@ -175,10 +175,10 @@ class Planner:
         """
         b = self.config.boundary
         if moving is None:
-            return RestToRestTask(start=start, goal=goal, xi_s=b['xi_s'], xi_g=b['xi_g'],
-                                  eta_s=b['eta_s'], eta_g=b['eta_g'])
-        return RestToRestTask(start=start, goal=goal, xi_s=moving.xi, xi_g=b['xi_g'],
-                              eta_s=moving.eta, eta_g=b['eta_g'], start_rates=moving.rates,
+            return RestToRestTask(start=start, goal=goal, xi_s=b.xi_s, xi_g=b.xi_g,
+                                  eta_s=b.eta_s, eta_g=b.eta_g)
+        return RestToRestTask(start=start, goal=goal, xi_s=moving.xi, xi_g=b.xi_g,
+                              eta_s=moving.eta, eta_g=b.eta_g, start_rates=moving.rates,
                               start_measured=True)
 
     def checker(self, task, winding=None, mode=None, precision=FINAL_PRECISION):

@@ -71,11 +71,10 @@ from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 from .replan_messages import (COMPENSATOR_TOPIC, compensator_from_message,
                               REPLAN_EVENTS_TOPIC, replan_event_status)
 from .runner import exit_with, spin_node
-from ..core.parameter_files import planner_config
+from ..core.loop_settings import PlannerNodeSettings
 from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner
-from ..core.replanning import (Measured, PlanKind, ReplanEvent, ReplanPolicy, ReplanSettings,
-                               Report)
+from ..core.replanning import Measured, PlanKind, ReplanEvent, ReplanPolicy, Report
 from ..core.result import Status
 from ..core.units import NS_PER_S
 
@@ -121,13 +120,14 @@ class PlannerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('planner', **kwargs)
         self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME],
-                                         check=_check_config)
-        self.planner = Planner(planner_config(self.params.values))
+                                         check=PlannerNodeSettings.from_values)
+        self.settings = PlannerNodeSettings.from_values(self.params.values)
+        self.planner = Planner(self.settings.config)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.latest_state = None
         self.latest_state_ns = None
         self.compensator = None
-        self.policy = ReplanPolicy(ReplanSettings.from_values(self.params.values))
+        self.policy = ReplanPolicy(self.settings.replan)
         self._policy_lock = threading.Lock()
         self._clock_origin_ns = None
         self.replan_status = {counter: 0 for counter in EVENT_COUNTERS.values()}
@@ -135,7 +135,7 @@ class PlannerNode(Node):
         # Goals and plan queries run on workers of their own (a query never
         # preempts a goal), each with its own solver.
         # The query child starts at the first GetPlan (most runs never ask).
-        if self.params['planner.separate_process']:
+        if self.settings.separate_process:
             self.solvers = {'goal': ProcessSolver(), 'query': ProcessSolver(start_now=False)}
         else:
             self.solvers = {'goal': InlineSolver(), 'query': InlineSolver()}
@@ -160,7 +160,7 @@ class PlannerNode(Node):
                             callback_group=ReentrantCallbackGroup())
         self.create_service(Trigger, 'cancel', self._on_cancel,
                             callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_timer(self.params['planner.diagnostics_period_s'], self._publish_status,
+        self.create_timer(self.settings.diagnostics_period_s, self._publish_status,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def cancel_pending(self):
@@ -185,9 +185,10 @@ class PlannerNode(Node):
 
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):
-            self.planner = Planner(planner_config(self.params.values))
+            self.settings = PlannerNodeSettings.from_values(self.params.values)
+            self.planner = Planner(self.settings.config)
             with self._policy_lock:
-                self.policy.settings = ReplanSettings.from_values(self.params.values)
+                self.policy.settings = self.settings.replan
 
     def _on_state(self, msg):
         try:
@@ -209,7 +210,7 @@ class PlannerNode(Node):
         """Ask the policy whether tracking is lost (needs the compensator of about now)."""
         state, stamped = self.latest_state, self.compensator
         if stamped is None or abs(stamped.stamp_ns - state.stamp_ns) > \
-                self.params['planner.state_timeout_s'] * NS_PER_S:
+                self.settings.state_timeout_s * NS_PER_S:
             return
         axis = axis_samples(self.planner.robot, state.q, state.qd)
         measured = Measured(t=self._clock_s(state.stamp_ns), q=axis.q[0], qd=axis.qd[0],
@@ -268,7 +269,7 @@ class PlannerNode(Node):
         plan = outcome.plan
         feasible = plan is not None and plan.result.feasible
         reason = outcome.error or (plan.result.message if plan is not None else '')
-        message = reference_message(outcome.table, 0, self.params['frame_id'],
+        message = reference_message(outcome.table, 0, self.settings.frame_id,
                                     plan.robot.joint_names) if feasible else None
         now_ns = self._now_ns()
         with self._policy_lock:
@@ -278,7 +279,7 @@ class PlannerNode(Node):
         if not feasible or (report is not None and report.level != 'ok'):
             return
         if job.kind is PlanKind.FROM_REST:
-            start_ns = now_ns + int(self.params['planner.start_delay_s'] * NS_PER_S)
+            start_ns = now_ns + int(self.settings.start_delay_s * NS_PER_S)
         else:
             start_ns = self._clock_ns(job.start_t)
         message.header.stamp = time_msg(start_ns)
@@ -312,14 +313,14 @@ class PlannerNode(Node):
     def _state_fresh(self, now_ns):
         """Whether the latest joint_states are recent enough to know the robot's motion."""
         return self.latest_state is not None and (now_ns - self.latest_state_ns) <= \
-            self.params['planner.state_timeout_s'] * NS_PER_S
+            self.settings.state_timeout_s * NS_PER_S
 
     def _at_rest(self):
         """Whether the latest state shows the robot at rest (no state: assumed at rest)."""
         if self.latest_state is None:
             return True
         speed = float(np.max(np.abs(self.latest_state.qd)))
-        return speed <= self.params['planner.rest_velocity_tol']
+        return speed <= self.settings.rest_velocity_tol
 
     def _clock_s(self, ns):
         """Seconds since the first stamp the policy saw (keeps float precision)."""
@@ -333,7 +334,7 @@ class PlannerNode(Node):
 
     def _on_goal_pose(self, msg):
         try:
-            goal = goal_from_pose_stamped(msg, self.params['frame_id'])
+            goal = goal_from_pose_stamped(msg, self.settings.frame_id)
         except ValueError as exc:
             self._report(PlannerState.REFUSED, reason=f'goal_pose: {exc}')
             return
@@ -429,12 +430,12 @@ class PlannerNode(Node):
     def _path_of(self, outcome):
         if not outcome.plan.result.feasible:
             return self._empty_path()
-        return path_message(outcome.table, self._now_ns(), self.params['frame_id'])
+        return path_message(outcome.table, self._now_ns(), self.settings.frame_id)
 
     def _empty_path(self):
         path = Path()
         path.header.stamp = self.get_clock().now().to_msg()
-        path.header.frame_id = self.params['frame_id']
+        path.header.frame_id = self.settings.frame_id
         return path
 
     def _start_pose(self):
@@ -442,11 +443,11 @@ class PlannerNode(Node):
         if self.latest_state is None:
             return self.planner.config.start
         age_s = (self._now_ns() - self.latest_state_ns) / NS_PER_S
-        if age_s > self.params['planner.state_timeout_s']:
+        if age_s > self.settings.state_timeout_s:
             raise ValueError(f'joint_states are stale ({age_s:.3f} s old): refusing to plan '
                              'from an unknown state')
         speed = float(np.max(np.abs(self.latest_state.qd)))
-        if speed > self.params['planner.rest_velocity_tol']:
+        if speed > self.settings.rest_velocity_tol:
             raise ValueError(f'the robot is moving (|velocity| up to {speed:.3g}): plans '
                              'start at rest')
         q = axis_samples(self.planner.robot, self.latest_state.q).q[0]
@@ -518,11 +519,6 @@ class PlannerNode(Node):
         if now == 0 and self.latest_state is not None:
             return self.latest_state.stamp_ns
         return now
-
-
-def _check_config(values):
-    """Reject parameter combinations the core refuses (e.g. T_min >= T_max)."""
-    planner_config(values)
 
 
 def main(args=None):
