@@ -62,7 +62,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from xr_planner_ros.core.loop_timing import LoopSummary, LoopTimer, summarise_periods
 from xr_planner_ros.core.units import NS_PER_S
-from xr_planner_ros.demo_run import stop_processes
+from xr_planner_ros.demo_processes import stop_processes
 from xr_planner_ros.nodes.qos import COMMAND_QOS, DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]

@@ -242,7 +242,7 @@ def read_references(bag):
     from rclpy.serialization import deserialize_message
     from trajectory_msgs.msg import JointTrajectory
     from xr_planner_ros.bag.storage import BagSource
-    from xr_planner_ros.demo_run import demo_robot
+    from xr_planner_ros.demo_processes import demo_robot
     from xr_planner_ros.nodes.conversions import reference_from_message
     robot = demo_robot(default_config())
     topic = f'{NAMESPACE}/reference'

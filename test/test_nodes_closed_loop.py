@@ -38,7 +38,7 @@ from test_nodes_harness import (assert_ros_isolated, clock_started, first_state_
                                 wait_past_hold, wait_until)
 from trajectory_msgs.msg import JointTrajectory
 
-from xr_planner_ros.demo_run import tracking_errors
+from xr_planner_ros.demo_processes import tracking_errors
 from xr_planner_ros.nodes.controller import ControllerNode
 from xr_planner_ros.nodes.conversions import reference_from_message, state_from_joint_state
 from xr_planner_ros.nodes.planner import PlannerNode

@@ -37,7 +37,7 @@ from xr_planner_ros.core.parameter_files import (check_ros_arguments, load_plann
                                                  read_parameter_file, ros_arguments)
 from xr_planner_ros.core.parameter_table import is_ros_parameter, NODE_PARAMS, spec_table
 from xr_planner_ros.demo import build_parser as build_demo_parser, options_from
-from xr_planner_ros.demo_run import write_override_file as demo_write_override_file
+from xr_planner_ros.demo_processes import write_override_file as demo_write_override_file
 from xr_planner_ros.nodes.controller import ControllerNode
 from xr_planner_ros.nodes.declared_parameters import start_arguments_valid
 from xr_planner_ros.nodes.planner import PlannerNode

@@ -36,7 +36,7 @@ from .core.parameter_files import (check_package_parameter_file, did_you_mean, l
                                    parse_override)
 from .core.parameter_table import EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARAMS, spec_table
 from .cpu_load import CpuLoad, MAX_LIFETIME_S
-from .demo_run import DemoOptions, run_demo, STARTUP_TIMEOUT_S, STOP_TIMEOUT_S
+from .demo_processes import DemoOptions, run_demo, STARTUP_TIMEOUT_S, STOP_TIMEOUT_S
 from .goal_sequence import check_switch_fraction, DEFAULT_SWITCH_FRACTION, goal_lines
 from .resources import default_config_path
 

@@ -191,7 +191,7 @@ def reference_end_ns(received, settle_s=0.0):
 
 class SequenceDriver:
     """
-    Send a goal sequence through a :class:`~xr_planner_ros.demo_run.DemoMonitor`.
+    Send a goal sequence through a :class:`~xr_planner_ros.demo_processes.DemoMonitor`.
 
     Parameters
     ----------
