@@ -23,16 +23,19 @@ goal. The flood test sends 100 goals within 1 s to a planner alone: one
 plan runs at a time and the last goal's reference is the one that stays.
 """
 
+from dataclasses import dataclass
 import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
+import pytest
 from sensor_msgs.msg import JointState
-from test_nodes_harness import (assert_ros_isolated, clock_started, goal_message,
-                                GOAL_ANGLE_TOL_RAD, GOAL_POSITION_TOL_M, LOCKSTEP_PARAMETERS,
-                                make_node, make_probe, PAPER_GOAL, pose_error, StatusLog,
-                                stamp_ns, TopicLog, unique_namespace, wait_until)
+from test_nodes_harness import (assert_ros_isolated, clock_started, first_state_at_or_after,
+                                goal_message, GOAL_ANGLE_TOL_RAD, GOAL_POSITION_TOL_M,
+                                LOCKSTEP_PARAMETERS, make_node, make_probe, PAPER_GOAL,
+                                pose_error, StatusLog, stamp_ns, TopicLog, unique_namespace,
+                                wait_until)
 from trajectory_msgs.msg import JointTrajectory
 
 from xr_planner_ros.core.units import NS_PER_S
@@ -70,25 +73,66 @@ def event_values(status):
     return {kv.key: kv.value for kv in status.values}
 
 
-def test_a_goal_mid_motion_is_spliced_and_a_repeated_goal_ignored(
-        ros_isolation, ros_context, spinning):
-    """Same goal again: splice_refused; a new goal mid-motion: one splice, no jump, at the goal."""
-    assert_ros_isolated(ros_isolation)
-    namespace = unique_namespace('replan_splice')
-    probe = spinning(make_probe(ros_context, namespace))
-    states = TopicLog(probe, JointState, 'joint_states', STATE_QOS)
-    references = TopicLog(probe, JointTrajectory, 'reference', REFERENCE_QOS)
-    events = TopicLog(probe, DiagnosticStatus, REPLAN_EVENTS_TOPIC, REPLAN_EVENTS_QOS)
-    controller_status = StatusLog(probe, 'controller', 'controller')
-    start(ros_context, spinning, PlantNode, namespace, 'plant')
-    planner = start(ros_context, spinning, PlannerNode, namespace, 'planner', PLANNER_OVERRIDES)
-    wait_until(lambda: states.messages and probe.goal_pub.get_subscription_count(),
-               STARTUP_TIMEOUT_S, 'joint_states and a planner on goal')
-    wait_until(lambda: clock_started(planner), STARTUP_TIMEOUT_S, '/clock to reach the planner')
-    probe.goal_pub.publish(goal_message(PAPER_GOAL))
-    first = reference_from_message(references.wait_for_count(1, PLAN_TIMEOUT_S))
-    start(ros_context, spinning, ControllerNode, namespace, 'controller')
+@dataclass
+class LockstepLoop:
+    """A probe's view of a lockstep loop whose first motion (the paper's goal) has begun."""
 
+    probe: object
+    planner: PlannerNode
+    states: TopicLog
+    references: TopicLog
+    events: TopicLog
+    compensator: TopicLog
+    controller_status: StatusLog
+    planner_status: StatusLog
+    first: object
+
+    def final_state(self, received, what):
+        """Wait past ``received``'s end plus the hold; return the first state then."""
+        end_ns = received.start_ns + int((received.reference.duration + HOLD_AFTER_S)
+                                         * NS_PER_S)
+        wait_until(lambda: stamp_ns(self.states.last) >= end_ns, RUN_TIMEOUT_S, what)
+        return state_from_joint_state(first_state_at_or_after(self.states, end_ns))
+
+
+@pytest.fixture
+def lockstep_loop(ros_isolation, ros_context, spinning):
+    """
+    Return ``start(label, planner_overrides, plant_overrides=None)`` -> :class:`LockstepLoop`.
+
+    It starts plant and planner, sends the paper's goal, waits for its
+    reference, then starts the controller (the first motion begins).
+    """
+    def start_loop(label, planner_overrides, plant_overrides=None):
+        assert_ros_isolated(ros_isolation)
+        namespace = unique_namespace(label)
+        probe = spinning(make_probe(ros_context, namespace))
+        states = TopicLog(probe, JointState, 'joint_states', STATE_QOS)
+        references = TopicLog(probe, JointTrajectory, 'reference', REFERENCE_QOS)
+        events = TopicLog(probe, DiagnosticStatus, REPLAN_EVENTS_TOPIC, REPLAN_EVENTS_QOS)
+        compensator = TopicLog(probe, JointState, COMPENSATOR_TOPIC, STATE_QOS)
+        controller_status = StatusLog(probe, 'controller', 'controller')
+        planner_status = StatusLog(probe, 'planner', 'planner')
+        start(ros_context, spinning, PlantNode, namespace, 'plant', plant_overrides)
+        planner = start(ros_context, spinning, PlannerNode, namespace, 'planner',
+                        planner_overrides)
+        wait_until(lambda: states.messages and probe.goal_pub.get_subscription_count(),
+                   STARTUP_TIMEOUT_S, 'joint_states and a planner on goal')
+        wait_until(lambda: clock_started(planner), STARTUP_TIMEOUT_S,
+                   '/clock to reach the planner')
+        probe.goal_pub.publish(goal_message(PAPER_GOAL))
+        first = reference_from_message(references.wait_for_count(1, PLAN_TIMEOUT_S))
+        start(ros_context, spinning, ControllerNode, namespace, 'controller')
+        return LockstepLoop(probe, planner, states, references, events, compensator,
+                            controller_status, planner_status, first)
+    return start_loop
+
+
+def test_a_goal_mid_motion_is_spliced_and_a_repeated_goal_ignored(lockstep_loop):
+    """Same goal again: splice_refused; a new goal mid-motion: one splice, no jump, at the goal."""
+    loop = lockstep_loop('replan_splice', PLANNER_OVERRIDES)
+    probe, states, references, events = loop.probe, loop.states, loop.references, loop.events
+    first = loop.first
     probe.goal_pub.publish(goal_message(PAPER_GOAL))
     repeated = events.wait_for_count(1, PLAN_TIMEOUT_S)
     assert repeated.name == 'splice_refused' and repeated.level == DiagnosticStatus.WARN
@@ -110,16 +154,13 @@ def test_a_goal_mid_motion_is_spliced_and_a_repeated_goal_ignored(
     assert np.max(np.abs(new.value - old.value)) <= CONTINUITY_TOL
     assert np.max(np.abs(new.rate - old.rate)) <= CONTINUITY_TOL
 
-    end_ns = second.start_ns + int((second.reference.duration + HOLD_AFTER_S) * NS_PER_S)
-    wait_until(lambda: stamp_ns(states.last) >= end_ns, RUN_TIMEOUT_S,
-               'the spliced motion to end')
-    final = state_from_joint_state(next(m for m in states.messages if stamp_ns(m) >= end_ns))
+    final = loop.final_state(second, 'the spliced motion to end')
     goal_angle = second.reference.at(second.reference.duration).value[2]
     position, angle = pose_error(final, (*SECOND_GOAL[:2], goal_angle))
     print(f'spliced at {switch_s:.3f} s into the motion; final error {position:.3e} m, '
           f'{math.degrees(angle):.3e} deg')
     assert position <= GOAL_POSITION_TOL_M and angle <= GOAL_ANGLE_TOL_RAD
-    _, _, status = controller_status.wait_for_value('mode', 'holding', STARTUP_TIMEOUT_S)
+    _, _, status = loop.controller_status.wait_for_value('mode', 'holding', STARTUP_TIMEOUT_S)
     assert status['splices'] == '1' and status['rejected_reference'] == ''
 
 
@@ -160,47 +201,27 @@ RECOVERY_OVERRIDES = {'optimizer.passive_winding': 'any', 'replan.tracking_error
                       'replan.max_recoveries': 1}
 
 
-def test_lost_tracking_is_recovered_from_the_measured_state(ros_isolation, ros_context,
-                                                            spinning):
+def test_lost_tracking_is_recovered_from_the_measured_state(lockstep_loop):
     """Error above the bound: a plan from joint_states + compensator, adopted by the controller."""
-    assert_ros_isolated(ros_isolation)
-    namespace = unique_namespace('replan_recovery')
-    probe = spinning(make_probe(ros_context, namespace))
-    states = TopicLog(probe, JointState, 'joint_states', STATE_QOS)
-    references = TopicLog(probe, JointTrajectory, 'reference', REFERENCE_QOS)
-    events = TopicLog(probe, DiagnosticStatus, REPLAN_EVENTS_TOPIC, REPLAN_EVENTS_QOS)
-    compensator = TopicLog(probe, JointState, COMPENSATOR_TOPIC, STATE_QOS)
-    controller_status = StatusLog(probe, 'controller', 'controller')
-    planner_status = StatusLog(probe, 'planner', 'planner')
-    start(ros_context, spinning, PlantNode, namespace, 'plant',
-          {'plant.mass_scale': RECOVERY_MASS_SCALE})
-    planner = start(ros_context, spinning, PlannerNode, namespace, 'planner',
-                    RECOVERY_OVERRIDES)
-    wait_until(lambda: states.messages and probe.goal_pub.get_subscription_count(),
-               STARTUP_TIMEOUT_S, 'joint_states and a planner on goal')
-    wait_until(lambda: clock_started(planner), STARTUP_TIMEOUT_S, '/clock to reach the planner')
-    probe.goal_pub.publish(goal_message(PAPER_GOAL))
-    first = reference_from_message(references.wait_for_count(1, PLAN_TIMEOUT_S))
-    start(ros_context, spinning, ControllerNode, namespace, 'controller')
-
-    event = events.wait_for_count(1, RUN_TIMEOUT_S)
+    loop = lockstep_loop('replan_recovery', RECOVERY_OVERRIDES,
+                         {'plant.mass_scale': RECOVERY_MASS_SCALE})
+    references, first = loop.references, loop.first
+    event = loop.events.wait_for_count(1, RUN_TIMEOUT_S)
     values = event_values(event)
     print(f'{event.name}: {event.message}')
     assert event.name in ('recovery', 'recovery_failed')
     assert 'tracking error' in event.message
-    assert compensator.messages, 'the controller publishes its compensator'
+    assert loop.compensator.messages, 'the controller publishes its compensator'
     assert int(values['stamp_ns']) > first.start_ns
     counter = 'recoveries' if event.name == 'recovery' else 'recoveries_failed'
-    planner_status.wait_for(lambda level, message, values: values.get(counter) == '1'
-                            and event.name in message, RUN_TIMEOUT_S, f'{counter} == 1')
+    loop.planner_status.wait_for(lambda level, message, values: values.get(counter) == '1'
+                                 and event.name in message, RUN_TIMEOUT_S, f'{counter} == 1')
     if event.name == 'recovery':
         recovery = reference_from_message(references.wait_for_count(2, PLAN_TIMEOUT_S))
         assert recovery.start_ns == int(values['stamp_ns']), 'stamped at the measurement'
-        controller_status.wait_for_value('replans_adopted', '1', RUN_TIMEOUT_S)
+        loop.controller_status.wait_for_value('replans_adopted', '1', RUN_TIMEOUT_S)
     last = reference_from_message(references.last)
-    end_ns = last.start_ns + int((last.reference.duration + HOLD_AFTER_S) * NS_PER_S)
-    wait_until(lambda: stamp_ns(states.last) >= end_ns, RUN_TIMEOUT_S, 'the motion to end')
-    final = state_from_joint_state(next(m for m in states.messages if stamp_ns(m) >= end_ns))
+    final = loop.final_state(last, 'the motion to end')
     position, angle = pose_error(final, last.reference.at(last.reference.duration).value[:3])
     print(f'final error {position:.3e} m, {math.degrees(angle):.3e} deg')
     assert np.all(np.isfinite(final.q))

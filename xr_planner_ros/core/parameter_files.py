@@ -26,6 +26,7 @@ import difflib
 import math
 import os
 import re
+from typing import ClassVar
 
 import yaml
 
@@ -443,7 +444,7 @@ class TaskBoundary(TableSection):
 
     """
 
-    SECTION = 'boundary.'
+    SECTION: ClassVar[str] = 'boundary.'
 
     xi_s: float
     xi_g: float
