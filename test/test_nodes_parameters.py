@@ -75,6 +75,20 @@ def test_planner_rejects_an_invalid_parameter_at_run_time(start_node, name, valu
     assert node.planner.config == config_before
 
 
+def test_planner_applies_a_valid_change_to_its_snapshot(start_node):
+    """Planner: an accepted change is in the node's settings, its policy's and its planner's."""
+    node = start_node(PlannerNode, 'planner_new_settings')
+    changes = [Parameter('planner.rest_velocity_tol', value=0.01),
+               Parameter('replan.settle_s', value=2.5),
+               Parameter('boundary.xi_g', value=-0.2)]
+    assert all(result.successful for result in node.set_parameters(changes))
+    assert node.settings.rest_velocity_tol == 0.01
+    assert node.settings.replan.settle_s == 2.5
+    assert node.policy.settings is node.settings.replan
+    assert node.planner.config is node.settings.config
+    assert node.planner.config.boundary.xi_g == -0.2
+
+
 @pytest.mark.parametrize('name, value, reason', [
     ('controller.poles', [1.0, -1.0, -1.0, -1.0], 'above the maximum'),
     ('controller.poles', [-1.0, -1.0, -1.0], 'expected 4 values'),
