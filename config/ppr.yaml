@@ -92,8 +92,10 @@
       tracking_error_rad: 0.5     # link angle error that starts a recovery [rad]
       goal_tolerance_m: 0.001     # after the motion + settle_s: off the goal by more [m]
       goal_tolerance_rad: 0.0017453292519943296   # ... or by more than 0.1 deg
-      settle_s: 1.0
+      settle_s: 1.5
+      held_speed_m_s: 0.002        # slower passive axis: held, plans start ahead
       max_recoveries: 3           # recovery plans per goal
+      recovery_mode: fast         # recoveries and plans from a held robot
       recovery_interval_s: 1.0    # least time between two recoveries [s]
 
 /**/controller:
@@ -117,6 +119,7 @@
       singularity_min: 0.001            # |det J| below this (URDF chain): fault, zero effort
       start_tolerance_m: 0.01
       start_tolerance_rad: 0.02
+      start_rate_tolerance: 0.05        # robot rates vs the reference's start [m/s, rad/s]
       past_tolerance_s: 0.05
       diagnostics_period_s: 1.0
       splice_tolerance: 1.0e-6          # spliced start vs running reference at the switch

@@ -85,7 +85,7 @@ class ReplanLoop:
                  plan_delay_s=0.05, rate_hz=RATE_HZ):
         self.planner = planner
         self.controller = DFLController(planner.robot, controller_settings)
-        self.policy = ReplanPolicy(replan_settings)
+        self.policy = ReplanPolicy(replan_settings, planner.robot.link)
         start = planner.config.start
         self.plant = Plant(plant_robot, start.as_array(), substeps=2)
         self.plan_delay_s = plan_delay_s

@@ -226,15 +226,16 @@ def test_a_turning_link_keeps_the_controller_recovering_with_the_carriages_held(
 
     Without friction no carriage motion that keeps the link's direction can
     stop it (the centre of percussion's velocity across the link is kept):
-    the link turns on, the controller stays RECOVERING and no reference
-    starts (a plan from a moving state is issue 15's).
+    the link turns on and the controller stays RECOVERING. A reference may
+    start then: a plan from the held robot (the node checks that it starts
+    where the robot is, with its rates).
     """
     loop = faulted_loop(qd0=TURNING)
     loop.controller.states_returned()
     found = loop.plant.measure().q[:2]
     loop.run(TURNING_WATCH_S, until=lambda o: o.mode is Mode.READY)
     assert loop.controller.mode is Mode.RECOVERING
-    assert 'wait until it reports ready' in loop.controller.start_refusal()
+    assert loop.controller.start_refusal() == ''
     assert np.hypot(*(loop.plant.q[:2] - found)) < HOLD_TOL_M * 10
     assert np.max(np.abs(loop.plant.qd[:2])) < 0.1 * np.max(np.abs(TURNING[:2]))
     assert abs(loop.plant.qd[2]) > REST_TOL
@@ -267,10 +268,10 @@ def test_states_returned_outside_fault_changes_nothing():
 @pytest.mark.parametrize('mode, refused', [
     (Mode.IDLE, ''), (Mode.HOLDING, ''), (Mode.READY, ''),
     (Mode.TRACKING, 'a motion is in progress'), (Mode.FAULT, 'in fault (why)'),
-    (Mode.RECOVERING, 'wait until it reports ready'),
+    (Mode.RECOVERING, ''),
 ])
 def test_start_refusal_says_when_a_reference_may_start(mode, refused):
-    """A reference may start from IDLE, HOLDING and READY; the others say why not."""
+    """A reference may start from IDLE, HOLDING, RECOVERING and READY; the others say why not."""
     controller = DFLController(ROBOT, settings())
     controller.mode, controller.fault_reason = mode, 'why'
     reason = controller.start_refusal()

@@ -212,15 +212,18 @@ def test_lockstep_plant_paused_past_the_wall_timeout_resumes_and_reaches_the_goa
     assert angle_error <= GOAL_ANGLE_TOL_RAD
 
 
-@pytest.mark.xfail(reason='known bug since the re-planning merge (#15): after a stall the '
-                   "reference's timeline still runs, so the planner treats the goal as "
-                   'mid-motion (same target ignored, another spliced from the old reference) '
-                   'and the ready controller does not take it; the planner needs the '
-                   "controller's mode", strict=False)
 def test_wall_time_stall_of_the_plant_is_recovered_and_a_new_goal_accepted(
         node_processes, ros_context, spinning):
-    """SIGSTOP of the plant until fault, SIGCONT: recovering, ready, then a new goal tracks."""
-    namespace, processes = node_processes('stalled_plant', WALL_PARAMETERS)
+    """
+    SIGSTOP of the plant until fault, SIGCONT: recovering, ready, then the same goal tracks.
+
+    Without recovery plans (``replan.max_recoveries: 0``) the controller
+    holds until ready; the planner knows from its /diagnostics that the old
+    motion is void, so the same goal is planned again, from rest.
+    """
+    parameters = {**WALL_PARAMETERS,
+                  'planner': {**WALL_PARAMETERS['planner'], 'replan.max_recoveries': 0}}
+    namespace, processes = node_processes('stalled_plant', parameters)
     watch = Watch(spinning(make_probe(ros_context, namespace)))
     watch.wait_for_the_loop(namespace)
     watch.send_goal(PAPER_GOAL)

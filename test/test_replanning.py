@@ -19,14 +19,18 @@ import math
 import numpy as np
 import pytest
 
+from scipy.integrate import solve_ivp
+
 from xr_planner_ros.core.controller import ControllerSettings, DFLController, Mode
 from xr_planner_ros.core.flatness import Pose2D
+from xr_planner_ros.core.model import PPRParameters, PPRRobot
 from xr_planner_ros.core.parameter_table import default_values, REPLAN_PARAMS
 from xr_planner_ros.core.plant import Plant
 from xr_planner_ros.core.reference import SampledReference
-from xr_planner_ros.core.replanning import (Measured, Motion, PlanJob, PlanKind, ReplanEvent,
-                                            ReplanPolicy, ReplanSettings)
+from xr_planner_ros.core.replanning import (held_start, Measured, Motion, PlanJob, PlanKind,
+                                            ReplanEvent, ReplanPolicy, ReplanSettings)
 
+ROBOT = PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0))
 GOAL = Pose2D(1.5, 2.0, math.pi / 4.0)
 OTHER = Pose2D(2.0, 1.0, 0.0)
 DT = 0.005
@@ -43,7 +47,7 @@ def line_reference(duration=4.0, speed=0.25):
 
 def policy_with_motion(settings=None, start_t=0.0):
     """Return a policy that has published the line reference at ``start_t``."""
-    policy = ReplanPolicy(settings or ReplanSettings.defaults())
+    policy = ReplanPolicy(settings or ReplanSettings.defaults(), ROBOT.link)
     policy.published(PlanJob(PlanKind.FROM_REST, GOAL), line_reference(), start_t)
     return policy
 
@@ -105,7 +109,8 @@ def test_a_goal_at_rest_after_the_motion_is_planned_from_rest():
     """Nothing runs any more and the robot is still: today's plan from rest."""
     policy = policy_with_motion()
     assert policy.on_goal(OTHER, 10.0, at_rest=True).job.kind is PlanKind.FROM_REST
-    assert ReplanPolicy(ReplanSettings.defaults()).on_goal(OTHER, 0.0, True).job.kind is \
+    assert ReplanPolicy(ReplanSettings.defaults(), ROBOT.link).on_goal(OTHER, 0.0,
+                                                                       True).job.kind is \
         PlanKind.FROM_REST
 
 
@@ -321,3 +326,80 @@ def test_settings_have_no_defaults_of_their_own():
     assert ReplanSettings.defaults() == ReplanSettings.from_values(default_values(REPLAN_PARAMS))
     assert ControllerSettings.defaults().poles == tuple(
         default_values(CONTROLLER_PARAMS)['controller.poles'])
+
+
+HELD_RATE = 0.02
+HELD_LEAD_S = 0.7
+
+
+def held_measurement(t, theta=0.3, theta_d=HELD_RATE):
+    """Return a robot held at (1.5, 2.0) with its link turning at ``theta_d``."""
+    return Measured(t=t, q=np.array([1.5, 2.0, theta]), qd=np.array([0.0, 0.0, theta_d]),
+                    xi=0.0, eta=0.0)
+
+
+def test_a_held_link_in_the_plane_turns_at_a_constant_rate():
+    """g0 = 0: theta advances by omega t, the axis stays; the compensator is left free."""
+    pose, moving = held_start(ROBOT.link, held_measurement(0.0), HELD_LEAD_S)
+    assert (pose.x, pose.y) == (1.5, 2.0)
+    assert pose.theta == pytest.approx(0.3 + HELD_RATE * HELD_LEAD_S, abs=1e-12)
+    assert moving.rates == pytest.approx((0.0, 0.0, HELD_RATE), abs=1e-12)
+    assert moving.xi is None and moving.eta is None
+
+
+def test_a_held_link_under_gravity_swings_as_a_pendulum():
+    """g0 != 0: the prediction agrees with an independent integration of K theta'' = -cos g0."""
+    robot = PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0, g0=9.81))
+    link = robot.link
+    pose, moving = held_start(link, held_measurement(0.0, theta=-1.0, theta_d=0.5), 1.3)
+    exact = solve_ivp(lambda t, y: [y[1], -link.g0 * math.cos(y[0]) / link.K],
+                      (0.0, 1.3), [-1.0, 0.5], rtol=1e-12, atol=1e-12).y[:, -1]
+    assert pose.theta == pytest.approx(exact[0], abs=1e-6)
+    assert moving.rates[2] == pytest.approx(exact[1], abs=1e-6)
+
+
+def test_a_held_robot_off_the_goal_is_recovered_from_its_state_ahead():
+    """After the motion, held with the link turning: the recovery starts a lead ahead."""
+    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    end = policy.motions[-1].end_t
+    now = end + settings.settle_s + 0.1
+    job = policy.check(held_measurement(now))
+    assert job.kind is PlanKind.RECOVERY
+    assert job.start_t == pytest.approx(now + 0.7)
+    assert job.start.theta == pytest.approx(0.3 + HELD_RATE * 0.7)
+    assert job.moving.rates == pytest.approx((0.0, 0.0, HELD_RATE))
+    assert 'from the held robot' in job.reason
+
+
+def test_a_moving_robot_is_recovered_from_its_measurement():
+    """Tracking lost mid-motion with the axis moving: the recovery starts at the measurement."""
+    policy = policy_with_motion()
+    job = policy.check(measured(1.0, (0.5 + 0.25 + 0.2, 1.0, 0.0)))
+    assert job.kind is PlanKind.RECOVERY
+    assert job.start_t == pytest.approx(1.0)
+    assert job.moving.rates == pytest.approx((0.25, 0.0, 0.0))
+
+
+@pytest.mark.parametrize('mode', [Mode.READY, Mode.RECOVERING, Mode.FAULT])
+def test_a_controller_out_of_its_motion_voids_it_the_same_goal_is_planned_again(mode):
+    """After a fault the old motion's timeline means nothing: the goal is planned, from rest."""
+    policy = policy_with_motion()
+    decision = policy.on_goal(GOAL, 1.0, at_rest=True, controller_mode=mode)
+    assert decision.job is not None and decision.job.kind is PlanKind.FROM_REST
+    assert policy.motions == []
+
+
+def test_a_goal_for_a_held_robot_with_a_turning_link_starts_ahead():
+    """The controller holds after a fault, the link turns: planned from the held state."""
+    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    job = policy.on_goal(OTHER, 2.0, at_rest=False, controller_mode=Mode.RECOVERING,
+                         robot=held_measurement(1.95)).job
+    assert job.kind is PlanKind.FROM_HOLD
+    assert job.start_t == pytest.approx(2.7)
+    assert job.start.theta == pytest.approx(0.3 + HELD_RATE * 0.75)
+    assert policy.finished(job, True, '', 2.5) is None
+    late = policy.on_goal(GOAL, 3.0, at_rest=False, controller_mode=Mode.READY,
+                          robot=held_measurement(3.0)).job
+    assert policy.finished(late, True, '', 4.0).event is ReplanEvent.SPLICE_REFUSED

@@ -311,6 +311,10 @@ def run_demo(options):
     return summary
 
 
+# The planner's /diagnostics state while it plans.
+PLANNING = 'planning'
+
+
 def _drive(monitor, processes, goal, options):
     """Send the goal, wait for the motion, and measure it."""
     deadline = time.monotonic() + options.timeout_s
@@ -326,10 +330,11 @@ def _drive(monitor, processes, goal, options):
     monitor.spin_until(planned, deadline, processes)
     received = monitor.reference
     T = received.reference.duration
-    # A recovery plan replaces the reference: wait for the end of the latest one.
+    # A recovery plan replaces the reference: wait for the end of the latest one,
+    # and for a recovery being planned.
     monitor.spin_until(lambda: monitor.states[-1].stamp_ns >= reference_end_ns(
-        monitor.reference, options.settle_s) and monitor.controller_status is not None,
-        deadline, processes)
+        monitor.reference, options.settle_s) and monitor.controller_status is not None
+        and (monitor.planner_status or {}).get('state') != PLANNING, deadline, processes)
     return _measure(monitor, received, goal, T)
 
 

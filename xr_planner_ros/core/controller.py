@@ -122,7 +122,9 @@ class Mode(enum.Enum):
     ``IDLE -> TRACKING`` (:meth:`DFLController.start`) ``-> HOLDING`` (at the
     reference's end); any driving mode ``-> FAULT`` (stale states, a
     diverged law) ``-> RECOVERING`` (fresh states) ``-> READY`` (at rest);
-    ``HOLDING`` and ``READY`` take a new reference.
+    every mode but ``TRACKING`` and ``FAULT`` takes a new reference that
+    starts where the robot is (``RECOVERING``: a plan from the held robot,
+    whose link may still turn).
     """
 
     IDLE = 'idle'
@@ -597,9 +599,6 @@ class DFLController:
             return 'a motion is in progress: a new reference would make the robot jump'
         if self.mode is Mode.FAULT:
             return f'the controller is in fault ({self.fault_reason})'
-        if self.mode is Mode.RECOVERING:
-            return ('the controller is recovering from a fault: wait until it reports '
-                    'ready')
         return ''
 
     def fault(self, reason='fault', resumable=False):

@@ -107,8 +107,9 @@ class RestToRestTask:
         ``(x', y', theta')`` at the start [m/s, m/s, rad/s]; zero at rest.
     start_measured : bool
         The start's ``xi_s`` and ``eta_s`` are a measured state (a plan from
-        the robot's state), not a choice: fast mode keeps them. Always true
-        when the start moves.
+        the robot's state), not a choice: fast mode keeps them. A moving
+        start may leave them free (a robot held with its link turning: the
+        effort may step at the start, as from rest).
 
     """
 
@@ -131,7 +132,7 @@ class RestToRestTask:
             raise ValueError('start rates must be three finite numbers (x_dot, y_dot, '
                              f'theta_dot), got {self.start_rates!r}')
         object.__setattr__(self, 'start_rates', rates)
-        object.__setattr__(self, 'start_measured', bool(self.start_measured or any(rates)))
+        object.__setattr__(self, 'start_measured', bool(self.start_measured))
 
     @property
     def starts_at_rest(self):

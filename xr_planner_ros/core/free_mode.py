@@ -355,9 +355,10 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
     started = time.perf_counter()
     start_evals = checker.evaluations
     task = checker.task
-    # A measured start keeps its xi, so the plan is no time-scaling of a shape.
+    # A measured start keeps its xi, and a moving start its rates: the plan is then
+    # no time-scaling of a shape.
     time_scaled = (checker.robot.link.g0 == 0.0 and task.eta_s == 0.0 and task.eta_g == 0.0
-                   and not task.start_measured)
+                   and not task.start_measured and task.starts_at_rest)
     space = DecisionSpace(fast, settings.T_min, settings.T_max, time_scaled,
                           rho_offsets=_gravity_offsets(checker.robot.link, task),
                           start_xi=task.xi_s if task.start_measured else None)

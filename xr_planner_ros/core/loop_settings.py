@@ -130,6 +130,8 @@ class ControllerNodeSettings:
         Watchdogs on the node clock and on the steady clock [s].
     start_tolerance_m, start_tolerance_rad : float
         Largest distance and angle between robot and reference start.
+    start_rate_tolerance : float
+        Largest difference of the robot's rates from the reference start's.
     past_tolerance_s : float
         How far in the past a reference may start [s].
     diagnostics_period_s : float
@@ -153,6 +155,7 @@ class ControllerNodeSettings:
     wall_state_timeout_s: float
     start_tolerance_m: float
     start_tolerance_rad: float
+    start_rate_tolerance: float
     past_tolerance_s: float
     diagnostics_period_s: float
     splice_tolerance: float
@@ -180,6 +183,7 @@ class ControllerNodeSettings:
                    wall_state_timeout_s=v['controller.wall_state_timeout_s'],
                    start_tolerance_m=v['controller.start_tolerance_m'],
                    start_tolerance_rad=v['controller.start_tolerance_rad'],
+                   start_rate_tolerance=v['controller.start_rate_tolerance'],
                    past_tolerance_s=v['controller.past_tolerance_s'],
                    diagnostics_period_s=v['controller.diagnostics_period_s'],
                    splice_tolerance=v['controller.splice_tolerance'],

@@ -236,10 +236,18 @@ REPLAN_PARAMS = (
     ParamSpec('replan.goal_tolerance_rad', math.radians(0.1),
               'after the motion: a link angle further off the goal starts a recovery [rad]',
               0.0, BIG),
-    ParamSpec('replan.settle_s', 1.0,
+    ParamSpec('replan.settle_s', 1.5,
               'time after a motion\'s end before the goal check starts a recovery [s]',
               0.0, 3600.0),
+    ParamSpec('replan.held_speed_m_s', 2e-3,
+              'passive axis slower than this: the robot is held (its link may turn), and a '
+              'recovery or a new goal starts from its state predicted at a switch instant '
+              'ahead [m/s]', 0.0, BIG),
     ParamSpec('replan.max_recoveries', 3, 'recovery plans per goal (0: none)', 0, 1000),
+    ParamSpec('replan.recovery_mode', 'fast',
+              'planning mode of recovery plans and plans from a held robot (paper mode\'s '
+              'fixed boundary and shape cannot make the short corrections they are)',
+              choices=('paper', 'fast')),
     ParamSpec('replan.recovery_interval_s', 1.0,
               'least time from a recovery plan to the next recovery [s]', 0.0, 3600.0),
 )
@@ -299,6 +307,9 @@ CONTROLLER_PARAMS = (
               'largest distance between robot and reference start [m]', 0.0, BIG),
     ParamSpec('controller.start_tolerance_rad', 0.02,
               'largest angle between robot and reference start [rad]', 0.0, BIG),
+    ParamSpec('controller.start_rate_tolerance', 0.05,
+              'largest difference of the robot\'s rates from the reference\'s start '
+              '[m/s, rad/s]', 0.0, BIG),
     ParamSpec('controller.past_tolerance_s', 0.05,
               'how far in the past a reference may start [s]', 0.0, 60.0),
     ParamSpec('controller.diagnostics_period_s', 1.0, 'period of /diagnostics [s]', 0.01,

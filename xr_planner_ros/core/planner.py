@@ -177,6 +177,9 @@ class Planner:
         if moving is None:
             return RestToRestTask(start=start, goal=goal, xi_s=b.xi_s, xi_g=b.xi_g,
                                   eta_s=b.eta_s, eta_g=b.eta_g)
+        if moving.xi is None:
+            return RestToRestTask(start=start, goal=goal, xi_s=b.xi_s, xi_g=b.xi_g,
+                                  eta_s=b.eta_s, eta_g=b.eta_g, start_rates=moving.rates)
         return RestToRestTask(start=start, goal=goal, xi_s=moving.xi, xi_g=b.xi_g,
                               eta_s=moving.eta, eta_g=b.eta_g, start_rates=moving.rates,
                               start_measured=True)
@@ -358,15 +361,17 @@ class MovingStart:
     ----------
     rates : tuple of float
         ``(x', y', theta')`` [m/s, m/s, rad/s].
-    xi, eta : float
+    xi, eta : float or None
         Compensator state: the CP's acceleration along the link [m/s^2]
-        and its rate [m/s^3].
+        and its rate [m/s^3]. None: free, as for a start at rest (the
+        configured ``boundary.xi_s``, ``boundary.eta_s``; fast mode chooses
+        ``xi_s``): the effort may step at the start, as it does from rest.
 
     """
 
     rates: tuple
-    xi: float
-    eta: float
+    xi: float = None
+    eta: float = None
 
 
 @dataclass(frozen=True)

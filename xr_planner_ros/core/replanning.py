@@ -37,10 +37,23 @@ motion goes on.
 or ``replan.goal_tolerance_rad``, ask for a plan from the measured state (the
 joints and the controller's compensator). At most ``replan.max_recoveries``
 recovery plans are made per goal, at least ``replan.recovery_interval_s``
-apart; the next one is reported as failed. The recovery reference starts at
-the measurement instant (its stamp), so it is in the past when it arrives:
-the controller joins it where it is by then, and its error dynamics absorb
-what the robot moved while the plan was made.
+apart (from the later of the plan and its start); the next one is
+reported as failed. Nothing is checked while a published motion waits for
+its start. A robot found *held* (its
+passive axis slower than ``replan.held_speed_m_s``: the controller holds
+the active joints after the motion or after a fault, and the link may
+still turn) is predicted to a switch instant ahead, as for a splice: the
+axis stays, the link moves by its own equation (:func:`held_start`), and
+the recovery reference starts there. A robot found moving is re-planned
+from the measurement instant (its stamp), so the reference is in the past
+when it arrives: the controller joins it where it is by then, and its
+error dynamics absorb what the robot moved while the plan was made.
+
+*Controller mode.* A goal is spliced only while the controller runs a
+motion or its hold. When it reports another mode (a fault, its recovery
+hold, ready) the motions published before are void: the goal is planned
+from the robot's state, at rest or held, and a goal equal to the old
+target is planned again.
 
 *Coalescing.* Only one plan is in flight: a goal preempts the plan in
 flight (the last goal wins), and no recovery starts while a plan is in
@@ -56,8 +69,10 @@ import numpy as np
 
 from .controller import Mode, SPLICE_MODES
 from .flatness import Pose2D
+from .integrate import rk4_step
 from .parameter_table import fields_from_values, REPLAN_PARAMS, table_defaults
 from .planner import MovingStart
+from .reference import passive_acceleration
 
 # Recent planning times the lead takes its longest from.
 PLAN_TIME_WINDOW = 8
@@ -65,6 +80,8 @@ PLAN_TIME_WINDOW = 8
 MOTIONS_KEPT = 8
 # Two goals closer than this (and angles within it modulo a turn) are the same.
 SAME_GOAL_TOL = 1e-9
+# The held link is predicted in RK4 steps of at most this long [s].
+HELD_PREDICTION_STEP_S = 0.01
 
 
 # Topic of the re-planning events, relative to the planner's namespace.
@@ -89,8 +106,14 @@ class PlanKind(enum.Enum):
     """What a planning job is for."""
 
     FROM_REST = 'from_rest'
+    FROM_HOLD = 'from_hold'
     SPLICE = 'splice'
     RECOVERY = 'recovery'
+
+    @property
+    def corrects(self):
+        """Whether the job corrects the robot's state (``replan.recovery_mode`` plans it)."""
+        return self in (PlanKind.FROM_HOLD, PlanKind.RECOVERY)
 
 
 @dataclass(frozen=True)
@@ -112,8 +135,14 @@ class ReplanSettings:
         After the motion: a pose further off the goal starts a recovery.
     settle_s : float
         Time after a motion's end before the goal check applies [s].
+    held_speed_m_s : float
+        A passive axis slower than this is held: plans start from its
+        predicted state at a switch instant ahead [m/s].
     max_recoveries : int
         Recovery plans per goal.
+    recovery_mode : str
+        Planning mode (``paper``, ``fast``) of recovery plans and plans
+        from a held robot.
     recovery_interval_s : float
         Least time from a recovery plan's end to the next recovery [s]: the
         error dynamics absorb the start mismatch meanwhile.
@@ -127,14 +156,16 @@ class ReplanSettings:
     goal_tolerance_m: float
     goal_tolerance_rad: float
     settle_s: float
+    held_speed_m_s: float
     max_recoveries: int
+    recovery_mode: str
     recovery_interval_s: float
 
     def __post_init__(self):
         """Reject negative times and tolerances, and a negative recovery limit."""
         for name in ('plan_time_s', 'splice_margin_s', 'tracking_error_m',
                      'tracking_error_rad', 'goal_tolerance_m', 'goal_tolerance_rad',
-                     'settle_s', 'recovery_interval_s'):
+                     'settle_s', 'held_speed_m_s', 'recovery_interval_s'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'replan.{name} must be finite and >= 0, got {value}')
@@ -269,6 +300,46 @@ def same_goal(a, b):
             and abs(dtheta) <= SAME_GOAL_TOL)
 
 
+def held_start(link, measured, duration):
+    """
+    Predict a held robot ``duration`` seconds on: its pose and :class:`MovingStart`.
+
+    The passive axis stays where it is, at rest; the link turns by its own
+    equation with the axis still (``passive_acceleration`` with no axis
+    acceleration: a free rotation in a horizontal plane, a pendulum under a
+    gravity component). The compensator is left free, as for a start at
+    rest: the held robot's effort may step when the new motion starts (with
+    ``xi`` near ``-K theta'^2`` the law would be near its singularity).
+
+    Parameters
+    ----------
+    link : PassiveLink
+        ``K`` and ``g0``.
+    measured : Measured
+        The measurement (passive-axis ``q``, ``qd``).
+    duration : float
+        Time from the measurement to the predicted instant [s], >= 0.
+
+    Returns
+    -------
+    tuple of (Pose2D, MovingStart)
+        The predicted start.
+
+    """
+    still = np.zeros(2)
+
+    def rate(_, state):
+        return np.array([state[1], passive_acceleration(link, state[0], still)])
+
+    state = np.array([float(measured.q[2]), float(measured.qd[2])])
+    steps = max(1, math.ceil(duration / HELD_PREDICTION_STEP_S))
+    for _ in range(steps if duration > 0.0 else 0):
+        state = rk4_step(rate, state, duration / steps).state
+    theta, theta_d = float(state[0]), float(state[1])
+    pose = Pose2D(float(measured.q[0]), float(measured.q[1]), theta)
+    return pose, MovingStart(rates=(0.0, 0.0, theta_d))
+
+
 def moving_start_of(state):
     """Return the pose and :class:`MovingStart` of an extended reference state."""
     pose = Pose2D(*(float(v) for v in state.value[:3]))
@@ -285,11 +356,14 @@ class ReplanPolicy:
     ----------
     settings : ReplanSettings
         The limits.
+    link : PassiveLink
+        The robot's passive link (the held-link prediction).
 
     """
 
-    def __init__(self, settings):
+    def __init__(self, settings, link):
         self.settings = settings
+        self.link = link
         self.motions = []
         self.in_flight = None
         self.recoveries = 0
@@ -320,7 +394,7 @@ class ReplanPolicy:
         """Return the goal of the latest published motion (None before any)."""
         return self.motions[-1].goal if self.motions else None
 
-    def on_goal(self, goal, now_t, at_rest, measured=True):
+    def on_goal(self, goal, now_t, at_rest, measured=True, controller_mode=None, robot=None):
         """
         Decide how to plan a new goal.
 
@@ -336,6 +410,12 @@ class ReplanPolicy:
             Whether the robot's state is known (fresh joint_states); without
             it nothing is known to be moving and the goal is planned from
             rest.
+        controller_mode : Mode, optional
+            The controller's latest reported mode (None: not known yet, as
+            if it ran the published motions).
+        robot : Measured, optional
+            The latest measurement: a robot held but not at rest is planned
+            from its predicted state at a switch instant ahead.
 
         Returns
         -------
@@ -345,6 +425,8 @@ class ReplanPolicy:
 
         """
         pending = self.in_flight.goal if self.in_flight is not None else None
+        if controller_mode is not None and controller_mode not in SPLICE_MODES:
+            self.motions = []
         for label, known in (('the current target', self.target),
                              ('the goal being planned', pending)):
             if known is not None and same_goal(goal, known):
@@ -355,7 +437,12 @@ class ReplanPolicy:
         switch_t = now_t + self.lead_s
         current = self.motion_at(now_t)
         under_way = current is not None and current.start_t <= now_t < current.end_t
-        if current is None or not measured or (at_rest and not under_way):
+        if not under_way and measured and not at_rest and robot is not None and \
+                self.held(robot):
+            pose, moving = held_start(self.link, robot, switch_t - robot.t)
+            job = PlanJob(PlanKind.FROM_HOLD, goal, pose, moving, switch_t, now_t,
+                          reason=f'new goal from the held robot, {switch_t - now_t:.3f} s ahead')
+        elif current is None or not measured or (at_rest and not under_way):
             job = PlanJob(PlanKind.FROM_REST, goal, submitted_t=now_t, reason='new goal')
         else:
             running = self.motion_at(switch_t)
@@ -379,13 +466,13 @@ class ReplanPolicy:
         -------
         PlanJob or Report or None
             A recovery job to run, the report that the recovery limit is
-            reached (once per goal), or None when all is well or a plan is
-            in flight.
+            reached (once per goal), or None when all is well, a plan is in
+            flight, or a published motion has not started yet.
 
         """
         motion = self.motion_at(measured.t)
         if motion is None or self.in_flight is not None or self._exhausted or \
-                measured.t < self._quiet_until:
+                measured.t < self._quiet_until or self.motions[-1].start_t > measured.t:
             return None
         reason = self._lost(motion, measured)
         if not reason:
@@ -397,14 +484,25 @@ class ReplanPolicy:
                           'plans for this goal is reached: the controller holds',
                           measured.t, motion.goal)
         self.recoveries += 1
-        pose = Pose2D(*(float(v) for v in measured.q[:3]))
-        moving = MovingStart(rates=tuple(float(v) for v in measured.qd[:3]),
-                             xi=float(measured.xi), eta=float(measured.eta))
-        job = PlanJob(PlanKind.RECOVERY, motion.goal, pose, moving, measured.t, measured.t,
-                      reason=f'recovery {self.recoveries} of {self.settings.max_recoveries}: '
-                             f'{reason}')
+        reason = f'recovery {self.recoveries} of {self.settings.max_recoveries}: {reason}'
+        if self.held(measured):
+            start_t = measured.t + self.lead_s
+            pose, moving = held_start(self.link, measured, self.lead_s)
+            reason = f'{reason}; from the held robot, {self.lead_s:.3f} s ahead'
+        else:
+            start_t = measured.t
+            pose = Pose2D(*(float(v) for v in measured.q[:3]))
+            moving = MovingStart(rates=tuple(float(v) for v in measured.qd[:3]),
+                                 xi=float(measured.xi), eta=float(measured.eta))
+        job = PlanJob(PlanKind.RECOVERY, motion.goal, pose, moving, start_t, measured.t,
+                      reason=reason)
         self.in_flight = job
         return job
+
+    def held(self, measured):
+        """Return whether the measured passive axis is slower than ``replan.held_speed_m_s``."""
+        speed = float(np.hypot(measured.qd[0], measured.qd[1]))
+        return speed <= self.settings.held_speed_m_s
 
     def _lost(self, motion, measured):
         """Say why the robot is off its motion, or return ``''``."""
@@ -465,8 +563,14 @@ class ReplanPolicy:
         self._plan_times.append(max(now_t - job.submitted_t, 0.0))
         if job.kind is PlanKind.FROM_REST:
             return None
+        if job.kind is PlanKind.FROM_HOLD:
+            if feasible and now_t >= job.start_t:
+                return Report(ReplanEvent.SPLICE_REFUSED,
+                              f'the plan from the held robot was ready {now_t - job.start_t:.3f} '
+                              's after its start: not published', job.start_t, job.goal)
+            return None
         if job.kind is PlanKind.RECOVERY:
-            self._quiet_until = now_t + self.settings.recovery_interval_s
+            self._quiet_until = max(now_t, job.start_t) + self.settings.recovery_interval_s
             if not feasible:
                 return Report(ReplanEvent.RECOVERY_FAILED,
                               f'{job.reason}; no feasible plan from the measured state '

@@ -245,17 +245,22 @@ class ControllerNode(Node):
         self._check_start(received)
 
     def _check_start(self, received):
-        """Reject a reference whose first point is away from the robot (at the passive axis)."""
+        """Reject a reference whose start is away from the robot (at the passive axis)."""
         if self.state is None:
             return
-        first = received.reference.at(0.0).value
-        here = axis_samples(self.robot, self.state.q).q[0]
-        distance = float(np.hypot(*(first[:2] - here[:2])))
-        angle = abs(float(first[2] - here[2]))
+        first = received.reference.at(0.0)
+        here = axis_samples(self.robot, self.state.q, self.state.qd)
+        q, qd = here.q[0], here.qd[0]
+        distance = float(np.hypot(*(first.value[:2] - q[:2])))
+        angle = abs(float(first.value[2] - q[2]))
         if distance > self.settings.start_tolerance_m or \
                 angle > self.settings.start_tolerance_rad:
             raise ValueError(f'it does not start where the robot is ({distance:.4f} m, '
                              f'{angle:.4f} rad away)')
+        rate_gap = float(np.max(np.abs(first.rate[:3] - qd[:3])))
+        if rate_gap > self.settings.start_rate_tolerance:
+            raise ValueError(f'it does not start with the robot\'s rates ({rate_gap:.4f} m/s '
+                             'or rad/s away)')
 
     def _on_state(self, msg):
         try:

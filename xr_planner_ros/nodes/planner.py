@@ -44,6 +44,7 @@ rest-to-rest motion is planned to that pose), or there is none and the
 reason is reported. A non-zero tolerance is logged once as ignored.
 """
 
+import dataclasses
 import enum
 import threading
 
@@ -68,14 +69,14 @@ from .declared_parameters import DeclaredParameters
 from .plan_process import InlineSolver, ProcessSolver
 from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
-from .replan_messages import (COMPENSATOR_TOPIC, compensator_from_message,
+from .replan_messages import (COMPENSATOR_TOPIC, compensator_from_message, controller_mode_of,
                               REPLAN_EVENTS_TOPIC, replan_event_status)
 from .runner import exit_with, spin_node
 from ..core.loop_settings import PlannerNodeSettings
 from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner
 from ..core.replanning import Measured, PlanKind, ReplanEvent, ReplanPolicy, Report
-from ..core.result import Status
+from ..core.result import PlannerMode, Status
 from ..core.units import NS_PER_S
 
 NODE_NAME = 'planner'
@@ -127,7 +128,8 @@ class PlannerNode(Node):
         self.latest_state = None
         self.latest_state_ns = None
         self.compensator = None
-        self.policy = ReplanPolicy(self.settings.replan)
+        self.policy = ReplanPolicy(self.settings.replan, self.planner.robot.link)
+        self.controller_mode = None
         self._policy_lock = threading.Lock()
         self._clock_origin_ns = None
         self.replan_status = {counter: 0 for counter in EVENT_COUNTERS.values()}
@@ -153,6 +155,8 @@ class PlannerNode(Node):
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
         self.create_subscription(JointState, COMPENSATOR_TOPIC, self._on_compensator,
                                  STATE_QOS)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                 DIAGNOSTICS_QOS)
         self.create_subscription(Pose2DMsg, 'goal', self._on_goal, GOAL_QOS)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal_pose, GOAL_QOS)
         self.create_service(GetPlan, 'plan', self._on_get_plan,
@@ -206,15 +210,26 @@ class PlannerNode(Node):
             self.get_logger().warn(f'ignoring {COMPENSATOR_TOPIC}: {exc}',
                                    throttle_duration_sec=5.0)
 
+    def _on_diagnostics(self, msg):
+        mode = controller_mode_of(msg, self.get_namespace())
+        if mode is not None:
+            self.controller_mode = mode
+
+    def _measurement(self):
+        """Return the latest state with the compensator of about its time (None without)."""
+        state, stamped = self.latest_state, self.compensator
+        if state is None or stamped is None or abs(stamped.stamp_ns - state.stamp_ns) > \
+                self.settings.state_timeout_s * NS_PER_S:
+            return None
+        axis = axis_samples(self.planner.robot, state.q, state.qd)
+        return Measured(t=self._clock_s(state.stamp_ns), q=axis.q[0], qd=axis.qd[0],
+                        xi=stamped.compensator.xi, eta=stamped.compensator.eta)
+
     def _check_tracking(self):
         """Ask the policy whether tracking is lost (needs the compensator of about now)."""
-        state, stamped = self.latest_state, self.compensator
-        if stamped is None or abs(stamped.stamp_ns - state.stamp_ns) > \
-                self.settings.state_timeout_s * NS_PER_S:
+        measured = self._measurement()
+        if measured is None:
             return
-        axis = axis_samples(self.planner.robot, state.q, state.qd)
-        measured = Measured(t=self._clock_s(state.stamp_ns), q=axis.q[0], qd=axis.qd[0],
-                            xi=stamped.compensator.xi, eta=stamped.compensator.eta)
         with self._policy_lock:
             found = self.policy.check(measured)
         if isinstance(found, Report):
@@ -234,7 +249,9 @@ class PlannerNode(Node):
             return
         with self._policy_lock:
             decision = self.policy.on_goal(goal, self._clock_s(now_ns), self._at_rest(),
-                                           measured=self._state_fresh(now_ns))
+                                           measured=self._state_fresh(now_ns),
+                                           controller_mode=self.controller_mode,
+                                           robot=self._measurement())
         if decision.report is not None:
             self._replan_event(decision.report)
             return
@@ -260,9 +277,10 @@ class PlannerNode(Node):
             self._job_done(job, outcome)
 
         kind = '' if job.kind is PlanKind.FROM_REST else f'{job.kind.value} '
+        mode = PlannerMode(self.settings.replan.recovery_mode) if job.kind.corrects else None
         self._submit(self.worker, self.solvers['goal'], start, goal,
                      f'{kind}goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', done,
-                     moving=job.moving)
+                     moving=job.moving, mode=mode)
 
     def _job_done(self, job, outcome):
         """Report the re-planning event of a finished job and publish its reference."""
@@ -394,18 +412,22 @@ class PlannerNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _submit(self, worker, solver, start, goal, label, done, moving=None):
+    def _submit(self, worker, solver, start, goal, label, done, moving=None, mode=None):
         """Queue a planning job; a newer job on the same worker preempts an older one."""
         config = self.planner.config
+        if mode is not None:
+            config = dataclasses.replace(config, mode=mode)
 
         def run(cancel):
             return solver.solve(config, start, goal, cancel, moving)
 
         def finish(outcome):
+            # The reference goes out before the status says planned: who waits
+            # for the status finds the reference there.
+            done(outcome)
             if outcome is None and not worker.busy:
                 self._report(PlannerState.CANCELLED, reason=f'{label} cancelled')
             self._record_outcome(outcome)
-            done(outcome)
 
         self._report(PlannerState.PLANNING, reason=label)
         preempted = worker.submit(PlanRequest(run=run, done=finish, label=label))

@@ -24,6 +24,9 @@ control instant it belongs to (that of the joint_states it was used with).
 ``splice``, ``splice_refused``, ``recovery``, ``recovery_failed``; ``level``
 OK, WARN or ERROR; ``message`` the reason; ``values`` ``stamp_ns`` (the switch
 instant, ROS time in integer ns), ``goal_x``, ``goal_y``, ``goal_theta``.
+
+The controller's mode reaches the planner on ``/diagnostics``: the status
+named ``<node>: controller`` of the planner's namespace, value ``mode``.
 """
 
 from dataclasses import dataclass
@@ -33,11 +36,12 @@ import numpy as np
 from sensor_msgs.msg import JointState
 
 from .conversions import LEVELS, time_msg, to_ns
-from ..core.controller import Compensator
+from ..core.controller import Compensator, Mode
 from ..core.replanning import REPLAN_EVENTS_TOPIC  # noqa: F401 (the nodes import it here)
 
 COMPENSATOR_JOINT = 'xi'
 COMPENSATOR_TOPIC = 'controller/compensator'
+CONTROLLER_STATUS_SUFFIX = ': controller'
 
 
 @dataclass(frozen=True)
@@ -89,3 +93,22 @@ def replan_event_status(report, stamp_ns, hardware_id=''):
                               message=report.reason, hardware_id=hardware_id)
     status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
     return status
+
+
+def controller_mode_of(msg, namespace):
+    """
+    Return the controller's :class:`Mode` in a ``/diagnostics`` array (None if absent).
+
+    Only the controller status of ``namespace`` counts; an unknown mode
+    is absent.
+    """
+    for status in msg.status:
+        if status.hardware_id != namespace or not status.name.endswith(CONTROLLER_STATUS_SUFFIX):
+            continue
+        for item in status.values:
+            if item.key == 'mode':
+                try:
+                    return Mode(item.value)
+                except ValueError:
+                    return None
+    return None
