@@ -197,8 +197,10 @@ def test_a_goal_flood_runs_one_plan_at_a_time_and_the_last_goal_wins(ros_isolati
 
 # The plant 5 % heavier than the model: tracking errors of a few mm, above this bound.
 RECOVERY_MASS_SCALE = 1.05
+# Paper-mode recoveries plan in milliseconds: the plan is adopted well within
+# controller.replan_max_age_s also on a loaded machine.
 RECOVERY_OVERRIDES = {'optimizer.passive_winding': 'any', 'replan.tracking_error_m': 0.003,
-                      'replan.max_recoveries': 1}
+                      'replan.max_recoveries': 1, 'replan.recovery_mode': 'paper'}
 
 
 def test_lost_tracking_is_recovered_from_the_measured_state(lockstep_loop):
