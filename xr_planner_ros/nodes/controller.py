@@ -169,9 +169,9 @@ class ControllerNode(Node):
         self.origin_ns = self._now_ns()
         self.command_pub = self.create_publisher(Float64MultiArray, 'controller/commands',
                                                  COMMAND_QOS)
+        # Declared in every mode (one interface); used with timed actuation only.
         self.timed_pub = self.create_publisher(JointTrajectory, TIMED_COMMAND_TOPIC,
-                                               COMMAND_QOS) \
-            if self.settings.timed_actuation else None
+                                               COMMAND_QOS)
         self.starvation = StarvationWatchdog(self.period_s)
         self.compensator_pub = self.create_publisher(JointState, COMPENSATOR_TOPIC, STATE_QOS)
         self.replans = {'splices': 0, 'replans_adopted': 0}
@@ -356,7 +356,7 @@ class ControllerNode(Node):
             self._activate_pending()
         efforts = self.zero_effort if self.state is None else self._step(now_ns)
         self.latency.sent(self._seconds(now_ns), efforts)
-        if self.timed_pub is not None:
+        if self.settings.timed_actuation:
             self.timed_pub.publish(timed_effort_message(
                 efforts, self.robot.active_joint_names, now_ns + self._lead_ns(),
                 self._preview(), self.period_s))

@@ -133,9 +133,9 @@ class PlantNode(Node):
         self.schedule = EffortSchedule(len(self.active_joints), hold_s=p.command_timeout_s)
         self.timed = False
         self.late_timed_commands = 0
-        if self.lockstep is None:
-            self.create_subscription(JointTrajectory, TIMED_COMMAND_TOPIC,
-                                     self._on_timed_command, loop_qos(p.lockstep))
+        # Subscribed in every mode (one interface); followed in wall mode only.
+        self.create_subscription(JointTrajectory, TIMED_COMMAND_TOPIC, self._on_timed_command,
+                                 loop_qos(p.lockstep))
         if self.lockstep is not None:
             self.create_timer(HANDSHAKE_PERIOD_S, self._handshake, clock=self.steady)
         else:
@@ -172,6 +172,8 @@ class PlantNode(Node):
         and its points due already act from now. From the first timed
         command on, the bare commands are not followed.
         """
+        if self.lockstep is not None:
+            return
         try:
             points = timed_efforts_from_message(msg, self.active_joints)
         except ValueError as exc:
