@@ -50,7 +50,8 @@ from .core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_P
                                    PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
 from .core.units import NS_PER_S
 from .goal_sequence import (active_reference_errors, DEFAULT_SWITCH_FRACTION,
-                            goal_records_json, reference_end_ns, ReplanWatch, SequenceDriver)
+                            goal_records_json, planner_busy, reference_end_ns, ReplanWatch,
+                            SequenceDriver)
 from .network import network_settings
 from .nodes.conversions import axis_samples, reference_from_message, state_from_joint_state
 from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
@@ -311,10 +312,6 @@ def run_demo(options):
     return summary
 
 
-# The planner's /diagnostics state while it plans.
-PLANNING = 'planning'
-
-
 def _drive(monitor, processes, goal, options):
     """Send the goal, wait for the motion, and measure it."""
     deadline = time.monotonic() + options.timeout_s
@@ -334,7 +331,7 @@ def _drive(monitor, processes, goal, options):
     # and for a recovery being planned.
     monitor.spin_until(lambda: monitor.states[-1].stamp_ns >= reference_end_ns(
         monitor.reference, options.settle_s) and monitor.controller_status is not None
-        and (monitor.planner_status or {}).get('state') != PLANNING, deadline, processes)
+        and not planner_busy(monitor), deadline, processes)
     return _measure(monitor, received, goal, T)
 
 

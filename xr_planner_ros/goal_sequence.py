@@ -46,6 +46,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .core.replanning import REPLAN_EVENTS_TOPIC, ReplanEvent as ReplanEventName
 from .core.units import NS_PER_S
 from .nodes.conversions import axis_samples
+from .nodes.planner import PlannerState
 
 ROSOUT_TOPIC = '/rosout'
 PLANNER_NODE = 'planner'
@@ -184,6 +185,11 @@ def reference_goal(received):
     return tuple(float(v) for v in end[:3])
 
 
+def planner_busy(monitor):
+    """Whether the planner's latest /diagnostics status says it is planning (a recovery, say)."""
+    return (monitor.planner_status or {}).get('state') == PlannerState.PLANNING.value
+
+
 def reference_end_ns(received, settle_s=0.0):
     """Stamp at which a received reference (plus ``settle_s``) ends."""
     return received.start_ns + int(round((received.reference.duration + settle_s) * NS_PER_S))
@@ -276,10 +282,10 @@ class SequenceDriver:
         self._spin_until(lambda: self.monitor.states[-1].stamp_ns >= switch_ns, deadline)
 
     def wait_end(self, settle_s, deadline):
-        """Wait until the latest reference has ended plus ``settle_s``, with diagnostics."""
+        """Wait until the latest reference has ended plus ``settle_s``, and no plan is made."""
         self._spin_until(lambda: self.monitor.states[-1].stamp_ns >= reference_end_ns(
-            self.references[-1], settle_s) and self.monitor.controller_status is not None,
-            deadline)
+            self.references[-1], settle_s) and self.monitor.controller_status is not None
+            and not planner_busy(self.monitor), deadline)
 
     def run(self, goals, settle_s, deadline):
         """Drive the whole sequence; return the :class:`GoalRecord` list."""

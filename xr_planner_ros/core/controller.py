@@ -92,7 +92,7 @@ import numpy as np
 
 from .actuation import EffortSchedule
 from .integrate import rk4_step, simpson_average
-from .parameter_table import CONTROLLER_PARAMS, fields_from_values, table_defaults
+from .parameter_table import CONTROLLER_PARAMS, TableFields
 from .reference import (decoupling_terms, flat_from_compensated_state, flat_reference,
                         passive_acceleration, rotation)
 
@@ -170,7 +170,7 @@ def stale_reason(sim_age_s, wall_age_s, sim_timeout_s, wall_timeout_s):
 
 
 @dataclass(frozen=True)
-class ControllerSettings:
+class ControllerSettings(TableFields):
     """
     Gains and guards of the controller.
 
@@ -206,6 +206,9 @@ class ControllerSettings:
 
     """
 
+    PREFIX = 'controller.'
+    SPECS = CONTROLLER_PARAMS
+
     poles: tuple
     hold_kp: float
     hold_kd: float
@@ -236,16 +239,6 @@ class ControllerSettings:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f'controller {name} must be >= 0, got {value}')
-
-    @classmethod
-    def from_values(cls, values):
-        """Typed snapshot from validated flat values (``controller.<field>``)."""
-        return fields_from_values(cls, values, 'controller.')
-
-    @classmethod
-    def defaults(cls, **overrides):
-        """Return the parameter table's defaults, with ``overrides`` (tests, benches)."""
-        return table_defaults(cls, CONTROLLER_PARAMS, **overrides)
 
     @property
     def gains(self):

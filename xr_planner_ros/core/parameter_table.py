@@ -433,6 +433,28 @@ class TableSection:
         return cls(**values_under(values, cls.SECTION))
 
 
+class TableFields:
+    """
+    Mixin of a settings dataclass whose fields are some parameters of the table.
+
+    ``PREFIX`` names them (``PREFIX + field``) and ``SPECS`` is the part of
+    the table that holds them; the fields carry no defaults.
+    """
+
+    PREFIX = ''
+    SPECS = ()
+
+    @classmethod
+    def from_values(cls, values):
+        """Typed snapshot from validated flat values (``PREFIX + field`` each)."""
+        return fields_from_values(cls, values, cls.PREFIX)
+
+    @classmethod
+    def defaults(cls, **overrides):
+        """Return the parameter table's defaults, with ``overrides`` (tests, benches)."""
+        return table_defaults(cls, cls.SPECS, **overrides)
+
+
 def fields_from_values(cls, values, prefix):
     """
     Build dataclass ``cls`` from ``values[prefix + field]``, one entry per field.

@@ -70,7 +70,7 @@ import numpy as np
 from .controller import Mode, SPLICE_MODES
 from .flatness import Pose2D
 from .integrate import rk4_step
-from .parameter_table import fields_from_values, REPLAN_PARAMS, table_defaults
+from .parameter_table import REPLAN_PARAMS, TableFields
 from .planner import MovingStart
 from .reference import passive_acceleration
 
@@ -117,7 +117,7 @@ class PlanKind(enum.Enum):
 
 
 @dataclass(frozen=True)
-class ReplanSettings:
+class ReplanSettings(TableFields):
     """
     Limits of the re-planning policy (``replan.*`` parameters).
 
@@ -149,6 +149,9 @@ class ReplanSettings:
 
     """
 
+    PREFIX = 'replan.'
+    SPECS = REPLAN_PARAMS
+
     plan_time_s: float
     splice_margin_s: float
     tracking_error_m: float
@@ -171,16 +174,6 @@ class ReplanSettings:
                 raise ValueError(f'replan.{name} must be finite and >= 0, got {value}')
         if self.max_recoveries < 0:
             raise ValueError(f'replan.max_recoveries must be >= 0, got {self.max_recoveries}')
-
-    @classmethod
-    def from_values(cls, values):
-        """Typed snapshot from validated flat values (``replan.<field>``)."""
-        return fields_from_values(cls, values, 'replan.')
-
-    @classmethod
-    def defaults(cls, **overrides):
-        """Return the parameter table's defaults, with ``overrides`` (tests, examples)."""
-        return table_defaults(cls, REPLAN_PARAMS, **overrides)
 
 
 @dataclass(frozen=True)
