@@ -49,6 +49,7 @@ AHEAD_S = 0.5
 FIRST, SECOND, BARE = (2.0, -1.0), (-3.0, 0.5), (9.0, 9.0)
 PREVIEW_PERIOD_S = 0.05
 COMMAND_TIMEOUT_S = 1.0
+SHORT_TIMEOUT_S = 0.2
 PLANT_WALL_TIME = {'use_sim_time': False, 'plant.lockstep': False,
                    'plant.command_timeout_s': COMMAND_TIMEOUT_S,
                    'plant.diagnostics_period_s': DIAGNOSTICS_PERIOD_S}
@@ -99,8 +100,27 @@ def test_the_plant_applies_each_point_from_its_instant_then_ignores_bare_command
     since = len(states.messages)
     bare_pub.publish(command_message(BARE, ACTIVE))
     wait_until(lambda: len(states.messages) >= since + 10, STATUS_TIMEOUT_S, 'ten more states')
-    assert all(efforts_of(msg) != BARE for msg in states.messages[since:]), \
-        'the plant followed a bare command after a timed one'
+    assert tuple(node.command) != BARE, 'the plant took a bare command while timed ones act'
+    assert all(efforts_of(msg) != BARE for msg in states.messages[since:])
+
+
+def test_once_timed_commands_stop_the_plant_follows_bare_ones_again(
+        probe, ros_context, spinning):
+    """A controller restarted without timed commands still drives the plant."""
+    states = TopicLog(probe, JointState, 'joint_states', STATE_QOS)
+    timed_pub = probe.create_publisher(JointTrajectory, TIMED_COMMAND_TOPIC, COMMAND_QOS)
+    bare_pub = probe.create_publisher(Float64MultiArray, 'controller/commands', COMMAND_QOS)
+    node = spinning(make_node(ros_context, PlantNode, probe.get_namespace(),
+                              {**PLANT_WALL_TIME, 'plant.command_timeout_s': SHORT_TIMEOUT_S}))
+    wait_until(lambda: timed_pub.get_subscription_count(), STARTUP_TIMEOUT_S,
+               f'the plant to subscribe to {TIMED_COMMAND_TOPIC}')
+    timed_pub.publish(timed_effort_message(FIRST, ACTIVE, probe.get_clock().now().nanoseconds))
+    wait_until(lambda: first_stamp_with(states, FIRST) is not None, STATUS_TIMEOUT_S,
+               'the timed command applied')
+    probe.create_timer(STATE_PERIOD_S, lambda: bare_pub.publish(command_message(BARE, ACTIVE)))
+    wait_until(lambda: first_stamp_with(states, BARE) is not None, STATUS_TIMEOUT_S,
+               'the bare commands followed once the timed one is over')
+    assert not node.timed
 
 
 def test_a_timed_command_after_its_instant_acts_at_once_and_is_counted_late(

@@ -390,6 +390,25 @@ def test_a_controller_out_of_its_motion_voids_it_the_same_goal_is_planned_again(
     assert policy.motions == []
 
 
+def test_a_mode_report_older_than_the_motion_start_voids_nothing():
+    """The controller said ready before the motion started: the motion stands, a goal splices."""
+    policy = policy_with_motion(start_t=1.0)
+    decision = policy.on_goal(OTHER, 2.0, at_rest=False, controller_mode=Mode.READY, mode_t=0.9)
+    assert decision.job.kind is PlanKind.SPLICE
+    assert policy.motions
+
+
+def test_a_late_recovery_from_a_held_robot_is_not_published():
+    """Ready after its switch instant: reported as failed, nothing to publish."""
+    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    now = policy.motions[-1].end_t + settings.settle_s + 0.1
+    job = policy.check(held_measurement(now))
+    report = policy.finished(job, True, '', job.start_t + 0.1)
+    assert report.event is ReplanEvent.RECOVERY_FAILED
+    assert 'after its start: not published' in report.reason
+
+
 def test_a_goal_for_a_held_robot_with_a_turning_link_starts_ahead():
     """The controller holds after a fault, the link turns: planned from the held state."""
     settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)

@@ -45,6 +45,16 @@ import numpy as np
 # the efforts and, in the header stamp, the instant they act from), relative
 # to the controller's namespace.
 TIMED_COMMAND_TOPIC = 'controller/effort_trajectory'
+# Measurements are carried forward, and the compensator over a gap between
+# steps, by at most this long [s] (older states are a fault in the nodes).
+PREDICTION_MAX_S = 0.1
+# Longest actuation lead (controller.actuation_lead_s) [s]: a state carried to
+# the instant its effort acts must stay within PREDICTION_MAX_S, age included.
+MAX_ACTUATION_LEAD_S = 0.5 * PREDICTION_MAX_S
+# Largest number of preview points a timed command may carry (controller.preview_steps).
+MAX_PREVIEW_STEPS = 40
+# Entries a schedule keeps: a command with its longest preview, several times over.
+SCHEDULE_SIZE = 4 * (MAX_PREVIEW_STEPS + 1)
 
 
 @dataclass(frozen=True)
@@ -72,13 +82,13 @@ class EffortSchedule:
     size : int
         Entries kept (the oldest are forgotten).
     hold_s : float
-        After the last entry's effect time, its effort holds this long;
-        then the effort is zero (the plant's command timeout). Infinite by
-        default.
+        After the last entry's effect time (a command's last preview point),
+        its effort holds this long; then the effort is zero (the plant's
+        command timeout). Infinite by default.
 
     """
 
-    def __init__(self, active_count, size=64, hold_s=math.inf):
+    def __init__(self, active_count, size=SCHEDULE_SIZE, hold_s=math.inf):
         self.zero = np.zeros(active_count)
         self.hold_s = hold_s
         self._entries = collections.deque(maxlen=size)

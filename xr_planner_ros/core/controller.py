@@ -87,10 +87,11 @@ state).
 import collections
 from dataclasses import dataclass
 import enum
+import math
 
 import numpy as np
 
-from .actuation import EffortSchedule
+from .actuation import EffortSchedule, PREDICTION_MAX_S, SCHEDULE_SIZE
 from .integrate import rk4_step, simpson_average
 from .parameter_table import CONTROLLER_PARAMS, TableFields
 from .reference import (decoupling_terms, flat_from_compensated_state, flat_reference,
@@ -105,14 +106,9 @@ LATENCY_WINDOW = 64
 # Largest difference, per component, of a spliced reference's start from the
 # running reference at the switch instant (x, y, theta, xi and their rates).
 SPLICE_TOLERANCE = 1e-6
-# Commands the delay prediction remembers (their effect times and efforts).
-COMMAND_HISTORY = 64
 # A step later or earlier than the previous one planned by more than this carries
 # the compensator over the difference [s] (below it the schedules agree).
 COMPENSATOR_TIME_TOL = 1e-9
-# Measurements are carried forward, and the compensator over a gap between
-# steps, by at most this long [s] (older states are a fault in the nodes).
-PREDICTION_MAX_S = 0.1
 
 
 class Mode(enum.Enum):
@@ -441,7 +437,7 @@ class DFLController:
         self._suspended = None
         self._time_offset = 0.0
         self._splices = []
-        self._history = EffortSchedule(self.active_count, size=COMMAND_HISTORY)
+        self._history = EffortSchedule(self.active_count, size=SCHEDULE_SIZE)
         self._compensator_t = None
         self._compensator_rate = 0.0
 
@@ -481,6 +477,10 @@ class DFLController:
         self._time_offset = 0.0
         self._splices = []
         self._compensator_t = 0.0
+        self._compensator_rate = float(first.accel[3])
+        # The caller's time starts again: what acted before holds until the first command.
+        self._history = EffortSchedule(self.active_count, size=SCHEDULE_SIZE)
+        self._history.add(-math.inf, self._applied)
         self.mode = Mode.TRACKING
 
     @property

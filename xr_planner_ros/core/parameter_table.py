@@ -24,6 +24,8 @@ names of the ROS parameter file (``robot.m1``, ``limits.force``...).
 from dataclasses import dataclass, fields, replace
 import math
 
+from .actuation import MAX_ACTUATION_LEAD_S, MAX_PREVIEW_STEPS
+
 
 @dataclass(frozen=True)
 class ParamSpec:
@@ -321,11 +323,11 @@ CONTROLLER_PARAMS = (
               'wall time: each command acts this long after its control instant (the plant '
               'follows the timed commands of controller/effort_trajectory); 0: commands act '
               'on arrival and the controller predicts with the measured latency [s]',
-              0.0, 1.0, read_only=True),
+              0.0, MAX_ACTUATION_LEAD_S, read_only=True),
     ParamSpec('controller.preview_steps', 8,
               'wall time, timed commands: periods of expected efforts each command carries '
-              'beyond its own, which the plant applies if the next command is late', 0, 1000,
-              read_only=True),
+              'beyond its own, which the plant applies if the next command is late', 0,
+              MAX_PREVIEW_STEPS, read_only=True),
     ParamSpec('controller.replan_max_age_s', 2.0,
               'a re-plan from the measured state may start (its stamp: the measurement) up '
               'to this long in the past [s]', 0.0, 600.0),

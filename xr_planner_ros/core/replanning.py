@@ -387,7 +387,8 @@ class ReplanPolicy:
         """Return the goal of the latest published motion (None before any)."""
         return self.motions[-1].goal if self.motions else None
 
-    def on_goal(self, goal, now_t, at_rest, measured=True, controller_mode=None, robot=None):
+    def on_goal(self, goal, now_t, at_rest, measured=True, controller_mode=None, robot=None,
+                mode_t=None):
         """
         Decide how to plan a new goal.
 
@@ -406,6 +407,9 @@ class ReplanPolicy:
         controller_mode : Mode, optional
             The controller's latest reported mode (None: not known yet, as
             if it ran the published motions).
+        mode_t : float, optional
+            Clock time of that report: one older than the latest motion's
+            start says nothing of that motion (default: current).
         robot : Measured, optional
             The latest measurement: a robot held but not at rest is planned
             from its predicted state at a switch instant ahead.
@@ -418,7 +422,8 @@ class ReplanPolicy:
 
         """
         pending = self.in_flight.goal if self.in_flight is not None else None
-        if controller_mode is not None and controller_mode not in SPLICE_MODES:
+        if controller_mode is not None and controller_mode not in SPLICE_MODES and \
+                (mode_t is None or not self.motions or mode_t >= self.motions[-1].start_t):
             self.motions = []
         for label, known in (('the current target', self.target),
                              ('the goal being planned', pending)):
@@ -568,6 +573,11 @@ class ReplanPolicy:
                 return Report(ReplanEvent.RECOVERY_FAILED,
                               f'{job.reason}; no feasible plan from the measured state '
                               f'({reason}): the controller holds', job.start_t, job.goal)
+            if job.start_t > job.submitted_t and now_t >= job.start_t:
+                return Report(ReplanEvent.RECOVERY_FAILED,
+                              f'{job.reason}; the plan from the held robot was ready '
+                              f'{now_t - job.start_t:.3f} s after its start: not published',
+                              job.start_t, job.goal)
             return Report(ReplanEvent.RECOVERY, job.reason, job.start_t, job.goal)
         if not feasible:
             return Report(ReplanEvent.SPLICE_REFUSED,

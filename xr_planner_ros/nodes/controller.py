@@ -238,11 +238,17 @@ class ControllerNode(Node):
         return True
 
     def _check_reference(self, received):
-        """Reject a reference that starts in the past or away from the robot."""
+        """
+        Reject a reference that starts in the past, or now away from the robot.
+
+        One that starts later is checked against the robot at its start
+        (a plan from a held robot starts where the robot will be then).
+        """
         late_s = (self._loop_now_ns() - received.start_ns) / NS_PER_S
         if late_s > self.settings.past_tolerance_s:
             raise ValueError(f'it starts {late_s:.3f} s in the past')
-        self._check_start(received)
+        if late_s >= -self.period_s:
+            self._check_start(received)
 
     def _check_start(self, received):
         """Reject a reference whose start is away from the robot (at the passive axis)."""
@@ -428,6 +434,7 @@ class ControllerNode(Node):
         self.controller.start(pending.reference)
         self.active_start_ns = pending.start_ns
         self.stats = TrackingStats()
+        self._publish_diagnostics()
 
     def _mode_changed(self, what):
         """Log a recovery step and report it at once."""

@@ -64,7 +64,7 @@ from trajectory_msgs.msg import JointTrajectory
 from .conversions import (axis_samples, diagnostic_array, goal_from_pose_stamped, path_message,
                           pose2d_message, pose_from_pose2d, pose_from_pose_stamped,
                           reference_from_message, reference_message, state_from_joint_state,
-                          time_msg)
+                          time_msg, to_ns)
 from .declared_parameters import DeclaredParameters
 from .plan_process import InlineSolver, ProcessSolver
 from .plan_worker import PlanRequest, PlanWorker
@@ -130,6 +130,7 @@ class PlannerNode(Node):
         self.compensator = None
         self.policy = ReplanPolicy(self.settings.replan, self.planner.robot.link)
         self.controller_mode = None
+        self.controller_mode_ns = None
         self._policy_lock = threading.Lock()
         self._clock_origin_ns = None
         self.replan_status = {counter: 0 for counter in EVENT_COUNTERS.values()}
@@ -214,6 +215,12 @@ class PlannerNode(Node):
         mode = controller_mode_of(msg, self.get_namespace())
         if mode is not None:
             self.controller_mode = mode
+            self.controller_mode_ns = to_ns(msg.header.stamp)
+
+    def _mode_t(self):
+        """Return the policy-clock time of the controller's latest mode report (None if none)."""
+        stamp = self.controller_mode_ns
+        return None if not stamp else self._clock_s(stamp)
 
     def _measurement(self):
         """Return the latest state with the compensator of about its time (None without)."""
@@ -251,7 +258,8 @@ class PlannerNode(Node):
             decision = self.policy.on_goal(goal, self._clock_s(now_ns), self._at_rest(),
                                            measured=self._state_fresh(now_ns),
                                            controller_mode=self.controller_mode,
-                                           robot=self._measurement())
+                                           robot=self._measurement(),
+                                           mode_t=self._mode_t())
         if decision.report is not None:
             self._replan_event(decision.report)
             return

@@ -32,12 +32,13 @@ In wall mode with timed commands (``controller/effort_trajectory``, see
 :mod:`xr_planner_ros.core.actuation`; the controller sends them with
 ``controller.actuation_lead_s > 0``) each effort acts from the instant its
 command states, until the next one's, and zero effort follows
-``plant.command_timeout_s`` after the last; a steady timer integrates the
+``plant.command_timeout_s`` after the last point; a steady timer integrates the
 whole elapsed time (in steps of at most ``plant.max_step_s``: the robot
 moves on while this process stalls) and publishes a state every period, its
 ``effort`` the one in effect. A command that arrives after its instant acts
-from its arrival, and is counted on ``/diagnostics``. From the first timed
-command on, the bare commands are not followed.
+from its arrival, and is counted on ``/diagnostics``. While timed commands
+act the bare commands are not followed; once they stop (a controller that
+sends bare commands only), the bare ones are followed again.
 
 Otherwise, in wall mode a steady timer integrates the forward dynamics at
 ``plant.rate_hz`` under the latest command (zero effort once it is older
@@ -128,8 +129,8 @@ class PlantNode(Node):
                           clock=self.steady)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS) \
             if self.publish_clock else None
-        self.command_sub = self.create_subscription(
-            Float64MultiArray, 'controller/commands', self._on_command, loop_qos(p.lockstep))
+        self.create_subscription(Float64MultiArray, 'controller/commands', self._on_command,
+                                 loop_qos(p.lockstep))
         self.schedule = EffortSchedule(len(self.active_joints), hold_s=p.command_timeout_s)
         self.timed = False
         self.late_timed_commands = 0
@@ -159,6 +160,12 @@ class PlantNode(Node):
             self._publish_state()
             return
         now, stamp = self._wall_now()
+        if self._timed_fresh(now):
+            return
+        if self.timed:
+            self._integrate_timed(now)
+            self.timed = False
+            self.get_logger().info('timed commands stopped: following controller/commands')
         self._integrate_until(now)
         self._publish_state(stamp)
         self.command, self.command_received_ns = efforts, now
@@ -169,8 +176,8 @@ class PlantNode(Node):
 
         The time up to now is integrated first, under the efforts then in
         effect; a command whose first instant has passed is counted as late,
-        and its points due already act from now. From the first timed
-        command on, the bare commands are not followed.
+        and its points due already act from now. While timed commands act,
+        the bare commands (which repeat them) are not followed.
         """
         if self.lockstep is not None:
             return
@@ -179,9 +186,9 @@ class PlantNode(Node):
         except ValueError as exc:
             self._refuse_command(str(exc))
             return
-        if not self.timed:
-            self._follow_timed_commands()
         now, stamp = self._wall_now()
+        if not self.timed:
+            self._follow_timed_commands(now)
         self._integrate_timed(now)
         offset_ns = now - self._stamp_at(stamp)
         if points[0].effect_ns + offset_ns < now:
@@ -189,12 +196,20 @@ class PlantNode(Node):
         for point in points:
             self.schedule.add(max(point.effect_ns + offset_ns, now) / NS_PER_S, point.efforts)
 
-    def _follow_timed_commands(self):
-        """From now on follow the timed commands; stop reading the bare ones (they repeat them)."""
+    def _follow_timed_commands(self, now_ns):
+        """Follow the timed commands from now on; the bare command in effect acts until then."""
+        self._integrate_until(now_ns)
+        self.schedule = EffortSchedule(len(self.active_joints),
+                                       hold_s=self.settings.command_timeout_s)
+        self.schedule.add(now_ns / NS_PER_S, self._current_command(now_ns))
         self.timed = True
-        self.destroy_subscription(self.command_sub)
-        self.command_sub = None
         self.get_logger().info(f'following the timed commands of {TIMED_COMMAND_TOPIC}')
+
+    def _timed_fresh(self, now_ns):
+        """Whether timed commands are followed and the latest still acts (a bare one is not)."""
+        last = self.schedule.last_time
+        return self.timed and last is not None and \
+            now_ns / NS_PER_S <= last + self.settings.command_timeout_s
 
     def _stamp_at(self, stamp_ns):
         """Return the stamp-clock time of the instant whose node-clock time is ``stamp_ns``."""
