@@ -98,12 +98,12 @@ class LockstepLoop:
 @pytest.fixture
 def lockstep_loop(ros_isolation, ros_context, spinning):
     """
-    Return ``start(label, planner_overrides, plant_overrides=None)`` -> :class:`LockstepLoop`.
+    Return ``start(label, planner_overrides, plant_overrides, controller_overrides)`` -> loop.
 
     It starts plant and planner, sends the paper's goal, waits for its
     reference, then starts the controller (the first motion begins).
     """
-    def start_loop(label, planner_overrides, plant_overrides=None):
+    def start_loop(label, planner_overrides, plant_overrides=None, controller_overrides=None):
         assert_ros_isolated(ros_isolation)
         namespace = unique_namespace(label)
         probe = spinning(make_probe(ros_context, namespace))
@@ -122,7 +122,8 @@ def lockstep_loop(ros_isolation, ros_context, spinning):
                    '/clock to reach the planner')
         probe.goal_pub.publish(goal_message(PAPER_GOAL))
         first = reference_from_message(references.wait_for_count(1, PLAN_TIMEOUT_S))
-        start(ros_context, spinning, ControllerNode, namespace, 'controller')
+        start(ros_context, spinning, ControllerNode, namespace, 'controller',
+              controller_overrides)
         return LockstepLoop(probe, planner, states, references, events, compensator,
                             controller_status, planner_status, first)
     return start_loop
@@ -201,12 +202,15 @@ RECOVERY_MASS_SCALE = 1.05
 # controller.replan_max_age_s also on a loaded machine.
 RECOVERY_OVERRIDES = {'optimizer.passive_winding': 'any', 'replan.tracking_error_m': 0.003,
                       'replan.max_recoveries': 1, 'replan.recovery_mode': 'paper'}
+# Lockstep runs faster than real time: a plan that takes 0.5 s of wall time on a
+# loaded machine is seconds of simulated time old when it arrives.
+RECOVERY_CONTROLLER = {'controller.replan_max_age_s': 30.0}
 
 
 def test_lost_tracking_is_recovered_from_the_measured_state(lockstep_loop):
     """Error above the bound: a plan from joint_states + compensator, adopted by the controller."""
     loop = lockstep_loop('replan_recovery', RECOVERY_OVERRIDES,
-                         {'plant.mass_scale': RECOVERY_MASS_SCALE})
+                         {'plant.mass_scale': RECOVERY_MASS_SCALE}, RECOVERY_CONTROLLER)
     references, first = loop.references, loop.first
     event = loop.events.wait_for_count(1, RUN_TIMEOUT_S)
     values = event_values(event)

@@ -138,16 +138,18 @@ class ProcessSolver:
         parent, child = self._context.Pipe()
         self._heartbeat = self._context.RawValue('d', 0.0)
         self._started_at = time.monotonic()
-        self._process = self._context.Process(target=_serve,
-                                              args=(child, self._cancel, self._heartbeat),
-                                              name='xr_planner_solver', daemon=True)
+        process = self._context.Process(target=_serve,
+                                        args=(child, self._cancel, self._heartbeat),
+                                        name='xr_planner_solver', daemon=True)
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            self._process.start()
+            process.start()
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         child.close()
         self._connection = parent
+        # Set once started: a shutdown on another thread may kill it from now on.
+        self._process = process
 
     def solve(self, config, start, goal, cancel, moving=None):
         """Return the :class:`Solved` of one job, computed in the child."""
