@@ -18,7 +18,9 @@ import dataclasses
 
 import pytest
 
-from xr_planner_ros.core.loop_settings import PlannerNodeSettings
+from xr_planner_ros.core.controller import ControllerSettings
+from xr_planner_ros.core.loop_settings import (ControllerNodeSettings, PlannerNodeSettings,
+                                               PlantNodeSettings, VisualizerNodeSettings)
 from xr_planner_ros.core.parameter_files import planner_config, TaskBoundary
 from xr_planner_ros.core.parameter_table import default_values, NODE_PARAMS, spec_table
 from xr_planner_ros.core.replanning import ReplanSettings
@@ -47,10 +49,12 @@ def test_the_snapshot_of_the_defaults_is_the_table(table_values):
         **{name: table[f'boundary.{name}'].default for name in ends})
 
 
-@pytest.mark.parametrize('cls', (PlannerNodeSettings, TaskBoundary),
+@pytest.mark.parametrize('cls', (PlannerNodeSettings, TaskBoundary, ControllerNodeSettings,
+                                 ControllerSettings, PlantNodeSettings, VisualizerNodeSettings,
+                                 ReplanSettings),
                          ids=lambda cls: cls.__name__)
 def test_the_snapshot_carries_no_defaults_of_its_own(cls):
-    """The parameter table is the one home of the planner node's defaults."""
+    """The parameter table is the one home of every node's defaults."""
     assert all(field.default is dataclasses.MISSING
                and field.default_factory is dataclasses.MISSING
                for field in dataclasses.fields(cls))
@@ -71,3 +75,12 @@ def test_a_missing_value_is_a_key_error_naming_it(table_values):
     del table_values['planner.start_delay_s']
     with pytest.raises(KeyError, match='planner.start_delay_s'):
         PlannerNodeSettings.from_values(table_values)
+
+
+def test_the_visualizer_snapshot_of_the_defaults_is_the_table():
+    """rate_hz, executed_path_length and frame_id come from the table."""
+    table = spec_table(NODE_PARAMS['visualizer'])
+    settings = VisualizerNodeSettings.from_values(default_values(NODE_PARAMS['visualizer']))
+    assert (settings.rate_hz, settings.executed_path_length, settings.frame_id) == (
+        table['visualizer.rate_hz'].default, table['visualizer.executed_path_length'].default,
+        table['frame_id'].default)

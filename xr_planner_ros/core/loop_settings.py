@@ -276,3 +276,31 @@ class PlantNodeSettings:
                    command_timeout_s=v['plant.command_timeout_s'],
                    max_step_s=v['plant.max_step_s'],
                    diagnostics_period_s=v['plant.diagnostics_period_s'])
+
+
+@dataclass(frozen=True)
+class VisualizerNodeSettings:
+    """
+    Everything the visualizer node reads from its parameters.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Most markers and executed paths per second of ``joint_states`` time [Hz].
+    executed_path_length : int
+        Poses kept in the executed paths (0: none published).
+    frame_id : str
+        Frame of states and references that name none.
+
+    """
+
+    rate_hz: float
+    executed_path_length: int
+    frame_id: str
+
+    @classmethod
+    def from_values(cls, values):
+        """Build the snapshot from validated flat parameter values."""
+        return cls(rate_hz=values['visualizer.rate_hz'],
+                   executed_path_length=values['visualizer.executed_path_length'],
+                   frame_id=values['frame_id'])

@@ -42,7 +42,7 @@ from .conversions import (axis_samples, joint_positions, marker_array_message,
 from .declared_parameters import DeclaredParameters
 from .qos import PLANNED_PATH_QOS, REFERENCE_QOS, STATE_QOS, VISUALIZATION_QOS
 from .runner import exit_with, spin_node
-from ..core.loop_settings import configured_robot
+from ..core.loop_settings import configured_robot, VisualizerNodeSettings
 from ..core.model import PPRRobot
 from ..core.parameter_table import NODE_PARAMS
 from ..core.visual import planned_paths, RateGate, RobotGeometry, Trace
@@ -60,13 +60,15 @@ class VisualizerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME])
+        self.params = DeclaredParameters(self, NODE_PARAMS[NODE_NAME],
+                                         check=VisualizerNodeSettings.from_values)
+        self.settings = VisualizerNodeSettings.from_values(self.params.values)
         self.robot = configured_robot(self.params.values)
         self.joint_names = self.robot.joint_names
         self.geometry = _geometry(self.robot)
         self.parts = None if isinstance(self.robot, PPRRobot) else CHAIN_PARTS
-        self.gate = RateGate(self.params['visualizer.rate_hz'])
-        self.trace = Trace(self.params['visualizer.executed_path_length'])
+        self.gate = RateGate(self.settings.rate_hz)
+        self.trace = Trace(self.settings.executed_path_length)
         self.markers_pub = self.create_publisher(MarkerArray, 'robot_markers',
                                                  VISUALIZATION_QOS)
         self.planned_pub = self.create_publisher(Path, 'planned_path', PLANNED_PATH_QOS)
@@ -81,7 +83,7 @@ class VisualizerNode(Node):
 
     def _frame(self, frame_id):
         """Return the message's frame, or the configured one when it has none."""
-        return frame_id or self.params['frame_id']
+        return frame_id or self.settings.frame_id
 
     def _on_state(self, msg):
         try:
