@@ -229,7 +229,7 @@ REPLAN_PARAMS = (
     ParamSpec('replan.splice_margin_s', 0.2,
               'a splice switches this long after the plan is expected to be ready [s]',
               0.0, 600.0),
-    ParamSpec('replan.tracking_error_m', 0.05,
+    ParamSpec('replan.tracking_error_m', 0.1,
               'position error from the reference that starts a recovery [m]', 0.0, BIG),
     ParamSpec('replan.tracking_error_rad', 0.5,
               'link angle error from the reference that starts a recovery [rad]', 0.0, BIG),
@@ -247,8 +247,9 @@ REPLAN_PARAMS = (
               'ahead [m/s]', 0.0, BIG),
     ParamSpec('replan.max_recoveries', 3, 'recovery plans per goal (0: none)', 0, 1000),
     ParamSpec('replan.recovery_mode', 'fast',
-              'planning mode of recovery plans and plans from a held robot (paper mode\'s '
-              'fixed boundary and shape cannot make the short corrections they are)',
+              'planning mode of plans from a held robot, recoveries among them (paper mode\'s '
+              'fixed boundary and shape cannot make the short corrections they are); a '
+              'recovery from a moving robot is planned in optimizer.mode',
               choices=('paper', 'fast')),
     ParamSpec('replan.recovery_interval_s', 1.0,
               'least time from a recovery plan to the next recovery [s]', 0.0, 3600.0),

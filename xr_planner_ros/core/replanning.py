@@ -110,11 +110,6 @@ class PlanKind(enum.Enum):
     SPLICE = 'splice'
     RECOVERY = 'recovery'
 
-    @property
-    def corrects(self):
-        """Whether the job corrects the robot's state (``replan.recovery_mode`` plans it)."""
-        return self in (PlanKind.FROM_HOLD, PlanKind.RECOVERY)
-
 
 @dataclass(frozen=True)
 class ReplanSettings(TableFields):
@@ -247,6 +242,17 @@ class PlanJob:
     start_t: float = None
     submitted_t: float = 0.0
     reason: str = ''
+
+    @property
+    def from_held_robot(self):
+        """
+        Whether the job plans from a held robot, predicted ahead (``replan.recovery_mode``).
+
+        A recovery from a moving robot is planned in the configured mode:
+        it must be quick, since the reference starts at the measurement.
+        """
+        return self.kind is PlanKind.FROM_HOLD or (
+            self.kind is PlanKind.RECOVERY and self.start_t > self.submitted_t)
 
 
 @dataclass(frozen=True)

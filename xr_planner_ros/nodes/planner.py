@@ -285,7 +285,7 @@ class PlannerNode(Node):
             self._job_done(job, outcome)
 
         kind = '' if job.kind is PlanKind.FROM_REST else f'{job.kind.value} '
-        mode = PlannerMode(self.settings.replan.recovery_mode) if job.kind.corrects else None
+        mode = PlannerMode(self.settings.replan.recovery_mode) if job.from_held_robot else None
         self._submit(self.worker, self.solvers['goal'], start, goal,
                      f'{kind}goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', done,
                      moving=job.moving, mode=mode)
