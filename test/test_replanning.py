@@ -372,6 +372,14 @@ def test_a_held_robot_off_the_goal_is_recovered_from_its_state_ahead():
     assert 'from the held robot' in job.reason
 
 
+def test_a_slow_axis_mid_motion_is_no_held_robot():
+    """Tracking lost while the controller tracks: recovered from the measurement, at once."""
+    policy = policy_with_motion()
+    job = policy.check(held_measurement(1.0), controller_mode=Mode.TRACKING)
+    assert job.kind is PlanKind.RECOVERY and job.start_t == pytest.approx(1.0)
+    assert not job.from_held_robot
+
+
 def test_a_moving_robot_is_recovered_from_its_measurement():
     """Tracking lost mid-motion with the axis moving: the recovery starts at the measurement."""
     policy = policy_with_motion()

@@ -457,14 +457,21 @@ class ReplanPolicy:
         self.in_flight = job
         return GoalDecision(job=job)
 
-    def check(self, measured):
+    def check(self, measured, controller_mode=None):
         """
         Look for lost tracking; return a recovery job, a failure report, or None.
+
+        The robot counts as held (a recovery from its state predicted ahead)
+        when its axis is slow and the controller does not run a motion: it
+        reports a hold or a fault's recovery, or (its mode unknown) the
+        motion has ended. A slow axis mid-motion is a moving robot's.
 
         Parameters
         ----------
         measured : Measured
             The latest measurement with the controller's compensator.
+        controller_mode : Mode, optional
+            The controller's latest reported mode.
 
         Returns
         -------
@@ -489,7 +496,9 @@ class ReplanPolicy:
                           measured.t, motion.goal)
         self.recoveries += 1
         reason = f'recovery {self.recoveries} of {self.settings.max_recoveries}: {reason}'
-        if self.held(measured):
+        running = controller_mode is Mode.TRACKING if controller_mode is not None \
+            else measured.t <= motion.end_t
+        if self.held(measured) and not running:
             start_t = measured.t + self.lead_s
             pose, moving = held_start(self.link, measured, self.lead_s)
             reason = f'{reason}; from the held robot, {self.lead_s:.3f} s ahead'

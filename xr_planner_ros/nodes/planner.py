@@ -238,7 +238,7 @@ class PlannerNode(Node):
         if measured is None:
             return
         with self._policy_lock:
-            found = self.policy.check(measured)
+            found = self.policy.check(measured, self.controller_mode)
         if isinstance(found, Report):
             self._replan_event(found)
         elif found is not None:
