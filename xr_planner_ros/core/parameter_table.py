@@ -290,7 +290,8 @@ CONTROLLER_PARAMS = (
     ParamSpec('controller.disturbance_gain', 1.0, 'disturbance observer gain; 0 disables it',
               0.0, 1.0),
     ParamSpec('controller.state_timeout_s', 0.1,
-              'joint_states older than this send the controller to fault [s]', 1e-4, 60.0),
+              'no new joint_states for this long send the controller to fault (in wall '
+              'time, of the loop\'s own running time) [s]', 1e-4, 60.0),
     ParamSpec('controller.wall_state_timeout_s', 2.0,
               'no joint_states for this long on the steady clock send the controller to '
               'fault, also when simulated time has stopped [s]', 1e-3, 3600.0),
