@@ -80,8 +80,9 @@ cancellation of the passive link's reaction, so the damper takes energy
 from a link that still turns (the computed-torque hold after a motion
 takes none, with ``g0 = 0``). It does so only slowly, at fourth order in
 the link's rate: a link found turning is not brought to rest, and the
-controller then stays ``RECOVERING`` (that needs a plan from a moving
-state).
+controller then stays ``RECOVERING``; it takes a plan from the held robot
+(:func:`~xr_planner_ros.core.replanning.held_start`) that starts where the
+robot is.
 """
 
 import collections
