@@ -430,3 +430,14 @@ def test_a_goal_for_a_held_robot_with_a_turning_link_starts_ahead():
     late = policy.on_goal(GOAL, 3.0, at_rest=False, controller_mode=Mode.READY,
                           robot=held_measurement(3.0)).job
     assert policy.finished(late, True, '', 4.0).event is ReplanEvent.SPLICE_REFUSED
+
+
+def test_the_lead_of_a_plan_from_a_held_robot_follows_those_plans():
+    """A 3 s correction plan lengthens the next correction's lead, not a splice's."""
+    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    now = policy.motions[-1].end_t + settings.settle_s + 0.1
+    job = policy.check(held_measurement(now))
+    policy.finished(job, False, 'infeasible', now + 3.0)
+    assert policy.held_lead_s == pytest.approx(3.2)
+    assert policy.lead_s == pytest.approx(0.7)

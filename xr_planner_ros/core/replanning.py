@@ -369,11 +369,23 @@ class ReplanPolicy:
         self._exhausted = False
         self._quiet_until = -math.inf
         self._plan_times = collections.deque(maxlen=PLAN_TIME_WINDOW)
+        self._held_plan_times = collections.deque(maxlen=PLAN_TIME_WINDOW)
 
     @property
     def expected_plan_time_s(self):
         """Return the planning time to expect: the configured one or the longest recent plan."""
         return max([self.settings.plan_time_s, *self._plan_times])
+
+    @property
+    def held_lead_s(self):
+        """
+        Return the lead of a plan from a held robot [s].
+
+        Such plans run in ``replan.recovery_mode``, which may take longer than
+        the others: the lead covers the longest of them as well.
+        """
+        return max([self.expected_plan_time_s, *self._held_plan_times]) + \
+            self.settings.splice_margin_s
 
     @property
     def lead_s(self):
@@ -443,6 +455,7 @@ class ReplanPolicy:
         under_way = current is not None and current.start_t <= now_t < current.end_t
         if not under_way and measured and not at_rest and robot is not None and \
                 self.held(robot):
+            switch_t = now_t + self.held_lead_s
             pose, moving = held_start(self.link, robot, switch_t - robot.t)
             job = PlanJob(PlanKind.FROM_HOLD, goal, pose, moving, switch_t, now_t,
                           reason=f'new goal from the held robot, {switch_t - now_t:.3f} s ahead')
@@ -499,9 +512,10 @@ class ReplanPolicy:
         running = controller_mode is Mode.TRACKING if controller_mode is not None \
             else measured.t <= motion.end_t
         if self.held(measured) and not running:
-            start_t = measured.t + self.lead_s
-            pose, moving = held_start(self.link, measured, self.lead_s)
-            reason = f'{reason}; from the held robot, {self.lead_s:.3f} s ahead'
+            lead = self.held_lead_s
+            start_t = measured.t + lead
+            pose, moving = held_start(self.link, measured, lead)
+            reason = f'{reason}; from the held robot, {lead:.3f} s ahead'
         else:
             start_t = measured.t
             pose = Pose2D(*(float(v) for v in measured.q[:3]))
@@ -573,7 +587,8 @@ class ReplanPolicy:
         """
         if self.in_flight is job:
             self.in_flight = None
-        self._plan_times.append(max(now_t - job.submitted_t, 0.0))
+        took = max(now_t - job.submitted_t, 0.0)
+        (self._held_plan_times if job.from_held_robot else self._plan_times).append(took)
         if job.kind is PlanKind.FROM_REST:
             return None
         if job.kind is PlanKind.FROM_HOLD:
