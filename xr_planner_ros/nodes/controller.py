@@ -361,11 +361,12 @@ class ControllerNode(Node):
         if self.pending is not None and now_ns + self._lead_ns() >= self.pending.start_ns:
             self._activate_pending()
         efforts = self.zero_effort if self.state is None else self._step(now_ns)
-        self.latency.sent(self._seconds(now_ns), efforts)
         if self.settings.timed_actuation:
             self.timed_pub.publish(timed_effort_message(
                 efforts, self.robot.active_joint_names, now_ns + self._lead_ns(),
                 self._preview(), self.period_s))
+        else:
+            self.latency.sent(self._seconds(now_ns), efforts)
         self.last_command = command_message(efforts, self.robot.active_joint_names)
         self.command_pub.publish(self.last_command)
 
