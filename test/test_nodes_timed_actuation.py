@@ -31,7 +31,7 @@ from test_nodes_harness import (assert_ros_isolated, make_node, make_probe, PAPE
                                 wait_until)
 from trajectory_msgs.msg import JointTrajectory
 
-from xr_planner_ros.core.actuation import TIMED_COMMAND_TOPIC
+from xr_planner_ros.core.actuation import PreviewPoint, TIMED_COMMAND_TOPIC
 from xr_planner_ros.core.units import NS_PER_S
 from xr_planner_ros.nodes.controller import ControllerNode
 from xr_planner_ros.nodes.conversions import (command_message, timed_effort_message,
@@ -89,8 +89,8 @@ def test_the_plant_applies_each_point_from_its_instant_then_ignores_bare_command
     wait_until(lambda: timed_pub.get_subscription_count(), STARTUP_TIMEOUT_S,
                f'the plant to subscribe to {TIMED_COMMAND_TOPIC}')
     effect_ns = probe.get_clock().now().nanoseconds + int(AHEAD_S * NS_PER_S)
-    timed_pub.publish(timed_effort_message(FIRST, ACTIVE, effect_ns, preview=[SECOND],
-                                           period_s=PREVIEW_PERIOD_S))
+    timed_pub.publish(timed_effort_message(
+        FIRST, ACTIVE, effect_ns, preview=[PreviewPoint(PREVIEW_PERIOD_S, np.array(SECOND))]))
     wait_until(lambda: first_stamp_with(states, SECOND) is not None, STATUS_TIMEOUT_S,
                'the preview point applied')
     first, second = first_stamp_with(states, FIRST), first_stamp_with(states, SECOND)

@@ -53,8 +53,14 @@ PREDICTION_MAX_S = 0.1
 MAX_ACTUATION_LEAD_S = 0.5 * PREDICTION_MAX_S
 # Largest number of preview points a timed command may carry (controller.preview_steps).
 MAX_PREVIEW_STEPS = 40
-# Entries a schedule keeps: a command with its longest preview, several times over.
-SCHEDULE_SIZE = 4 * (MAX_PREVIEW_STEPS + 1)
+# A motion starts with the step whose effort (on the grid) would act less
+# than this long (at least a period) before the motion's start; its effort
+# acts at the start exactly. A step that comes this much late still starts
+# the motion on time [s].
+START_AHEAD_S = 0.03
+# Entries a schedule keeps: a command with its longest preview and the end
+# of its motion, several times over.
+SCHEDULE_SIZE = 4 * (MAX_PREVIEW_STEPS + 2)
 
 
 @dataclass(frozen=True)
@@ -69,6 +75,24 @@ class Segment:
     def duration(self):
         """Return the length of the interval [s]."""
         return self.end - self.start
+
+
+@dataclass(frozen=True)
+class PreviewPoint:
+    """
+    One more effort of a timed command, acting ``offset_s`` after the command's own.
+
+    Attributes
+    ----------
+    offset_s : float
+        Time from the command's effect instant to this effort's [s], positive.
+    efforts : numpy.ndarray
+        One effort per active joint.
+
+    """
+
+    offset_s: float
+    efforts: np.ndarray
 
 
 class EffortSchedule:
@@ -143,18 +167,27 @@ class EffortSchedule:
         """
         if not end > start:
             return []
-        times = [t for t, _ in self._entries if start < t < end]
+        current = self.zero if before is None else np.asarray(before, float)
+        changes = []
+        for t, efforts in self._entries:
+            if t <= start:
+                current = efforts
+            elif t < end:
+                changes.append((t, efforts))
+            else:
+                break
         if self._entries:
             release = self._entries[-1][0] + self.hold_s
-            if start < release < end:
-                times.append(release)
-        cuts = [start, *sorted(times), end]
-        fallback = self.zero if before is None else np.asarray(before, float)
+            if release <= start:
+                current = self.zero
+            elif release < end:
+                changes.append((release, self.zero))
         segments = []
-        for a, b in zip(cuts[:-1], cuts[1:]):
-            efforts = fallback if not self._entries or a < self._entries[0][0] \
-                else self.in_effect(a)
-            segments.append(Segment(a, b, efforts))
+        for t, efforts in changes:
+            if t > start:
+                segments.append(Segment(start, t, current))
+            start, current = max(start, t), efforts
+        segments.append(Segment(start, end, current))
         return segments
 
     def forget_before(self, t):
@@ -193,3 +226,59 @@ class StarvationWatchdog:
             self.starved_s += min(max(t - self._last_step, 0.0), self.step_s)
         self._last_step = t
         return self.starved_s
+
+
+class EffectGrid:
+    """
+    Effect instants of timed commands on the grid of the control timer.
+
+    The law averages each effort over one period (zero-order hold), so the
+    efforts must act over equal periods. A timer callback comes a little
+    late, by a varying amount, and an effort acting at its call time plus
+    the lead would act over unequal periods. Instead each step's effort acts
+    one lead after the step's *nominal* instant (the timer's grid point at
+    or before the call): the plant holds efforts over equal periods whatever
+    the delays. A callback late by a period or more has the next grid point
+    (the preview of the step before covered the one it missed); the step
+    after it, whose point is taken, has none (:meth:`effect_ns` returns
+    None) and sends nothing. A motion's first command, sent a little ahead
+    to act at the motion's start exactly, takes the grid points before it
+    (:meth:`take`).
+
+    Parameters
+    ----------
+    origin_ns : int
+        An instant of the timer's grid (its start) [ns].
+    period_ns : int
+        The control period [ns], positive.
+
+    """
+
+    def __init__(self, origin_ns, period_ns):
+        if not period_ns > 0:
+            raise ValueError(f'the control period must be positive, got {period_ns} ns')
+        self.origin_ns = int(origin_ns)
+        self.period_ns = int(period_ns)
+        self.last_ns = None
+
+    def effect_ns(self, now_ns, lead_ns):
+        """
+        Return the effect instant of a step called at ``now_ns``, or None if it is taken.
+
+        It is the step's nominal instant plus ``lead_ns`` or, when the lead
+        is shorter than the delay, the first such grid instant not passed.
+        """
+        now_ns = int(now_ns)
+        nominal = self.origin_ns + (now_ns - self.origin_ns) // self.period_ns * self.period_ns
+        effect = nominal + int(lead_ns)
+        if effect < now_ns:
+            effect += -(-(now_ns - effect) // self.period_ns) * self.period_ns
+        if self.last_ns is not None and effect <= self.last_ns:
+            return None
+        self.last_ns = effect
+        return effect
+
+    def take(self, until_ns):
+        """Mark the grid instants up to ``until_ns`` taken: a command acts from then."""
+        until_ns = int(until_ns)
+        self.last_ns = until_ns if self.last_ns is None else max(self.last_ns, until_ns)

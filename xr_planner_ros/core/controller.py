@@ -92,7 +92,7 @@ import math
 
 import numpy as np
 
-from .actuation import EffortSchedule, PREDICTION_MAX_S, SCHEDULE_SIZE
+from .actuation import EffortSchedule, PREDICTION_MAX_S, PreviewPoint, SCHEDULE_SIZE
 from .integrate import rk4_step, simpson_average
 from .parameter_table import CONTROLLER_PARAMS, TableFields
 from .reference import (decoupling_terms, flat_from_compensated_state, flat_reference,
@@ -110,6 +110,8 @@ SPLICE_TOLERANCE = 1e-6
 # A step later or earlier than the previous one planned by more than this carries
 # the compensator over the difference [s] (below it the schedules agree).
 COMPENSATOR_TIME_TOL = 1e-9
+# A step whose effort acts this close before its reference's end holds instead [s].
+END_TIME_TOL = 1e-9
 
 
 class Mode(enum.Enum):
@@ -282,10 +284,13 @@ class ControlOutput:
         Whether a force hit the saturation.
     det : float
         ``det J`` at the measured state while tracking (NaN otherwise).
-    preview : tuple of numpy.ndarray
+    preview : tuple of PreviewPoint
         While tracking, with ``preview_steps``: the efforts expected for the
         periods after this one (the law's trend over this period carried
-        on), for a plant to apply if the next command comes late.
+        on), for a plant to apply if the next command comes late. A motion
+        that ends within them ends the preview with the hold's effort at the
+        goal, from the reference's last instant: a plan that ends with an
+        acceleration (fast mode) stops exactly there.
 
     """
 
@@ -579,9 +584,14 @@ class DFLController:
             reference.at(reference.duration).value[:3]), dtype=float)
         self.mode = Mode.TRACKING
 
-    def _reference_time(self, t, measured_t):
-        """Make due splices; return ``t`` and ``measured_t`` on the running reference."""
-        while self._splices and self._splices[0].switch_t <= t and self.mode in SPLICE_MODES:
+    def _reference_time(self, t, measured_t, acting):
+        """
+        Make due splices; return ``t`` and ``measured_t`` on the running reference.
+
+        A splice is due when the step's effort acts at or after its switch instant.
+        """
+        while self._splices and self._splices[0].switch_t <= acting and \
+                self.mode in SPLICE_MODES:
             due = self._splices.pop(0)
             self._switch(due.reference, due.switch_t)
         offset = self._time_offset
@@ -735,21 +745,21 @@ class DFLController:
         output = self._step(t, q, qd, dt, measured_t, lead, measured, preview_steps)
         effect = float(t) + lead
         self._history.add(effect, output.forces)
-        for index, efforts in enumerate(output.preview, start=1):
-            self._history.add(effect + index * dt, efforts)
+        for point in output.preview:
+            self._history.add(effect + point.offset_s, point.efforts)
         return output
 
     def _step(self, t, q, qd, dt, measured_t, lead, measured, preview_steps):
         """:meth:`step` after its checks; ``measured`` is the measurement time on its scale."""
         acting = float(t) + lead
-        t, measured_t = self._reference_time(t, measured_t)
+        t, measured_t = self._reference_time(t, measured_t, acting)
         if self.mode in (Mode.RECOVERING, Mode.READY):
             output = self._recover(float(t), np.asarray(q, float), np.asarray(qd, float))
             self._applied = output.forces
             return output
         if self.mode in (Mode.IDLE, Mode.FAULT) or self.reference is None:
             return self._idle_output()
-        if t >= self.reference.duration:
+        if t + lead >= self.reference.duration - END_TIME_TOL:
             self.mode = Mode.HOLDING
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         if 0.0 < acting - measured <= PREDICTION_MAX_S:
@@ -764,7 +774,7 @@ class DFLController:
             except SingularityError as error:
                 self.fault(str(error))
                 return self._idle_output()
-            self._compensator_t = acting + dt
+            self._compensator_t = acting + self._interval(t + lead, dt, preview_steps)
         self._applied = output.forces
         return output
 
@@ -774,26 +784,43 @@ class DFLController:
         return ControlOutput(forces=np.zeros(self.active_count), mode=self.mode, rho=nan,
                              position_error_m=nan, angle_error_rad=nan)
 
+    def _ends_within_preview(self, t, dt, preview_steps):
+        """Whether the reference ends before the last preview point of a step at ``t``."""
+        return preview_steps > 0 and not self._splices and \
+            self.reference.duration - t < (preview_steps + 1) * dt
+
+    def _interval(self, t, dt, preview_steps):
+        """
+        Length of the interval a tracking step at ``t`` averages over [s].
+
+        A period, or less when the motion ends within the preview: the
+        step's effort acts until the end, the hold's from then on.
+        """
+        if self._ends_within_preview(t, dt, preview_steps):
+            return min(dt, self.reference.duration - t)
+        return dt
+
     def _track(self, t, q, qd, dt, preview_steps=0):
         """
         One sampled step of the linearising law, with ZOH and mismatch compensation.
 
         The preview carries the law's change over the period (its effort at
-        the end of the interval less that at the start) on, period by period.
+        the end of the interval less that at the start) on, period by period,
+        up to the end of the motion.
         """
+        interval = self._interval(t, dt, preview_steps)
         state = np.concatenate([q, qd, [self.xi, self.eta]])
         first = self._law(t, state)
         if self.settings.zoh_compensation:
-            forces, predicted, last = self._interval_average(t, state, first, dt)
+            forces, predicted, last = self._interval_average(t, state, first, interval)
         else:
             forces, last = first.forces, first
-            predicted = state + dt * first.derivative
-            predicted[6] = self.xi + self.eta * dt + 0.5 * first.derivative[7] * dt * dt
+            predicted = state + interval * first.derivative
+            predicted[6] = self.xi + self.eta * interval + \
+                0.5 * first.derivative[7] * interval * interval
         self._compensator_rate = float(last.derivative[7])
         self.xi, self.eta = float(predicted[6]), float(predicted[7])
-        trend = last.forces - first.forces
-        preview = tuple(self._saturate(forces + self.correction + k * trend)[0]
-                        for k in range(1, preview_steps + 1))
+        preview = self._preview(t, dt, preview_steps, forces, last.forces - first.forces)
         forces, saturated = self._saturate(forces + self.correction)
         desired = self.reference.at(t).value
         axis = first.axis
@@ -802,6 +829,26 @@ class DFLController:
             position_error_m=float(np.hypot(*(desired[:2] - axis[:2]))),
             angle_error_rad=float(desired[2] - axis[2]), rho_limited=first.rho_limited,
             saturated=saturated, det=first.det, preview=preview)
+
+    def _preview(self, t, dt, preview_steps, forces, trend):
+        """
+        Preview points of a tracking step at ``t``: the trend, then the end of the motion.
+
+        Within the motion, point ``k`` is ``k`` periods on; a motion that
+        ends within the preview ends it with the hold's effort at the goal.
+        """
+        remaining = self.reference.duration - t
+        ends = self._ends_within_preview(t, dt, preview_steps)
+        points = [PreviewPoint(offset_s=k * dt,
+                               efforts=self._saturate(forces + self.correction + k * trend)[0])
+                  for k in range(1, preview_steps + 1) if not ends or k * dt < remaining]
+        if ends:
+            points.append(PreviewPoint(offset_s=remaining, efforts=self._end_efforts()))
+        return tuple(points)
+
+    def _end_efforts(self):
+        """Return the hold's effort at the goal, at rest: what acts from the motion's end."""
+        return self._hold(self.goal_joints, np.zeros_like(self.goal_joints)).forces
 
     def _interval_average(self, t, state, first, dt):
         """Simpson average of the law's effort along an RK4 prediction; its end stage."""

@@ -435,10 +435,14 @@ class PPRRobot:
         theta, theta_d = q[2], qd[2]
         c, s = math.cos(theta), math.sin(theta)
         g0 = self.params.g0
-        rhs = np.array([forces[0] + self.md * c * theta_d ** 2,
-                        forces[1] + self.md * s * theta_d ** 2 - self.my * g0,
-                        -self.md * g0 * c])
-        return np.linalg.solve(self.mass_matrix(theta), rhs)
+        fx = forces[0] + self.md * c * theta_d ** 2
+        fy = forces[1] + self.md * s * theta_d ** 2 - self.my * g0
+        torque = -self.md * g0 * c
+        # M(q) is arrow-shaped: eliminate x'' and y'' (the Schur complement of theta).
+        theta_dd = (torque + self.md * s * fx / self.mx - self.md * c * fy / self.my) / \
+            (self.inertia - self.md ** 2 * (s * s / self.mx + c * c / self.my))
+        return np.array([(fx + self.md * s * theta_dd) / self.mx,
+                         (fy - self.md * c * theta_dd) / self.my, theta_dd])
 
     def static_forces(self, theta):
         """

@@ -83,7 +83,8 @@ from .declared_parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, loop_qos, REFERENCE_QOS, STATE_QOS
 from .replan_messages import COMPENSATOR_TOPIC, compensator_message
 from .runner import exit_with, spin_node
-from ..core.actuation import StarvationWatchdog, TIMED_COMMAND_TOPIC
+from ..core.actuation import (EffectGrid, START_AHEAD_S, StarvationWatchdog,
+                              TIMED_COMMAND_TOPIC)
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.lockstep import Answer, ControllerLockstep
 from ..core.loop_settings import configured_robot, ControllerNodeSettings
@@ -181,7 +182,9 @@ class ControllerNode(Node):
                                  REFERENCE_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_state,
                                  loop_qos(self.settings.lockstep))
+        self.effect_grid = None
         if not self.settings.lockstep:
+            self.effect_grid = EffectGrid(self._now_ns(), int(round(self.period_s * NS_PER_S)))
             self.create_timer(self.period_s, self._on_timer)
         self.create_timer(self.settings.diagnostics_period_s, self._publish_diagnostics,
                           clock=self.steady)
@@ -358,24 +361,61 @@ class ControllerNode(Node):
 
     def _control(self, now_ns):
         """One control step at time ``now_ns`` with the latest state."""
-        if self.pending is not None and now_ns + self._lead_ns() >= self.pending.start_ns:
-            self._activate_pending()
-        efforts = self.zero_effort if self.state is None else self._step(now_ns)
+        effect_ns = self._effect_ns(now_ns)
+        if effect_ns is None:
+            return
+        if self.pending is not None and self._starts_now(effect_ns) and \
+                self._activate_pending() and self.settings.timed_actuation:
+            effect_ns = max(effect_ns, self.active_start_ns)
+            self.effect_grid.take(effect_ns)
+        efforts = self.zero_effort if self.state is None else self._step(now_ns, effect_ns)
         if self.settings.timed_actuation:
             self.timed_pub.publish(timed_effort_message(
-                efforts, self.robot.active_joint_names, now_ns + self._lead_ns(),
-                self._preview(), self.period_s))
+                efforts, self.robot.active_joint_names, effect_ns, self._preview()))
         else:
             self.latency.sent(self._seconds(now_ns), efforts)
         self.last_command = command_message(efforts, self.robot.active_joint_names)
         self.command_pub.publish(self.last_command)
 
-    def _step(self, now_ns):
-        """Efforts of one control-law step at ``now_ns`` (zero, and a fault, if not finite)."""
+    def _effect_ns(self, now_ns):
+        """
+        Instant the effort of a step at ``now_ns`` acts from; None: this step sends nothing.
+
+        With timed commands, on the timer's grid
+        (:class:`~xr_planner_ros.core.actuation.EffectGrid`); otherwise now
+        plus the lead (zero in lockstep, the measured latency otherwise).
+        """
+        if self.settings.timed_actuation:
+            return self.effect_grid.effect_ns(now_ns, self._lead_ns())
+        return now_ns + self._lead_ns()
+
+    def _starts_now(self, effect_ns):
+        """
+        Whether the pending reference starts with this step, whose effort acts at ``effect_ns``.
+
+        With timed commands, at the step whose effort would act less than
+        ``START_AHEAD_S`` (at least a period) before the start: its effort
+        then acts at the start exactly, as a plan that starts with an
+        acceleration (fast mode) needs, and the steps until then send
+        nothing. Otherwise at the first step whose effort acts at or after
+        the start.
+        """
+        start_ns = self.pending.start_ns
+        if self.settings.timed_actuation:
+            ahead_ns = max(int(START_AHEAD_S * NS_PER_S), self.effect_grid.period_ns)
+            return effect_ns + ahead_ns > start_ns
+        return effect_ns >= start_ns
+
+    def _step(self, now_ns, effect_ns):
+        """
+        Efforts of one control-law step at ``now_ns``, acting at ``effect_ns``.
+
+        Zero, and a fault, if not finite.
+        """
         origin = self.active_start_ns or now_ns
         t = (now_ns - origin) / NS_PER_S
         measured_t = (self.state.stamp_ns - origin) / NS_PER_S
-        latency = self._lead_ns() / NS_PER_S
+        latency = (effect_ns - now_ns) / NS_PER_S
         mode = self.controller.mode
         self.compensator_pub.publish(compensator_message(self.controller.compensator, now_ns))
         preview_steps = self.settings.preview_steps if self.settings.timed_actuation else 0
@@ -396,8 +436,8 @@ class ControllerNode(Node):
     def _preview(self):
         """Return the expected efforts after this step's (none unless tracking, finite)."""
         output = self.last_output
-        if self.state is None or output is None or not output.preview or \
-                not np.all(np.isfinite(output.preview)):
+        if self.state is None or output is None or \
+                not all(np.all(np.isfinite(point.efforts)) for point in output.preview):
             return ()
         return output.preview
 
@@ -419,8 +459,8 @@ class ControllerNode(Node):
         Start the pending reference, unless a motion is under way or the robot moved.
 
         Its time is counted from its stamp, so the controller and the planner
-        share one timeline; it starts at the first control instant whose
-        effort acts at or after the stamp.
+        share one timeline (see :meth:`_starts_now` for the step it starts
+        with). Return whether it started.
         """
         pending, self.pending = self.pending, None
         try:
@@ -431,11 +471,12 @@ class ControllerNode(Node):
         except ValueError as exc:
             self.rejection = str(exc)
             self.get_logger().error(f'rejected reference at its start: {exc}')
-            return
+            return False
         self.controller.start(pending.reference)
         self.active_start_ns = pending.start_ns
         self.stats = TrackingStats()
         self._publish_diagnostics()
+        return True
 
     def _mode_changed(self, what):
         """Log a recovery step and report it at once."""

@@ -455,21 +455,27 @@ class TimedEfforts:
     efforts: np.ndarray
 
 
-def timed_effort_message(forces, joints, effect_ns, preview=(), period_s=0.0):
+def timed_effort_message(forces, joints, effect_ns, preview=()):
     """
     ``JointTrajectory`` of a timed command: the efforts, acting from ``effect_ns``.
 
     The header stamp is the effect time; ``joint_names`` are the active
-    joints, in the order of the efforts. Each preview effort is one more
-    point, ``period_s`` after the one before.
+    joints, in the order of the efforts. Each
+    :class:`~xr_planner_ros.core.actuation.PreviewPoint` is one more point,
+    its ``offset_s`` after the first.
     """
     msg = JointTrajectory()
     msg.header.stamp = time_msg(effect_ns)
     msg.joint_names = list(joints)
-    msg.points = [JointTrajectoryPoint(effort=[float(f) for f in efforts],
-                                       time_from_start=duration_msg(index * period_s))
-                  for index, efforts in enumerate([forces, *preview])]
+    msg.points = [_effort_point(forces, 0.0)] + [_effort_point(point.efforts, point.offset_s)
+                                                 for point in preview]
     return msg
+
+
+def _effort_point(efforts, offset_s):
+    """One ``JointTrajectoryPoint`` with efforts only, ``offset_s`` from the stamp."""
+    return JointTrajectoryPoint(effort=[float(f) for f in efforts],
+                                time_from_start=duration_msg(offset_s))
 
 
 def timed_efforts_from_message(msg, joints):
