@@ -167,6 +167,13 @@ def test_taken_instants_are_skipped():
     assert grid.effect_ns(21, 30) == 50
 
 
+def test_a_clock_that_goes_back_does_not_stop_the_steps():
+    """Instants taken further ahead than a prediction reaches are forgotten."""
+    grid = EffectGrid(origin_ns=0, period_ns=5 * 10 ** 6)
+    assert grid.effect_ns(10 ** 10, 0) == 10 ** 10
+    assert grid.effect_ns(10 ** 9, 0) == 10 ** 9, 'the clock went back 9 s'
+
+
 def test_a_motion_that_ends_within_the_preview_ends_it_with_the_hold(plans):
     """The last points: the law's trend up to the end, then the hold's effort from the end on."""
     plan = plans['fast']

@@ -41,6 +41,8 @@ import math
 
 import numpy as np
 
+from .units import NS_PER_S
+
 # Topic of the timed commands (trajectory_msgs/JointTrajectory, one point:
 # the efforts and, in the header stamp, the instant they act from), relative
 # to the controller's namespace.
@@ -267,13 +269,16 @@ class EffectGrid:
 
         It is the step's nominal instant plus ``lead_ns`` or, when the lead
         is shorter than the delay, the first such grid instant not passed.
+        Instants taken further ahead than a prediction reaches are
+        forgotten (the clock went back).
         """
         now_ns = int(now_ns)
         nominal = self.origin_ns + (now_ns - self.origin_ns) // self.period_ns * self.period_ns
         effect = nominal + int(lead_ns)
         if effect < now_ns:
             effect += -(-(now_ns - effect) // self.period_ns) * self.period_ns
-        if self.last_ns is not None and effect <= self.last_ns:
+        taken = self.last_ns is not None and effect <= self.last_ns
+        if taken and self.last_ns - effect <= PREDICTION_MAX_S * NS_PER_S:
             return None
         self.last_ns = effect
         return effect

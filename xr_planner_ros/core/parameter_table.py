@@ -322,8 +322,9 @@ CONTROLLER_PARAMS = (
               'largest difference of a spliced reference\'s start from the running one at '
               'the switch instant (x, y, theta, xi and their rates; SI units)', 0.0, BIG),
     ParamSpec('controller.actuation_lead_s', 0.02,
-              'wall time: each command acts this long after its control instant (the plant '
-              'follows the timed commands of controller/effort_trajectory); 0: commands act '
+              'wall time: each command acts this long after its step\'s instant on the timer\'s '
+              'grid (the plant follows the timed commands of controller/effort_trajectory); '
+              '0: commands act '
               'on arrival and the controller predicts with the measured latency [s]',
               0.0, MAX_ACTUATION_LEAD_S, read_only=True),
     ParamSpec('controller.preview_steps', 8,
