@@ -38,8 +38,11 @@ DRIVER_TIMEOUT_S = 60.0
 SHORT_LIFETIME_S = 0.5
 TEST_LIFETIME_S = 60.0
 
+# The driver takes Ctrl-C as a terminal's process does, also when the tests run
+# in a background job (whose children start with SIGINT ignored).
 DRIVER = textwrap.dedent('''
-    import sys, time
+    import signal, sys, time
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from xr_planner_ros.cpu_load import CpuLoad
     how = sys.argv[1]
     with CpuLoad(1, {lifetime}) as load:
