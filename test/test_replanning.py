@@ -407,14 +407,19 @@ def test_a_mode_report_older_than_the_motion_start_voids_nothing():
 
 
 def test_a_late_recovery_from_a_held_robot_is_not_published():
-    """Ready after its switch instant: reported as failed, nothing to publish."""
+    """Ready after its switch instant: reported as failed, nothing published, tried again."""
     settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)
     policy = policy_with_motion(settings)
     now = policy.motions[-1].end_t + settings.settle_s + 0.1
     job = policy.check(held_measurement(now))
-    report = policy.finished(job, True, '', job.start_t + 0.1)
+    ready_t = job.start_t + 0.1
+    report = policy.finished(job, True, '', ready_t)
     assert report.event is ReplanEvent.RECOVERY_FAILED
     assert 'after its start: not published' in report.reason
+    retry = policy.check(held_measurement(ready_t + 0.005))
+    assert retry is not None, 'a plan that came late is tried again at once'
+    assert retry.start_t - retry.submitted_t > ready_t - job.submitted_t, \
+        'with a lead longer than the late plan took'
 
 
 def test_a_goal_for_a_held_robot_with_a_turning_link_starts_ahead():

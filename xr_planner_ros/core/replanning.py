@@ -604,6 +604,9 @@ class ReplanPolicy:
                               f'{job.reason}; no feasible plan from the measured state '
                               f'({reason}): the controller holds', job.start_t, job.goal)
             if job.start_t > job.submitted_t and now_t >= job.start_t:
+                # A timing miss, not a robot off its plan: try again at once,
+                # with a lead that now covers this plan's time.
+                self._quiet_until = now_t
                 return Report(ReplanEvent.RECOVERY_FAILED,
                               f'{job.reason}; the plan from the held robot was ready '
                               f'{now_t - job.start_t:.3f} s after its start: not published',
