@@ -178,8 +178,10 @@ class ReplanLoop:
             self._hand_over(job, reference, now)
 
     def _hand_over(self, job, reference, now):
-        if job.kind is PlanKind.FROM_REST:
+        if job.kind in (PlanKind.FROM_REST, PlanKind.AFTER_MOTION):
             start_t = now + START_DELAY_S
+            if job.kind is PlanKind.AFTER_MOTION:
+                start_t = max(job.start_t, start_t)
             self.pending_start = (start_t, reference)
             self.policy.published(job, reference, start_t)
             return

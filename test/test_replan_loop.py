@@ -103,18 +103,34 @@ def test_a_goal_mid_motion_is_spliced_without_a_jump(planner, first_plan, mass_f
 
 def test_splices_refused_for_a_late_plan_and_an_infeasible_goal_leave_the_motion(
         planner, first_plan):
-    """A plan ready after its switch, then a goal out of range: both refused, motion on."""
+    """A plan ready after its switch, then a goal out of range: both refused, motion on.
+
+    Each refused goal is planned again from the motion's end; the newer one
+    replaces the first, and is refused from rest too.
+    """
     loop = loop_for(planner, first_plan, plan_delay_s=1.0, settle_s=100.0)
     record = loop.run([(2.0, SPLICE_GOAL), (4.0, OUT_OF_RANGE)], 5.0)
     record = loop.run_to_end(1.0)
     events = [(r.event.value, r.reason) for r in record.reports]
-    assert [e for e, _ in events] == ['splice_refused', 'splice_refused']
+    assert [e for e, _ in events] == ['splice_refused'] * 3
     assert 'after its switch instant' in events[0][1]
     assert 'infeasible' in events[1][1] and 'joint range' in events[1][1]
+    assert 'from rest at the end of the motion' in events[2][1]
     assert record.switches == []
     position, angle = final_errors(record, end_pose(loop))
     np.testing.assert_allclose(end_pose(loop)[:2], [planner.config.goal.x,
                                                     planner.config.goal.y], atol=1e-9)
+    assert position < GOAL_TOL_M and angle < GOAL_TOL_RAD
+
+
+def test_a_goal_refused_as_a_splice_is_reached_after_the_motion(planner, first_plan):
+    """A plan ready after its switch instant: the motion ends, then the robot goes to the goal."""
+    loop = loop_for(planner, first_plan, plan_delay_s=1.0, settle_s=100.0)
+    loop.run([(2.0, SPLICE_GOAL)], 4.5)
+    record = loop.run_to_end(1.0)
+    assert [r.event.value for r in record.reports] == ['splice_refused']
+    np.testing.assert_allclose(end_pose(loop)[:2], [SPLICE_GOAL.x, SPLICE_GOAL.y], atol=1e-9)
+    position, angle = final_errors(record, end_pose(loop))
     assert position < GOAL_TOL_M and angle < GOAL_TOL_RAD
 
 

@@ -135,6 +135,41 @@ def test_a_late_plan_is_refused_and_a_timely_one_spliced():
     assert policy.finished(job, True, '', 2.1).event is ReplanEvent.SPLICE
 
 
+def test_a_goal_whose_switch_would_come_after_the_end_starts_from_the_motion_goal():
+    """Nothing left to splice into: planned from rest at the motion's end, to start after it."""
+    settings = ReplanSettings.defaults(plan_time_s=3.0, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    job = policy.on_goal(OTHER, 2.0, at_rest=False).job
+    assert job.kind is PlanKind.AFTER_MOTION and job.moving is None
+    assert (job.start.x, job.start.y) == pytest.approx((0.5 + 0.25 * 4.0, 1.0))
+    assert job.start_t == pytest.approx(2.0 + 3.2)
+    assert policy.finished(job, True, '', 4.0) is None, 'no re-planning event: a new motion'
+    early = policy_with_motion(ReplanSettings.defaults(plan_time_s=1.9, splice_margin_s=0.2))
+    job = early.on_goal(OTHER, 2.0, at_rest=False).job
+    assert job.kind is PlanKind.AFTER_MOTION
+    assert job.start_t == pytest.approx(4.0 + 0.2), 'at least the margin after the end'
+
+
+@pytest.mark.parametrize('late', [False, True])
+def test_a_refused_splice_is_planned_from_the_end_of_the_motion(late):
+    """Infeasible from the switch state, or too late: the motion goes on, then the goal."""
+    policy = policy_with_motion()
+    job = policy.on_goal(OTHER, 1.0, at_rest=False).job
+    ready_t = job.start_t + 0.01 if late else 1.2
+    report = policy.finished(job, late, 'infeasible', ready_t)
+    assert report.event is ReplanEvent.SPLICE_REFUSED and 'from its end' in report.reason
+    after = policy.check(measured(ready_t + 0.01, (0.5 + 0.25 * (ready_t + 0.01), 1.0, 0.0)))
+    assert after.kind is PlanKind.AFTER_MOTION and after.goal == OTHER
+    assert after.start_t >= policy.motions[-1].end_t
+    policy.cancelled(after)
+    policy.finished(policy.on_goal(OTHER, 1.3, at_rest=False).job, False, 'infeasible', 1.4)
+    newer = Pose2D(1.0, 1.5, 0.2)
+    policy.on_goal(newer, 1.5, at_rest=False)
+    assert policy.in_flight.goal == newer, 'a newer goal replaces the one waiting'
+    policy.cancelled(policy.in_flight)
+    assert policy.check(measured(1.6, (0.5 + 0.25 * 1.6, 1.0, 0.0))) is None
+
+
 def test_a_tracking_error_above_the_bound_asks_for_a_plan_from_the_measured_state():
     """The recovery job starts at the measurement, with its rates and compensator."""
     policy = policy_with_motion(ReplanSettings.defaults(tracking_error_m=0.05))
@@ -311,6 +346,8 @@ def test_classify_reference_by_mode_and_start():
     old_plan = action(0.5, 3.0)
     assert old_plan.action is ReferenceAction.REFUSE and 'up to 2 s ago' in old_plan.reason
     assert action(None, None).action is ReferenceAction.START
+    after_end = action(4.2, 3.5, reference=line_reference())
+    assert after_end.action is ReferenceAction.START, 'a reference after the motion starts anew'
     controller.mode = Mode.HOLDING
     assert action(5.0, 4.5).action is ReferenceAction.START
     assert action(4.49, 4.5).action is ReferenceAction.START

@@ -567,6 +567,13 @@ class DFLController:
         self._splices = []
         self._switch(reference, float(start_t))
 
+    def motion_ended_by(self, t):
+        """Return whether the motion, with the splices waiting, has ended by time ``t``."""
+        if self.reference is None:
+            return True
+        running, offset = self._reference_running_at(t)
+        return t - offset >= running.duration
+
     def _reference_running_at(self, t):
         """Return the reference (with its time offset) that runs at time ``t``."""
         running, offset = self.reference, self._time_offset

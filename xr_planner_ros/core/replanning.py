@@ -108,6 +108,7 @@ class PlanKind(enum.Enum):
     FROM_REST = 'from_rest'
     FROM_HOLD = 'from_hold'
     SPLICE = 'splice'
+    AFTER_MOTION = 'after_motion'
     RECOVERY = 'recovery'
 
 
@@ -370,6 +371,7 @@ class ReplanPolicy:
         self._quiet_until = -math.inf
         self._plan_times = collections.deque(maxlen=PLAN_TIME_WINDOW)
         self._held_plan_times = collections.deque(maxlen=PLAN_TIME_WINDOW)
+        self._deferred = None
 
     @property
     def expected_plan_time_s(self):
@@ -440,6 +442,7 @@ class ReplanPolicy:
 
         """
         pending = self.in_flight.goal if self.in_flight is not None else None
+        self._deferred = None
         if controller_mode is not None and controller_mode not in SPLICE_MODES and \
                 (mode_t is None or not self.motions or mode_t >= self.motions[-1].start_t):
             self.motions = []
@@ -461,6 +464,8 @@ class ReplanPolicy:
                           reason=f'new goal from the held robot, {switch_t - now_t:.3f} s ahead')
         elif current is None or not measured or (at_rest and not under_way):
             job = PlanJob(PlanKind.FROM_REST, goal, submitted_t=now_t, reason='new goal')
+        elif switch_t >= self.motions[-1].end_t:
+            job = self._after_motion(goal, now_t)
         else:
             running = self.motion_at(switch_t)
             pose, moving = moving_start_of(running.at(switch_t))
@@ -469,6 +474,22 @@ class ReplanPolicy:
                                  f'time {self.expected_plan_time_s:.3f} s)')
         self.in_flight = job
         return GoalDecision(job=job)
+
+    def _after_motion(self, goal, now_t):
+        """
+        A job for ``goal`` from rest at the end of the latest motion, once it has ended.
+
+        For a goal whose switch instant would come after the motion's end
+        (nothing left to splice into), and for one whose splice was refused:
+        the motion runs to its end, then the robot goes on to ``goal``.
+        """
+        last = self.motions[-1]
+        end = last.at(last.end_t).value
+        start_t = max(now_t + self.lead_s, last.end_t + self.settings.splice_margin_s)
+        return PlanJob(PlanKind.AFTER_MOTION, goal, Pose2D(*(float(v) for v in end[:3])),
+                       None, start_t, now_t,
+                       reason=f'after the motion, from rest at its goal, '
+                              f'{start_t - now_t:.3f} s ahead')
 
     def check(self, measured, controller_mode=None):
         """
@@ -495,8 +516,14 @@ class ReplanPolicy:
 
         """
         motion = self.motion_at(measured.t)
-        if motion is None or self.in_flight is not None or self._exhausted or \
-                measured.t < self._quiet_until or self.motions[-1].start_t > measured.t:
+        if motion is None or self.in_flight is not None:
+            return None
+        if self._deferred is not None:
+            goal, self._deferred = self._deferred, None
+            self.in_flight = self._after_motion(goal, measured.t)
+            return self.in_flight
+        if self._exhausted or measured.t < self._quiet_until or \
+                self.motions[-1].start_t > measured.t:
             return None
         reason = self._lost(motion, measured)
         if not reason:
@@ -612,15 +639,23 @@ class ReplanPolicy:
                               f'{now_t - job.start_t:.3f} s after its start: not published',
                               job.start_t, job.goal)
             return Report(ReplanEvent.RECOVERY, job.reason, job.start_t, job.goal)
+        if job.kind is PlanKind.AFTER_MOTION:
+            return None if feasible else Report(
+                ReplanEvent.SPLICE_REFUSED, f'infeasible from rest at the end of the motion '
+                f'({reason}): the robot stays at its goal', job.start_t, job.goal)
         if not feasible:
+            self._deferred = job.goal
             return Report(ReplanEvent.SPLICE_REFUSED,
                           f'infeasible from the state at the switch instant ({reason}): the '
-                          'current motion goes on', job.start_t, job.goal)
+                          'current motion goes on, then the goal is planned from its end',
+                          job.start_t, job.goal)
         if now_t >= job.start_t:
+            self._deferred = job.goal
             return Report(ReplanEvent.SPLICE_REFUSED,
                           f'the plan was ready {now_t - job.submitted_t:.3f} s after the goal, '
                           f'{now_t - job.start_t:.3f} s after its switch instant: the current '
-                          'motion goes on', job.start_t, job.goal)
+                          'motion goes on, then the goal is planned from its end',
+                          job.start_t, job.goal)
         return Report(ReplanEvent.SPLICE, f'spliced {job.start_t - job.submitted_t:.3f} s '
                       'after the goal', job.start_t, job.goal)
 
@@ -689,7 +724,7 @@ def classify_reference(controller, reference, start_t, now_t, splice_tolerance,
         return ReferenceDecision(ReferenceAction.START)
     holding = controller.mode is Mode.HOLDING
     if start_t > now_t:
-        if holding:
+        if holding or controller.motion_ended_by(start_t):
             return ReferenceDecision(ReferenceAction.START)
         refusal = controller.splice_refusal(reference, start_t, now_t, splice_tolerance)
         if refusal:

@@ -298,21 +298,29 @@ class PlannerNode(Node):
         message = reference_message(outcome.table, 0, self.settings.frame_id,
                                     plan.robot.joint_names) if feasible else None
         now_ns = self._now_ns()
+        # One critical section from the plan's end to its record as published:
+        # a tracking check in between would judge the robot against the old
+        # motions (and plan a recovery toward the old goal).
         with self._policy_lock:
             report = self.policy.finished(job, feasible, reason, self._clock_s(now_ns))
+            if feasible and (report is None or report.level == 'ok'):
+                start_ns = self._start_ns(job, now_ns)
+                message.header.stamp = time_msg(start_ns)
+                self._publish(self.reference_pub, message)
+                self.policy.published(job, reference_from_message(message, plan.robot).reference,
+                                      self._clock_s(start_ns))
         if report is not None:
             self._replan_event(report)
-        if not feasible or (report is not None and report.level != 'ok'):
-            return
+
+    def _start_ns(self, job, now_ns):
+        """Return the stamp of a finished job's reference: its start time."""
+        soonest_ns = now_ns + int(self.settings.start_delay_s * NS_PER_S)
         if job.kind is PlanKind.FROM_REST:
-            start_ns = now_ns + int(self.settings.start_delay_s * NS_PER_S)
-        else:
-            start_ns = self._clock_ns(job.start_t)
-        message.header.stamp = time_msg(start_ns)
-        self._publish(self.reference_pub, message)
-        with self._policy_lock:
-            self.policy.published(job, reference_from_message(message, plan.robot).reference,
-                                  self._clock_s(start_ns))
+            return soonest_ns
+        if job.kind is PlanKind.AFTER_MOTION:
+            # From rest at the end of a motion: a plan ready late starts later.
+            return max(self._clock_ns(job.start_t), soonest_ns)
+        return self._clock_ns(job.start_t)
 
     def _replan_event(self, report):
         """Log a re-planning event, publish it and keep it for ``/diagnostics``."""
