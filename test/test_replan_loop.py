@@ -103,7 +103,8 @@ def test_a_goal_mid_motion_is_spliced_without_a_jump(planner, first_plan, mass_f
 
 def test_splices_refused_for_a_late_plan_and_an_infeasible_goal_leave_the_motion(
         planner, first_plan):
-    """A plan ready after its switch, then a goal out of range: both refused, motion on.
+    """
+    A plan ready after its switch, then a goal out of range: both refused, motion on.
 
     Each refused goal is planned again from the motion's end; the newer one
     replaces the first, and is refused from rest too.

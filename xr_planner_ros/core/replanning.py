@@ -477,7 +477,7 @@ class ReplanPolicy:
 
     def _after_motion(self, goal, now_t):
         """
-        A job for ``goal`` from rest at the end of the latest motion, once it has ended.
+        Return a job for ``goal`` from rest at the end of the latest motion, once it ends.
 
         For a goal whose switch instant would come after the motion's end
         (nothing left to splice into), and for one whose splice was refused:
