@@ -121,6 +121,7 @@ def test_without_a_measured_state_or_before_the_motion_a_goal_is_planned_from_re
         PlanKind.FROM_REST
     assert policy.on_goal(GOAL.__class__(0.0, 0.0, 0.0), 0.5, at_rest=True).job.kind is \
         PlanKind.FROM_REST
+    policy = policy_with_motion(start_t=1.0)
     assert policy.on_goal(OTHER, 1.5, at_rest=True).job.kind is PlanKind.SPLICE
 
 
@@ -168,6 +169,41 @@ def test_a_refused_splice_is_planned_from_the_end_of_the_motion(late):
     assert policy.in_flight.goal == newer, 'a newer goal replaces the one waiting'
     policy.cancelled(policy.in_flight)
     assert policy.check(measured(1.6, (0.5 + 0.25 * 1.6, 1.0, 0.0))) is None
+
+
+def test_a_goal_replaces_a_motion_that_waits_for_its_start():
+    """Not spliced into a waiting motion: planned after the one that runs; restored if refused."""
+    settings = ReplanSettings.defaults(plan_time_s=3.0, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    waiting = policy.on_goal(OTHER, 2.0, at_rest=False).job
+    assert policy.finished(waiting, True, '', 2.5) is None
+    policy.published(waiting, line_reference(), waiting.start_t)
+    newer = Pose2D(1.0, 1.5, 0.2)
+    job = policy.on_goal(newer, 3.0, at_rest=False).job
+    assert job.kind is PlanKind.AFTER_MOTION
+    assert (job.start.x, job.start.y) == pytest.approx((1.5, 1.0)), 'from the running end'
+    assert len(policy.motions) == 1
+    policy.finished(job, False, 'infeasible', 3.5)
+    assert policy.motions[-1].start_t == pytest.approx(waiting.start_t), 'given back'
+
+
+def test_a_preempted_splice_defers_nothing():
+    """A splice that ends after a newer goal took over: its goal is not planned later."""
+    policy = policy_with_motion()
+    old = policy.on_goal(OTHER, 1.0, at_rest=False).job
+    newer = Pose2D(1.0, 1.5, 0.2)
+    policy.on_goal(newer, 1.1, at_rest=False)
+    policy.finished(old, False, 'infeasible', 1.2)
+    policy.cancelled(policy.in_flight)
+    assert policy.check(measured(1.3, (0.5 + 0.25 * 1.3, 1.0, 0.0))) is None
+
+
+def test_a_reference_after_the_motion_may_start_while_its_last_steps_run():
+    """Tracking still, but the motion ends before the new start: no refusal."""
+    controller = tracking_controller(line_reference())
+    assert controller.start_refusal()
+    assert controller.start_refusal(3.9)
+    assert controller.start_refusal(4.1) == ''
 
 
 def test_a_tracking_error_above_the_bound_asks_for_a_plan_from_the_measured_state():

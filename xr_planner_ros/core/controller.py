@@ -110,8 +110,10 @@ SPLICE_TOLERANCE = 1e-6
 # A step later or earlier than the previous one planned by more than this carries
 # the compensator over the difference [s] (below it the schedules agree).
 COMPENSATOR_TIME_TOL = 1e-9
-# A step whose effort acts this close before its reference's end holds instead [s].
-END_TIME_TOL = 1e-9
+# A step whose effort acts this close before its reference's end holds instead,
+# and a preview point this close before the end gives way to the end's [s]
+# (timed commands carry whole nanoseconds).
+END_TIME_TOL = 1e-6
 
 
 class Mode(enum.Enum):
@@ -604,9 +606,18 @@ class DFLController:
         offset = self._time_offset
         return t - offset, None if measured_t is None else measured_t - offset
 
-    def start_refusal(self):
-        """Say why a new reference cannot start now, or return ``''``."""
-        if self.mode is Mode.TRACKING:
+    def start_refusal(self, start_t=None):
+        """
+        Say why a new reference cannot start now, or return ``''``.
+
+        Parameters
+        ----------
+        start_t : float, optional
+            Its start on the time scale of :meth:`step`: a motion that has
+            ended by then (its last steps still to come) is no refusal.
+
+        """
+        if self.mode is Mode.TRACKING and (start_t is None or not self.motion_ended_by(start_t)):
             return 'a motion is in progress: a new reference would make the robot jump'
         if self.mode is Mode.FAULT:
             return f'the controller is in fault ({self.fault_reason})'
@@ -766,7 +777,7 @@ class DFLController:
             return output
         if self.mode in (Mode.IDLE, Mode.FAULT) or self.reference is None:
             return self._idle_output()
-        if t + lead >= self.reference.duration - END_TIME_TOL:
+        if t + lead >= self.reference.duration - (END_TIME_TOL if lead > 0.0 else 0.0):
             self.mode = Mode.HOLDING
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         if 0.0 < acting - measured <= PREDICTION_MAX_S:
@@ -848,7 +859,8 @@ class DFLController:
         ends = self._ends_within_preview(t, dt, preview_steps)
         points = [PreviewPoint(offset_s=k * dt,
                                efforts=self._saturate(forces + self.correction + k * trend)[0])
-                  for k in range(1, preview_steps + 1) if not ends or k * dt < remaining]
+                  for k in range(1, preview_steps + 1)
+                  if not ends or k * dt < remaining - END_TIME_TOL]
         if ends:
             points.append(PreviewPoint(offset_s=remaining, efforts=self._end_efforts()))
         return tuple(points)

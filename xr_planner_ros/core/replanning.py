@@ -28,7 +28,11 @@ plus ``replan.splice_margin_s``. The state is the reference's pose, rates and
 compensator ``(xi, eta)`` there, so the new plan continues the flat outputs
 up to order 3 (position, velocity, ``xi``, ``eta``). A plan that is
 infeasible, or ready after its switch instant, is refused and the running
-motion goes on.
+motion goes on; its goal is then planned from rest at the motion's end.
+A goal whose switch instant would come after the motion's end (nothing
+left to splice into), or that arrives while a motion of its own waits for
+its start (it replaces that one), is planned so too: it starts
+``replan.splice_margin_s`` after the end (*after the motion*).
 
 *Recovery.* While tracking, a position error above
 ``replan.tracking_error_m`` or an angle error above
@@ -37,8 +41,9 @@ motion goes on.
 or ``replan.goal_tolerance_rad``, ask for a plan from the measured state (the
 joints and the controller's compensator). At most ``replan.max_recoveries``
 recovery plans are made per goal, at least ``replan.recovery_interval_s``
-apart (from the later of the plan and its start); the next one is
-reported as failed. Nothing is checked while a published motion waits for
+apart (from the later of the plan and its start), except after a plan from
+a held robot that came after its start, which is tried again at once; the
+next one is reported as failed. Nothing is checked while a published motion waits for
 its start. A robot found *held* (its
 passive axis slower than ``replan.held_speed_m_s``: the controller holds
 the active joints after the motion or after a fault, and the link may
@@ -110,6 +115,10 @@ class PlanKind(enum.Enum):
     SPLICE = 'splice'
     AFTER_MOTION = 'after_motion'
     RECOVERY = 'recovery'
+
+
+# Jobs whose reference the controller starts as a motion of its own.
+FRESH_STARTS = frozenset({PlanKind.FROM_REST, PlanKind.FROM_HOLD, PlanKind.AFTER_MOTION})
 
 
 @dataclass(frozen=True)
@@ -185,12 +194,17 @@ class Motion:
         Clock time of the reference's ``t = 0`` [s].
     goal : Pose2D
         The goal it ends at.
+    starts_anew : bool
+        Whether the controller starts it as a motion of its own (from rest,
+        from a held robot, after a motion), not as a splice or a re-plan:
+        until its start it waits there, and a newer goal replaces it.
 
     """
 
     reference: object
     start_t: float
     goal: Pose2D
+    starts_anew: bool = False
 
     @property
     def end_t(self):
@@ -372,6 +386,7 @@ class ReplanPolicy:
         self._plan_times = collections.deque(maxlen=PLAN_TIME_WINDOW)
         self._held_plan_times = collections.deque(maxlen=PLAN_TIME_WINDOW)
         self._deferred = None
+        self._replaced = None
 
     @property
     def expected_plan_time_s(self):
@@ -443,6 +458,11 @@ class ReplanPolicy:
         """
         pending = self.in_flight.goal if self.in_flight is not None else None
         self._deferred = None
+        if self.motions and self.motions[-1].starts_anew and self.motions[-1].start_t > now_t:
+            # A motion waiting for its start is no motion to splice into: the
+            # new goal replaces it, as the controller replaces its pending
+            # one (it is restored if the new goal brings no plan).
+            self._replaced = self.motions.pop()
         if controller_mode is not None and controller_mode not in SPLICE_MODES and \
                 (mode_t is None or not self.motions or mode_t >= self.motions[-1].start_t):
             self.motions = []
@@ -510,7 +530,8 @@ class ReplanPolicy:
         Returns
         -------
         PlanJob or Report or None
-            A recovery job to run, the report that the recovery limit is
+            A recovery job to run, the after-motion job of a goal whose
+            splice was refused, the report that the recovery limit is
             reached (once per goal), or None when all is well, a plan is in
             flight, or a published motion has not started yet.
 
@@ -608,11 +629,27 @@ class ReplanPolicy:
         Returns
         -------
         Report or None
-            The event (None for a plan from rest: it is no re-plan). The
-            plan may be published unless the event is a refusal or failure.
+            The event (None for a plan from rest or after a motion: it is
+            no re-plan). The plan may be published unless the event is a
+            refusal or failure. A goal that brings no plan gives back the
+            motion it replaced while that one waited for its start; a
+            refused splice's goal is planned from the motion's end
+            (:meth:`check` returns that job).
 
         """
-        if self.in_flight is job:
+        current = self.in_flight is job
+        report = self._finished(job, feasible, reason, now_t)
+        published = feasible and (report is None or report.level == 'ok')
+        if current and not published and self._replaced is not None:
+            self.motions.append(self._replaced)
+        if current:
+            self._replaced = None
+        return report
+
+    def _finished(self, job, feasible, reason, now_t):
+        """Return the report of a finished plan (see :meth:`finished`)."""
+        current = self.in_flight is job
+        if current:
             self.in_flight = None
         took = max(now_t - job.submitted_t, 0.0)
         (self._held_plan_times if job.from_held_robot else self._plan_times).append(took)
@@ -644,13 +681,13 @@ class ReplanPolicy:
                 ReplanEvent.SPLICE_REFUSED, f'infeasible from rest at the end of the motion '
                 f'({reason}): the robot stays at its goal', job.start_t, job.goal)
         if not feasible:
-            self._deferred = job.goal
+            self._defer(job, current)
             return Report(ReplanEvent.SPLICE_REFUSED,
                           f'infeasible from the state at the switch instant ({reason}): the '
                           'current motion goes on, then the goal is planned from its end',
                           job.start_t, job.goal)
         if now_t >= job.start_t:
-            self._deferred = job.goal
+            self._defer(job, current)
             return Report(ReplanEvent.SPLICE_REFUSED,
                           f'the plan was ready {now_t - job.submitted_t:.3f} s after the goal, '
                           f'{now_t - job.start_t:.3f} s after its switch instant: the current '
@@ -658,6 +695,11 @@ class ReplanPolicy:
                           job.start_t, job.goal)
         return Report(ReplanEvent.SPLICE, f'spliced {job.start_t - job.submitted_t:.3f} s '
                       'after the goal', job.start_t, job.goal)
+
+    def _defer(self, job, current):
+        """Plan a refused splice's goal from the motion's end, unless a newer goal came."""
+        if current:
+            self._deferred = job.goal
 
     def published(self, job, reference, start_t):
         """
@@ -667,7 +709,8 @@ class ReplanPolicy:
         them. A new goal (not a recovery) resets the recovery count.
         """
         kept = [m for m in self.motions if m.start_t < start_t][1 - MOTIONS_KEPT:]
-        self.motions = kept + [Motion(reference=reference, start_t=start_t, goal=job.goal)]
+        self.motions = kept + [Motion(reference=reference, start_t=start_t, goal=job.goal,
+                                      starts_anew=job.kind in FRESH_STARTS)]
         if job.kind is not PlanKind.RECOVERY:
             self.recoveries = 0
             self._exhausted = False

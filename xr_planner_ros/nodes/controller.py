@@ -184,8 +184,9 @@ class ControllerNode(Node):
                                  loop_qos(self.settings.lockstep))
         self.effect_grid = None
         if not self.settings.lockstep:
-            self.effect_grid = EffectGrid(self._now_ns(), int(round(self.period_s * NS_PER_S)))
-            self.create_timer(self.period_s, self._on_timer)
+            origin_ns = self._now_ns()
+            timer = self.create_timer(self.period_s, self._on_timer)
+            self.effect_grid = EffectGrid(origin_ns, timer.timer_period_ns)
         self.create_timer(self.settings.diagnostics_period_s, self._publish_diagnostics,
                           clock=self.steady)
         self.create_timer(self.settings.wall_state_timeout_s / WATCHDOG_CHECKS_PER_TIMEOUT,
@@ -464,7 +465,7 @@ class ControllerNode(Node):
         """
         pending, self.pending = self.pending, None
         try:
-            refusal = self.controller.start_refusal()
+            refusal = self.controller.start_refusal(self._step_time(pending.start_ns))
             if refusal:
                 raise ValueError(refusal)
             self._check_start(pending)
@@ -477,6 +478,12 @@ class ControllerNode(Node):
         self.stats = TrackingStats()
         self._publish_diagnostics()
         return True
+
+    def _step_time(self, stamp_ns):
+        """Return ``stamp_ns`` on the controller's time scale (None before any motion)."""
+        if self.active_start_ns is None:
+            return None
+        return (stamp_ns - self.active_start_ns) / NS_PER_S
 
     def _mode_changed(self, what):
         """Log a recovery step and report it at once."""

@@ -444,6 +444,11 @@ class PlannerNode(Node):
             if outcome is None and not worker.busy:
                 self._report(PlannerState.CANCELLED, reason=f'{label} cancelled')
             self._record_outcome(outcome)
+            if outcome is not None:
+                # A job due at once (a late plan tried again, a refused goal
+                # planned from the motion's end) starts now: who waits for
+                # the planner to be idle does not see it idle in between.
+                self._check_tracking()
 
         self._report(PlannerState.PLANNING, reason=label)
         preempted = worker.submit(PlanRequest(run=run, done=finish, label=label))

@@ -83,8 +83,8 @@ from ..core.units import NS_PER_S
 
 NODE_NAME = 'plant'
 # The timer publishes only if nothing was published for this many periods (a
-# state published on a bare command makes the timer's redundant). Half a
-# period: a timer tick that comes early after a late one still publishes.
+# state just published on a bare command makes the timer's redundant). Half
+# a period: a timer tick that comes early after a late one still publishes.
 PUBLISH_SLACK = 0.5
 # Refused commands and stale-command warnings are logged at most this often [s].
 WARN_PERIOD_S = 5.0
