@@ -178,6 +178,7 @@ def test_a_goal_replaces_a_motion_that_waits_for_its_start():
     waiting = policy.on_goal(OTHER, 2.0, at_rest=False).job
     assert policy.finished(waiting, True, '', 2.5) is None
     policy.published(waiting, line_reference(), waiting.start_t)
+    assert policy.on_goal(OTHER, 2.9, at_rest=False).report is not None, 'its goal: ignored'
     newer = Pose2D(1.0, 1.5, 0.2)
     job = policy.on_goal(newer, 3.0, at_rest=False).job
     assert job.kind is PlanKind.AFTER_MOTION

@@ -457,12 +457,6 @@ class ReplanPolicy:
 
         """
         pending = self.in_flight.goal if self.in_flight is not None else None
-        self._deferred = None
-        if self.motions and self.motions[-1].starts_anew and self.motions[-1].start_t > now_t:
-            # A motion waiting for its start is no motion to splice into: the
-            # new goal replaces it, as the controller replaces its pending
-            # one (it is restored if the new goal brings no plan).
-            self._replaced = self.motions.pop()
         if controller_mode is not None and controller_mode not in SPLICE_MODES and \
                 (mode_t is None or not self.motions or mode_t >= self.motions[-1].start_t):
             self.motions = []
@@ -473,6 +467,12 @@ class ReplanPolicy:
                     ReplanEvent.SPLICE_REFUSED,
                     f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g}) equals {label}: '
                     'ignored', now_t, goal))
+        self._deferred = None
+        if self.motions and self.motions[-1].starts_anew and self.motions[-1].start_t > now_t:
+            # A motion waiting for its start is no motion to splice into: the
+            # new goal replaces it, as the controller replaces its pending
+            # one (it is restored if the new goal brings no plan).
+            self._replaced = self.motions.pop()
         switch_t = now_t + self.lead_s
         current = self.motion_at(now_t)
         under_way = current is not None and current.start_t <= now_t < current.end_t
