@@ -75,7 +75,7 @@ from .runner import exit_with, spin_node
 from ..core.loop_settings import PlannerNodeSettings
 from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner
-from ..core.replanning import Measured, PlanKind, ReplanEvent, ReplanPolicy, Report
+from ..core.replanning import Measured, PlanJob, PlanKind, ReplanEvent, ReplanPolicy, Report
 from ..core.result import PlannerMode, Status
 from ..core.units import NS_PER_S
 
@@ -233,12 +233,19 @@ class PlannerNode(Node):
                         xi=stamped.compensator.xi, eta=stamped.compensator.eta)
 
     def _check_tracking(self):
-        """Ask the policy whether tracking is lost (needs the compensator of about now)."""
+        """Ask the policy whether tracking is lost, and act on its answer."""
+        self._act_on(self._due_check())
+
+    def _due_check(self):
+        """Return the policy's answer on the latest state (needs the compensator of about now)."""
         measured = self._measurement()
         if measured is None:
-            return
+            return None
         with self._policy_lock:
-            found = self.policy.check(measured, self.controller_mode)
+            return self.policy.check(measured, self.controller_mode)
+
+    def _act_on(self, found):
+        """Report a policy event, or plan its job (None: nothing to do)."""
         if isinstance(found, Report):
             self._replan_event(found)
         elif found is not None:
@@ -443,32 +450,35 @@ class PlannerNode(Node):
             done(outcome)
             if outcome is None and not worker.busy:
                 self._report(PlannerState.CANCELLED, reason=f'{label} cancelled')
-            self._record_outcome(outcome)
-            if outcome is not None:
-                # A job due at once (a late plan tried again, a refused goal
-                # planned from the motion's end) starts now: who waits for
-                # the planner to be idle does not see it idle in between.
-                self._check_tracking()
+            # A job due at once (a late plan tried again, a refused goal
+            # planned from the motion's end) starts now, and the status goes
+            # from this job's planning to the next one's: who waits for the
+            # planner to be idle never sees it idle in between.
+            due = self._due_check() if outcome is not None else None
+            self._record_outcome(outcome, publish=not isinstance(due, PlanJob))
+            self._act_on(due)
 
         self._report(PlannerState.PLANNING, reason=label)
         preempted = worker.submit(PlanRequest(run=run, done=finish, label=label))
         for old in preempted:
             self.get_logger().info(f'{label} preempts {old}')
 
-    def _record_outcome(self, outcome):
-        """Log and report the result of one job."""
+    def _record_outcome(self, outcome, publish=True):
+        """Log and report the result of one job (``publish``: on ``/diagnostics`` too)."""
         if outcome is None:
             return
         if outcome.error:
-            self._report(PlannerState.FAILED, reason=outcome.error)
+            self._report(PlannerState.FAILED, reason=outcome.error, publish=publish)
             return
         result = outcome.plan.result
         if result.status is Status.CANCELLED:
-            self._report(PlannerState.CANCELLED, result=result, reason='cancelled')
+            self._report(PlannerState.CANCELLED, result=result, reason='cancelled',
+                         publish=publish)
         elif result.feasible:
-            self._report(PlannerState.PLANNED, result=result)
+            self._report(PlannerState.PLANNED, result=result, publish=publish)
         else:
-            self._report(PlannerState.FAILED, result=result, reason=result.message)
+            self._report(PlannerState.FAILED, result=result, reason=result.message,
+                         publish=publish)
 
     def _path_of(self, outcome):
         if not outcome.plan.result.feasible:
@@ -503,8 +513,8 @@ class PlannerNode(Node):
             return self._start_pose()
         return pose_from_pose_stamped(pose_stamped)
 
-    def _report(self, state, result=None, reason=''):
-        """Log the state and keep it for ``/diagnostics``."""
+    def _report(self, state, result=None, reason='', publish=True):
+        """Log the state and keep it for ``/diagnostics`` (``publish``: publish it now)."""
         status = {'state': state.value, 'reason': reason}
         if result is not None:
             status.update({'T': result.T, 'mode': result.mode, 'method': result.method,
@@ -522,7 +532,8 @@ class PlannerNode(Node):
             logger.info(f'planned: {result.message} ({1e3 * result.wall_time_s:.1f} ms)')
         else:
             logger.info(f'{state.value}: {reason}')
-        self._publish_status()
+        if publish:
+            self._publish_status()
 
     def _publish_status(self):
         state = self.status['state']
