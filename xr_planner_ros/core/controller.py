@@ -787,12 +787,13 @@ class DFLController:
             self._compensator_t = None
         else:
             self._catch_up_compensator(acting)
+            interval = self._interval(t + lead, dt, preview_steps)
             try:
-                output = self._track(t + lead, q, qd, dt, preview_steps)
+                output = self._track(t + lead, q, qd, dt, interval, preview_steps)
             except SingularityError as error:
                 self.fault(str(error))
                 return self._idle_output()
-            self._compensator_t = acting + self._interval(t + lead, dt, preview_steps)
+            self._compensator_t = acting + interval
         self._applied = output.forces
         return output
 
@@ -818,15 +819,14 @@ class DFLController:
             return min(dt, self.reference.duration - t)
         return dt
 
-    def _track(self, t, q, qd, dt, preview_steps=0):
+    def _track(self, t, q, qd, dt, interval, preview_steps=0):
         """
         One sampled step of the linearising law, with ZOH and mismatch compensation.
 
         The preview carries the law's change over the period (its effort at
         the end of the interval less that at the start) on, period by period,
-        up to the end of the motion.
+        up to the end of the motion. ``interval`` is :meth:`_interval`'s.
         """
-        interval = self._interval(t, dt, preview_steps)
         state = np.concatenate([q, qd, [self.xi, self.eta]])
         first = self._law(t, state)
         if self.settings.zoh_compensation:

@@ -638,17 +638,15 @@ class ReplanPolicy:
 
         """
         current = self.in_flight is job
-        report = self._finished(job, feasible, reason, now_t)
-        published = feasible and (report is None or report.level == 'ok')
-        if current and not published and self._replaced is not None:
+        report = self._finished(job, feasible, reason, now_t, current)
+        if current and not may_publish(feasible, report) and self._replaced is not None:
             self.motions.append(self._replaced)
         if current:
             self._replaced = None
         return report
 
-    def _finished(self, job, feasible, reason, now_t):
-        """Return the report of a finished plan (see :meth:`finished`)."""
-        current = self.in_flight is job
+    def _finished(self, job, feasible, reason, now_t, current):
+        """Return the report of a finished plan (see :meth:`finished`); ``current``: in flight."""
         if current:
             self.in_flight = None
         took = max(now_t - job.submitted_t, 0.0)
@@ -714,6 +712,11 @@ class ReplanPolicy:
         if job.kind is not PlanKind.RECOVERY:
             self.recoveries = 0
             self._exhausted = False
+
+
+def may_publish(feasible, report):
+    """Return whether a finished plan may be published: feasible, and no refusal or failure."""
+    return feasible and (report is None or report.level == 'ok')
 
 
 class ReferenceAction(enum.Enum):

@@ -215,11 +215,8 @@ class ControllerNode(Node):
 
     def _replace_motion(self, received):
         """Splice or adopt a reference into the motion; False: it starts from rest."""
-        origin = self.active_start_ns
-        start_t = now_t = None
-        if origin is not None:
-            start_t = (received.start_ns - origin) / NS_PER_S
-            now_t = (self._loop_now_ns() - origin) / NS_PER_S
+        start_t = self._step_time(received.start_ns)
+        now_t = self._step_time(self._loop_now_ns())
         s = self.settings
         decision = classify_reference(self.controller, received.reference, start_t, now_t,
                                       s.splice_tolerance, s.past_tolerance_s,

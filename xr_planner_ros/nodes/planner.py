@@ -75,7 +75,8 @@ from .runner import exit_with, spin_node
 from ..core.loop_settings import PlannerNodeSettings
 from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner
-from ..core.replanning import Measured, PlanJob, PlanKind, ReplanEvent, ReplanPolicy, Report
+from ..core.replanning import (may_publish, Measured, PlanJob, PlanKind, ReplanEvent,
+                               ReplanPolicy, Report)
 from ..core.result import PlannerMode, Status
 from ..core.units import NS_PER_S
 
@@ -310,7 +311,7 @@ class PlannerNode(Node):
         # motions (and plan a recovery toward the old goal).
         with self._policy_lock:
             report = self.policy.finished(job, feasible, reason, self._clock_s(now_ns))
-            if feasible and (report is None or report.level == 'ok'):
+            if may_publish(feasible, report):
                 start_ns = self._start_ns(job, now_ns)
                 message.header.stamp = time_msg(start_ns)
                 self._publish(self.reference_pub, message)
