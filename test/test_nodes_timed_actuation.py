@@ -47,7 +47,9 @@ STATE_PERIOD_S = 0.02
 # Long enough that the command is on time also on a loaded machine [s].
 AHEAD_S = 0.5
 FIRST, SECOND, BARE = (2.0, -1.0), (-3.0, 0.5), (9.0, 9.0)
-PREVIEW_PERIOD_S = 0.05
+# Long enough that a state shows the first effort also when the plant stalls [s]
+# (below COMMAND_TIMEOUT_S, so that the preview point acts before release).
+PREVIEW_PERIOD_S = 0.5
 COMMAND_TIMEOUT_S = 1.0
 SHORT_TIMEOUT_S = 0.2
 PLANT_WALL_TIME = {'use_sim_time': False, 'plant.lockstep': False,
