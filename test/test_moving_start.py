@@ -14,6 +14,7 @@
 
 """Plans from a moving state: boundary conditions, residual, open-loop replay, refusals."""
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -21,8 +22,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from xr_planner_ros.core.flatness import Pose2D
-from xr_planner_ros.core.planner import MovingStart
-from xr_planner_ros.core.result import Method, PlannerMode
+from xr_planner_ros.core.planner import MovingStart, Planner
+from xr_planner_ros.core.result import Method, PlannerMode, Status
 
 # Instants of the paper plan (T* = 16.28 s) used as moving starts [s]: before,
 # between and after its two near-singular passages.
@@ -165,3 +166,53 @@ def test_fast_mode_keeps_the_measured_xi_of_a_start_at_rest(planner):
     assert plan.result.feasible, plan.result.message
     assert plan.result.xi_s == measured.xi
     assert plan.evaluate([0.0]).xi[0] == pytest.approx(measured.xi, abs=BOUNDARY_TOL)
+
+
+class TickingClock:
+    """A clock that advances one second at every reading (a planning budget in ticks)."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        """Return the time, one second later than at the previous reading."""
+        self.now += 1.0
+        return self.now
+
+
+BUDGET_TICKS = 10
+
+
+def test_a_time_budget_ends_the_fast_search_with_a_plan_that_keeps_its_guarantees(
+        planner, paper_plan):
+    """A spent budget stops swarm and polish; the plan meets its start, with no residual."""
+    pose, moving = moving_state(paper_plan, SWITCH_TIMES[1])
+    config = replace(planner.config, fast=replace(planner.config.fast,
+                                                  time_budget_s=float(BUDGET_TICKS)))
+    plan = Planner(config).plan(pose, config.goal, mode=PlannerMode.FAST, moving=moving,
+                                winding='any', rng=np.random.default_rng(1),
+                                clock=TickingClock())
+    result = plan.result
+    assert result.feasible and result.status is Status.TIME_BUDGET, result.message
+    # One reading sets the deadline; the swarm asks before each iteration.
+    assert result.iterations == BUDGET_TICKS - 1
+    assert 'time budget ran out' in result.message and '0 polish rounds' in result.message
+    start = plan.evaluate([0.0])
+    np.testing.assert_allclose(start.q[0], [pose.x, pose.y, pose.theta], atol=BOUNDARY_TOL)
+    np.testing.assert_allclose(start.qd[0], moving.rates, atol=BOUNDARY_TOL)
+    assert start.eta[0] == pytest.approx(moving.eta, abs=BOUNDARY_TOL)
+    assert np.max(np.abs(plan.table().passive_residual)) < RESIDUAL_TOL
+    np.testing.assert_allclose(plan.evaluate([result.T]).qd[0], 0.0, atol=BOUNDARY_TOL)
+
+
+def test_no_budget_and_an_unspent_budget_plan_alike(planner, paper_plan):
+    """A budget that does not run out changes nothing: the same T and evaluations."""
+    pose, moving = moving_state(paper_plan, SWITCH_TIMES[1])
+    plans = []
+    for budget in (0.0, 1e9):
+        config = replace(planner.config, fast=replace(planner.config.fast, time_budget_s=budget))
+        plans.append(Planner(config).plan(pose, config.goal, mode=PlannerMode.FAST,
+                                          moving=moving, winding='any',
+                                          rng=np.random.default_rng(1)).result)
+    assert plans[0].status is plans[1].status is Status.CONVERGED
+    assert plans[0].T == plans[1].T and plans[0].evaluations == plans[1].evaluations

@@ -440,6 +440,29 @@ def test_swarm_lower_bound_skips_particles_without_changing_the_run():
         assert sum(bounded_rows) < sum(plain_rows)
 
 
+def test_swarm_stop_ends_the_run_before_an_iteration_and_says_so():
+    """``stop`` is asked before every iteration; True ends the run with the best so far."""
+    from xr_planner_ros.core.search_settings import PSOSettings
+    from xr_planner_ros.core.swarm import particle_swarm
+    settings = dataclasses.replace(PSOSettings.from_values(default_values()), particles=8,
+                                   iterations=50, stall_iterations=50, tolerance=0.0)
+    asked = []
+
+    def stop_after_three():
+        asked.append(True)
+        return len(asked) > 3
+
+    def bowl(x):
+        return np.sum(x ** 2, axis=1)
+
+    stopped = particle_swarm(bowl, -np.ones(2), np.ones(2), settings,
+                             np.random.default_rng(0), stop=stop_after_three)
+    assert stopped.iterations == 3 and stopped.stopped
+    free = particle_swarm(bowl, -np.ones(2), np.ones(2), settings, np.random.default_rng(0))
+    assert free.iterations == 50 and not free.stopped
+    assert free.value <= stopped.value
+
+
 @pytest.mark.parametrize('lowest_offset, runner_up_offsets', [
     (-1e-4, [1e-3, 2e-3]),        # the lowest fails, the first runner-up passes
     (-1e-4, [-5e-5, 3e-3]),       # the first runner-up fails too, the second passes

@@ -24,11 +24,13 @@ from scipy.integrate import solve_ivp
 from xr_planner_ros.core.controller import ControllerSettings, DFLController, Mode
 from xr_planner_ros.core.flatness import Pose2D
 from xr_planner_ros.core.model import PPRParameters, PPRRobot
+from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.parameter_table import default_values, REPLAN_PARAMS
 from xr_planner_ros.core.plant import Plant
 from xr_planner_ros.core.reference import SampledReference
 from xr_planner_ros.core.replanning import (held_start, Measured, Motion, PlanJob, PlanKind,
                                             ReplanEvent, ReplanPolicy, ReplanSettings)
+from xr_planner_ros.core.result import PlannerMode
 
 ROBOT = PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0))
 GOAL = Pose2D(1.5, 2.0, math.pi / 4.0)
@@ -59,7 +61,7 @@ def measured(t, q, qd=(0.25, 0.0, 0.0)):
 
 def test_a_goal_mid_motion_is_spliced_at_the_lead_from_the_reference_state():
     """Switch instant = now + expected planning time + margin; start = reference there."""
-    settings = ReplanSettings.defaults(plan_time_s=0.3, splice_margin_s=0.2)
+    settings = ReplanSettings.defaults(plan_time_s=0.3, plan_budget_s=0.0, splice_margin_s=0.2)
     policy = policy_with_motion(settings)
     decision = policy.on_goal(OTHER, 1.0, at_rest=False)
     job = decision.job
@@ -79,6 +81,41 @@ def test_the_lead_follows_the_longest_recent_plan():
     report = policy.finished(job, False, 'infeasible', 1.8)
     assert report.event is ReplanEvent.SPLICE_REFUSED
     assert policy.lead_s == pytest.approx(0.8 + 0.2)
+
+
+def test_the_lead_covers_the_planning_budget_of_a_re_plan():
+    """A splice's lead is at least the budget + margin; the budget is for re-plans only."""
+    settings = ReplanSettings.defaults(plan_time_s=0.3, plan_budget_s=0.6, splice_margin_s=0.2)
+    policy = policy_with_motion(settings)
+    job = policy.on_goal(OTHER, 1.0, at_rest=False).job
+    assert job.start_t == pytest.approx(1.0 + 0.6 + 0.2)
+    config = load_planner_config()
+    assert policy.job_config(job, config).fast.time_budget_s == 0.6
+    from_rest = PlanJob(PlanKind.FROM_REST, GOAL)
+    assert policy.job_config(from_rest, config).fast.time_budget_s == 0.0
+    assert policy.job_config(from_rest, config).mode is config.mode
+
+
+def test_a_plan_from_rest_does_not_set_the_lead_of_budgeted_re_plans():
+    """A long first plan (no budget) says nothing of re-plans; without a budget it does."""
+    for budget, lead in ((0.5, 0.5 + 0.2), (0.0, 4.0 + 0.2)):
+        policy = ReplanPolicy(ReplanSettings.defaults(plan_budget_s=budget, splice_margin_s=0.2),
+                              ROBOT.link)
+        job = policy.on_goal(GOAL, 0.0, at_rest=True).job
+        assert job.kind is PlanKind.FROM_REST
+        policy.finished(job, True, '', 4.0)
+        assert policy.lead_s == pytest.approx(lead)
+
+
+def test_a_plan_from_a_held_robot_runs_in_the_recovery_mode_with_the_budget():
+    """``replan.recovery_mode`` and ``replan.plan_budget_s`` reach the job's configuration."""
+    settings = ReplanSettings.defaults(recovery_mode='fast', plan_budget_s=0.4)
+    policy = policy_with_motion(settings)
+    now = policy.motions[-1].end_t + settings.settle_s + 0.1
+    job = policy.check(held_measurement(now))
+    assert job.from_held_robot
+    config = policy.job_config(job, load_planner_config())
+    assert config.mode is PlannerMode.FAST and config.fast.time_budget_s == 0.4
 
 
 def test_a_goal_equal_to_the_current_target_is_ignored_with_the_reason():

@@ -40,6 +40,7 @@ margin, and the result is checked once more at full precision.
 
 from dataclasses import dataclass, replace
 import enum
+import math
 import time
 
 import numpy as np
@@ -110,6 +111,10 @@ class FastSettings:
         Particle-swarm parameters of the search.
     polish_rounds : int
         Compass-search rounds cap (0: no polish).
+    time_budget_s : float
+        Wall time the swarm and the polish may take (0: no limit) [s]: then
+        they stop, and the best candidate found so far is checked and used
+        (an anytime search, for plans that must be ready by an instant).
 
     """
 
@@ -121,6 +126,7 @@ class FastSettings:
     safety_margin: float
     swarm: PSOSettings
     polish_rounds: int
+    time_budget_s: float
 
     @classmethod
     def from_values(cls, values):
@@ -138,15 +144,18 @@ class FastSettings:
         return cls(shape_coefficients=v['shape_coefficients'], shape_bound=v['shape_bound'],
                    xi_min=v['xi_min'], xi_max=v['xi_max'], xi_sign=XiSign(v['xi_sign']),
                    safety_margin=v['safety_margin'], swarm=swarm,
-                   polish_rounds=v['polish_rounds'])
+                   polish_rounds=v['polish_rounds'], time_budget_s=v['time_budget_s'])
 
     def __post_init__(self):
-        """Reject an empty xi range or a margin outside [0, 1)."""
+        """Reject an empty xi range, a margin outside [0, 1) or a negative budget."""
         if not 0.0 < self.xi_min < self.xi_max:
             raise ValueError(f'need 0 < fast.xi_min < fast.xi_max, got {self.xi_min}, '
                              f'{self.xi_max}')
         if not 0.0 <= self.safety_margin < 1.0:
             raise ValueError(f'fast.safety_margin must be in [0, 1), got {self.safety_margin}')
+        if not (math.isfinite(self.time_budget_s) and self.time_budget_s >= 0.0):
+            raise ValueError(f'fast.time_budget_s must be finite and >= 0, got '
+                             f'{self.time_budget_s}')
 
 
 @dataclass(frozen=True)
@@ -328,7 +337,7 @@ def scaled_times(report, candidates, settings, fast):
                        shortfall=shortfall)
 
 
-def fast_minimum_time(checker, settings, fast, rng, cancel=None):
+def fast_minimum_time(checker, settings, fast, rng, cancel=None, clock=time.perf_counter):
     """
     Minimum time over the fast-mode decision vector.
 
@@ -344,6 +353,8 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
         Randomness of the swarm.
     cancel : threading.Event, optional
         Stops the search when set.
+    clock : callable, optional
+        ``() -> seconds``, the clock of ``fast.time_budget_s``.
 
     Returns
     -------
@@ -353,6 +364,7 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
 
     """
     started = time.perf_counter()
+    stop = _budget_stop(fast.time_budget_s, clock)
     start_evals = checker.evaluations
     task = checker.task
     # A measured start keeps its xi, and a moving start its rates: the plan is then
@@ -364,7 +376,7 @@ def fast_minimum_time(checker, settings, fast, rng, cancel=None):
                           start_xi=task.xi_s if task.start_measured else None)
     try:
         with checker.cancelled_by(cancel), checker.at_precision(FINAL_PRECISION):
-            found = _search(checker, space, settings, fast, rng)
+            found = _search(checker, space, settings, fast, rng, stop)
     except PlanCancelled:
         return cancelled_result('fast', METHOD_NAME, checker, started, start_evals)
     with checker.at_precision(FINAL_PRECISION):
@@ -383,6 +395,19 @@ class _Found:
     iterations: int
     polish_rounds: int
     improved_by_polish: float
+    out_of_time: bool = False
+
+
+def _budget_stop(budget_s, clock):
+    """Return ``() -> bool``, True once ``budget_s`` has passed on ``clock`` (None: no budget)."""
+    if budget_s <= 0.0:
+        return None
+    deadline = clock() + budget_s
+
+    def stop():
+        return clock() >= deadline
+
+    return stop
 
 
 def _objective(checker, space, settings, fast):
@@ -401,9 +426,12 @@ def _objective(checker, space, settings, fast):
     return scaled if space.time_scaled else penalised
 
 
-def _search(checker, space, settings, fast, rng):
+def _search(checker, space, settings, fast, rng, stop=None):
     """
     Swarm over the box, confirm its best particles at full precision, polish.
+
+    ``stop`` (a time budget) ends the swarm and the polish early; the
+    confirmation and the final check always run.
 
     Runs at the final precision except for the swarm itself, which ranks on
     coarse samples; its best personal bests are then
@@ -419,24 +447,37 @@ def _search(checker, space, settings, fast, rng):
     # under-estimate.
     with checker.at_precision(SCALED_SEARCH_PRECISION if space.time_scaled
                               else REFINED_SEARCH_PRECISION):
-        swarm = particle_swarm(objective, space.lower, space.upper, fast.swarm, rng, seeds)
+        swarm = particle_swarm(objective, space.lower, space.upper, fast.swarm, rng, seeds,
+                               stop=stop)
     shortlist = swarm.personal_x[:CONFIRM_CANDIDATES]
     confirmed = objective(shortlist)
     best = int(np.argmin(confirmed))
-    x, value, rounds = _compass(objective, shortlist[best], float(confirmed[best]), space,
-                                fast.polish_rounds)
-    return _Found(candidate=_realise(checker, space, x, settings, fast), x=x,
-                  iterations=swarm.iterations, polish_rounds=rounds,
-                  improved_by_polish=float(confirmed[best]) - value)
+    polish = _compass(objective, shortlist[best], float(confirmed[best]), space,
+                      fast.polish_rounds, stop)
+    return _Found(candidate=_realise(checker, space, polish.x, settings, fast), x=polish.x,
+                  iterations=swarm.iterations, polish_rounds=polish.rounds,
+                  improved_by_polish=float(confirmed[best]) - polish.value,
+                  out_of_time=swarm.stopped or polish.stopped)
 
 
-def _compass(objective, x, value, space, max_rounds):
+@dataclass(frozen=True)
+class _Polished:
+    """End of a compass search: the point, its value, the rounds, whether ``stop`` ended it."""
+
+    x: np.ndarray
+    value: float
+    rounds: int
+    stopped: bool
+
+
+def _compass(objective, x, value, space, max_rounds, stop=None):
     """
     Batched compass search from ``x``.
 
     Each round evaluates one step up and down every free coordinate as one
     batch and moves to the best probe if it improves; otherwise the step
-    shrinks. The sign coordinate stays fixed.
+    shrinks. The sign coordinate stays fixed. ``stop`` is asked before
+    every round.
     """
     free = np.ones(space.lower.size, bool)
     if space.sign_index is not None:
@@ -444,6 +485,8 @@ def _compass(objective, x, value, space, max_rounds):
     directions = np.eye(space.lower.size)[free] * (space.upper - space.lower)
     step, rounds = POLISH_FIRST_STEP, 0
     while step >= POLISH_LAST_STEP and rounds < max_rounds:
+        if stop is not None and stop():
+            return _Polished(x, value, rounds, stopped=True)
         rounds += 1
         probes = np.clip(np.vstack([x + step * directions, x - step * directions]),
                          space.lower, space.upper)
@@ -453,7 +496,7 @@ def _compass(objective, x, value, space, max_rounds):
             x, value = probes[best], float(values[best])
         else:
             step *= POLISH_SHRINK
-    return x, value, rounds
+    return _Polished(x, value, rounds, stopped=False)
 
 
 def _realise(checker, space, x, settings, fast):
@@ -507,7 +550,9 @@ def _fast_result(checker, space, found, settings, started, start_evals):
     report = check_candidates(checker, candidate)
     feasible = bool(report.feasible[0]) and found.candidate is not None
     T = float(candidate.T[0])
-    status = Status.CONVERGED if feasible else Status.INFEASIBLE
+    status = Status.INFEASIBLE
+    if feasible:
+        status = Status.TIME_BUDGET if found.out_of_time else Status.CONVERGED
 
     def describe(binding, turns):
         return _message(status, T, binding, turns, checker, found)
@@ -525,9 +570,10 @@ def _fast_result(checker, space, found, settings, started, start_evals):
 def _message(status, T, binding, turns, checker, found):
     """One-line summary of a fast-mode result."""
     margin = f'{100.0 * checker.safety_margin:g} % safety margin'
+    budget = '; the time budget ran out' if found.out_of_time else ''
     if status is Status.INFEASIBLE:
         return (f'fast: infeasible (no candidate met every limit with the {margin}; '
-                f'closest binding constraint {binding})')
+                f'closest binding constraint {binding}{budget})')
     return (f'fast: T={T:.6f} s, binding constraint {binding}, {turns:+d} net turn(s), '
             f'{margin}; {found.iterations} swarm iterations, {found.polish_rounds} polish '
-            f'rounds gained {found.improved_by_polish:.3g} s')
+            f'rounds gained {found.improved_by_polish:.3g} s{budget}')

@@ -216,6 +216,9 @@ PLANNER_PARAMS = (
               'fast-mode improvement below which an iteration stalls [s]', 0.0, BIG),
     ParamSpec('optimizer.fast.polish_rounds', 200, 'compass-search polish rounds cap',
               0, 100000),
+    ParamSpec('optimizer.fast.time_budget_s', 0.0,
+              'wall time the fast-mode swarm and polish may take; then the best plan found '
+              'is used (0: no limit; re-plans use replan.plan_budget_s) [s]', 0.0, 3600.0),
     ParamSpec('sampling.n_uniform', 200, 'evenly spaced check samples on [0, T]', 8, 100000),
     ParamSpec('sampling.n_local', 21,
               'extra check samples around each local minimum of |rho|', 0, 10000),
@@ -226,6 +229,10 @@ REPLAN_PARAMS = (
     ParamSpec('replan.plan_time_s', 0.3,
               'planning time expected of a splice before any is measured (the lead never '
               'uses less; it follows the longest of the recent plans) [s]', 0.0, 600.0),
+    ParamSpec('replan.plan_budget_s', 0.5,
+              'fast-mode planning budget of every re-plan (a splice, a recovery, a plan from '
+              'a held robot or after a motion): optimizer.fast.time_budget_s for them; the '
+              'lead never uses less (0: no limit) [s]', 0.0, 600.0),
     ParamSpec('replan.splice_margin_s', 0.2,
               'a splice switches this long after the plan is expected to be ready [s]',
               0.0, 600.0),

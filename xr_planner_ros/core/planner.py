@@ -16,6 +16,7 @@
 
 from dataclasses import dataclass, replace
 import math
+import time
 
 import numpy as np
 
@@ -194,7 +195,7 @@ class Planner:
                                  safety_margin=margin, precision=precision)
 
     def plan(self, start, goal, method=None, winding=None, T=None, rng=None, cancel=None,
-             mode=None, moving=None):
+             mode=None, moving=None, clock=time.perf_counter):
         """
         Plan a minimum-time motion, or check a given T.
 
@@ -219,6 +220,8 @@ class Planner:
             The start's rates and compensator state when it is in motion
             (the plan then continues its flat outputs up to order 3, and
             a start with ``|rho| < limits.rho_min`` is refused).
+        clock : callable, optional
+            ``() -> seconds``, the clock of ``optimizer.fast.time_budget_s``.
 
         Returns
         -------
@@ -253,7 +256,7 @@ class Planner:
         elif T is not None:
             result = evaluate_fixed(checker, T)
         elif mode is PlannerMode.FAST:
-            result = fast_minimum_time(checker, settings, self.config.fast, rng, cancel)
+            result = fast_minimum_time(checker, settings, self.config.fast, rng, cancel, clock)
         else:
             result = minimum_time(checker, settings, rng=rng, cancel=cancel)
         if result.xi_s is not None:

@@ -23,8 +23,11 @@ times are seconds on the node's clock (any origin, the same for all calls).
 *Splice.* A goal that arrives while a reference is running (or after its
 end with the robot not yet at rest) is planned from the state of that reference at a
 switch instant ``now + lead``, where ``lead`` is the expected planning time
-(the larger of ``replan.plan_time_s`` and the longest of the recent plans)
-plus ``replan.splice_margin_s``. The state is the reference's pose, rates and
+(the largest of ``replan.plan_time_s``, ``replan.plan_budget_s`` and the
+longest of the recent re-plans) plus ``replan.splice_margin_s``. Every
+re-plan (all jobs but a plan from rest) is searched within
+``replan.plan_budget_s`` in fast mode, so that it is ready by its switch
+instant. The state is the reference's pose, rates and
 compensator ``(xi, eta)`` there, so the new plan continues the flat outputs
 up to order 3 (position, velocity, ``xi``, ``eta``). A plan that is
 infeasible, or ready after its switch instant, is refused and the running
@@ -66,7 +69,7 @@ flight. A goal equal to the current target is ignored with the reason.
 """
 
 import collections
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import enum
 import math
 
@@ -78,6 +81,7 @@ from .integrate import rk4_step
 from .parameter_table import REPLAN_PARAMS, TableFields
 from .planner import MovingStart
 from .reference import passive_acceleration
+from .result import PlannerMode
 
 # Recent planning times the lead takes its longest from.
 PLAN_TIME_WINDOW = 8
@@ -131,6 +135,10 @@ class ReplanSettings(TableFields):
     plan_time_s : float
         Planning time expected before any plan has been measured [s]; the
         lead of a splice never uses less.
+    plan_budget_s : float
+        Fast-mode planning budget of every re-plan (every job but a plan
+        from rest) [s]: the search stops then with the best plan found
+        (0: no limit). The lead never uses less.
     splice_margin_s : float
         Added to the expected planning time: the switch instant is that much
         later than a plan is expected to be ready [s].
@@ -158,6 +166,7 @@ class ReplanSettings(TableFields):
     SPECS = REPLAN_PARAMS
 
     plan_time_s: float
+    plan_budget_s: float
     splice_margin_s: float
     tracking_error_m: float
     tracking_error_rad: float
@@ -171,7 +180,7 @@ class ReplanSettings(TableFields):
 
     def __post_init__(self):
         """Reject negative times and tolerances, and a negative recovery limit."""
-        for name in ('plan_time_s', 'splice_margin_s', 'tracking_error_m',
+        for name in ('plan_time_s', 'plan_budget_s', 'splice_margin_s', 'tracking_error_m',
                      'tracking_error_rad', 'goal_tolerance_m', 'goal_tolerance_rad',
                      'settle_s', 'held_speed_m_s', 'recovery_interval_s'):
             value = getattr(self, name)
@@ -390,8 +399,30 @@ class ReplanPolicy:
 
     @property
     def expected_plan_time_s(self):
-        """Return the planning time to expect: the configured one or the longest recent plan."""
-        return max([self.settings.plan_time_s, *self._plan_times])
+        """
+        Return the planning time to expect of a re-plan [s].
+
+        The largest of ``replan.plan_time_s``, ``replan.plan_budget_s`` and
+        the recent re-plans (plans from rest too when re-plans have no
+        budget: they are then searched alike).
+        """
+        return max([self.settings.plan_time_s, self.settings.plan_budget_s,
+                    *self._plan_times])
+
+    def budget_s(self, job):
+        """Return the fast-mode planning budget of ``job`` [s] (0: none, for a plan from rest)."""
+        return 0.0 if job.kind is PlanKind.FROM_REST else self.settings.plan_budget_s
+
+    def job_config(self, job, config):
+        """
+        Return the planner configuration of ``job``.
+
+        ``config`` with the job's fast-mode time budget, and in
+        ``replan.recovery_mode`` for a plan from a held robot.
+        """
+        fast = replace(config.fast, time_budget_s=self.budget_s(job))
+        mode = PlannerMode(self.settings.recovery_mode) if job.from_held_robot else config.mode
+        return replace(config, fast=fast, mode=mode)
 
     @property
     def held_lead_s(self):
@@ -650,7 +681,8 @@ class ReplanPolicy:
         if current:
             self.in_flight = None
         took = max(now_t - job.submitted_t, 0.0)
-        (self._held_plan_times if job.from_held_robot else self._plan_times).append(took)
+        if self.budget_s(job) == self.settings.plan_budget_s:
+            (self._held_plan_times if job.from_held_robot else self._plan_times).append(took)
         if job.kind is PlanKind.FROM_REST:
             return None
         if job.kind is PlanKind.FROM_HOLD:

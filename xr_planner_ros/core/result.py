@@ -49,6 +49,7 @@ class Status(enum.Enum):
 
     OPTIMAL = 'optimal'          # certified global optimum at the stated resolution
     CONVERGED = 'converged'      # feasible minimum found, not certified global
+    TIME_BUDGET = 'time_budget'  # feasible, the best found when the time budget ran out
     FEASIBLE = 'feasible'        # the given T satisfies every constraint
     INFEASIBLE = 'infeasible'    # no feasible T found, or the given T violates a limit
     CANCELLED = 'cancelled'      # stopped by the caller before it finished

@@ -45,6 +45,8 @@ class SwarmResult:
         by value (best first).
     personal_value : numpy.ndarray
         Their objective values, ``(particles,)``, ascending.
+    stopped : bool
+        Whether ``stop`` ended the run before its own rules did.
 
     """
 
@@ -53,10 +55,11 @@ class SwarmResult:
     iterations: int
     personal_x: np.ndarray = None
     personal_value: np.ndarray = None
+    stopped: bool = False
 
 
 def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basin=None,
-                   lower_bound=None):
+                   lower_bound=None, stop=None):
     """
     Minimise ``objective`` over the box ``[lower, upper]``.
 
@@ -82,6 +85,9 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basi
         particle whose bound is not below its personal best cannot improve
         it, so it is not evaluated; the run is the same, with fewer
         evaluations.
+    stop : callable, optional
+        ``() -> bool``, asked before every iteration: True ends the run
+        there (a time budget). The initial swarm is always evaluated.
 
     Returns
     -------
@@ -101,7 +107,11 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basi
     best_x, best_f = x.copy(), objective(x)
     g = int(np.argmin(best_f))
     stall = iterations = 0
+    stopped = False
     while iterations < settings.iterations and stall < settings.stall_iterations:
+        if stop is not None and stop():
+            stopped = True
+            break
         iterations += 1
         r1, r2 = rng.random(shape), rng.random(shape)
         v = (settings.inertia * v + settings.cognitive * r1 * (best_x - x)
@@ -118,7 +128,7 @@ def particle_swarm(objective, lower, upper, settings, rng, seeds=None, same_basi
         stall = stall + 1 if stalled else 0
     order = np.argsort(best_f, kind='stable')
     return SwarmResult(x=best_x[g].copy(), value=float(best_f[g]), iterations=iterations,
-                       personal_x=best_x[order], personal_value=best_f[order])
+                       personal_x=best_x[order], personal_value=best_f[order], stopped=stopped)
 
 
 def _evaluate_hopeful(objective, lower_bound, x, personal_best):

@@ -44,7 +44,6 @@ rest-to-rest motion is planned to that pose), or there is none and the
 reason is reported. A non-zero tolerance is logged once as ignored.
 """
 
-import dataclasses
 import enum
 import threading
 
@@ -77,7 +76,7 @@ from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner
 from ..core.replanning import (may_publish, Measured, PlanJob, PlanKind, ReplanEvent,
                                ReplanPolicy, Report)
-from ..core.result import PlannerMode, Status
+from ..core.result import Status
 from ..core.units import NS_PER_S
 
 NODE_NAME = 'planner'
@@ -293,10 +292,9 @@ class PlannerNode(Node):
             self._job_done(job, outcome)
 
         kind = '' if job.kind is PlanKind.FROM_REST else f'{job.kind.value} '
-        mode = PlannerMode(self.settings.replan.recovery_mode) if job.from_held_robot else None
         self._submit(self.worker, self.solvers['goal'], start, goal,
                      f'{kind}goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})', done,
-                     moving=job.moving, mode=mode)
+                     moving=job.moving, config=self.policy.job_config(job, self.planner.config))
 
     def _job_done(self, job, outcome):
         """Report the re-planning event of a finished job and publish its reference."""
@@ -436,11 +434,9 @@ class PlannerNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _submit(self, worker, solver, start, goal, label, done, moving=None, mode=None):
+    def _submit(self, worker, solver, start, goal, label, done, moving=None, config=None):
         """Queue a planning job; a newer job on the same worker preempts an older one."""
-        config = self.planner.config
-        if mode is not None:
-            config = dataclasses.replace(config, mode=mode)
+        config = self.planner.config if config is None else config
 
         def run(cancel):
             return solver.solve(config, start, goal, cancel, moving)
