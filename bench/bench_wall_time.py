@@ -124,6 +124,8 @@ def demo_arguments(case, goals, out_dir, args):
                                 '--switch-fraction', repr(args.switch_fraction)]
     if case != 'paper':
         command += ['--set', 'optimizer.mode=fast']
+    if args.winding is not None:
+        command += ['--set', f'optimizer.passive_winding={args.winding}']
     for x, y, theta in goals:
         command += ['--goal', repr(x), repr(y), repr(math.degrees(theta))]
     return command
@@ -296,7 +298,7 @@ def reference_jump(references, stamp_ns, K):
     return float(np.linalg.norm(p_new - p_old)), float(np.linalg.norm(v_new - v_old))
 
 
-def draw_sequences(count, goals_per_sequence, seed):
+def draw_sequences(count, goals_per_sequence, seed, winding=None):
     """
     Seeded random goal sequences whose every leg is feasible from rest (fast mode).
 
@@ -310,7 +312,7 @@ def draw_sequences(count, goals_per_sequence, seed):
     for _ in range(count):
         previous, sequence = config.start, []
         for _ in range(goals_per_sequence):
-            goal = draw_goal(planner, pose, previous, rng)
+            goal = draw_goal(planner, pose, previous, rng, winding)
             sequence.append((goal.x, goal.y, goal.theta))
             previous = goal
         sequences.append(sequence)
@@ -323,12 +325,12 @@ def saved_sequences(path, count):
     return [[tuple(goal) for goal in sequence] for sequence in sequences]
 
 
-def draw_goal(planner, pose, previous, rng):
+def draw_goal(planner, pose, previous, rng, winding=None):
     """Draw goals until one is feasible in fast mode from rest at ``previous``."""
     for _ in range(MAX_DRAWS_PER_GOAL):
         goal = pose(float(rng.uniform(*GOAL_X_RANGE)), float(rng.uniform(*GOAL_Y_RANGE)),
                     math.radians(float(rng.uniform(*GOAL_THETA_RANGE_DEG))))
-        if planner.plan(previous, goal, mode='fast').result.feasible:
+        if planner.plan(previous, goal, mode='fast', winding=winding).result.feasible:
             return goal
     raise RuntimeError(f'no feasible goal in {MAX_DRAWS_PER_GOAL} draws from {previous}')
 
@@ -412,7 +414,8 @@ def print_run(r, tolerance_mm, tolerance_deg):
 def print_table(payload):
     """Print the comparable table of every case."""
     print(f"\nwall time, {payload['rate_hz']:g} Hz, --load {payload['load']}, seed "
-          f"{payload['seed']}, pass = within {payload['tolerance_mm']:g} mm and "
+          f"{payload['seed']}, winding {payload.get('winding', 'config')}, pass = within "
+          f"{payload['tolerance_mm']:g} mm and "
           f"{payload['tolerance_deg']:g} deg of the (last) goal")
     header = ('| case | runs | pass | final pos. median / max [mm] | final angle median / max '
               '[deg] | recoveries per run | splices (refused) | max force jump at splice '
@@ -463,6 +466,8 @@ def build_parser():
     parser.add_argument('--cases', nargs='+', choices=CASES, default=list(CASES))
     parser.add_argument('--load', type=int, default=LOAD, help='CPU burners (xr-demo --load)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the goal sequences')
+    parser.add_argument('--winding', choices=('exact', 'any'),
+                        help='optimizer.passive_winding of every run (default: the config\'s)')
     parser.add_argument('--switch-fraction', type=float, default=DEFAULT_SWITCH_FRACTION)
     parser.add_argument('--tolerance-mm', type=float, default=TOLERANCE_MM)
     parser.add_argument('--tolerance-deg', type=float, default=TOLERANCE_DEG)
@@ -490,13 +495,14 @@ def main(argv=None):
     if 'sequence' in args.cases:
         jobs['sequence'] = (saved_sequences(args.sequences_from, args.sequences)
                             if args.sequences_from else
-                            draw_sequences(args.sequences, args.goals, args.seed))
+                            draw_sequences(args.sequences, args.goals, args.seed, args.winding))
     cases = []
     for case in args.cases:
         results = run_case(case, jobs[case], out_root, args)
         cases.append({**case_summary(case, results, args.tolerance_mm, args.tolerance_deg),
                       'results': [asdict(r) for r in results]})
     payload = {'rate_hz': RATE_HZ, 'load': args.load, 'seed': args.seed,
+               'winding': args.winding or 'config',
                'tolerance_mm': args.tolerance_mm, 'tolerance_deg': args.tolerance_deg,
                'switch_fraction': args.switch_fraction, 'out': str(out_root),
                'sequences': jobs.get('sequence', []), 'cases': cases}

@@ -37,7 +37,7 @@
       seed: 0
     replan:                       # new goals mid-motion, lost tracking (docs/replanning.md)
       plan_time_s: 0.3            # expected planning time before any is measured [s]
-      plan_budget_s: 0.5          # fast-mode planning budget of a re-plan [s] (0: none)
+      plan_budget_s: 0.5          # fast-mode planning budget of a splice [s] (0: none)
       splice_margin_s: 0.2        # switch instant = now + expected planning time + this [s]
       tracking_error_m: 0.05      # position error that starts a recovery [m]
       tracking_error_rad: 0.5     # link angle error that starts a recovery [rad]

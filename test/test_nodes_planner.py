@@ -23,6 +23,7 @@ a current state publishes one from the probe.
 
 from dataclasses import dataclass
 import math
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -45,6 +46,7 @@ from trajectory_msgs.msg import JointTrajectory
 from xr_planner_ros.core.flatness import Pose2D as CorePose
 from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.planner import Planner
+from xr_planner_ros.core.replanning import PlanJob, PlanKind
 from xr_planner_ros.nodes.conversions import duration_s, time_msg, to_ns, yaw_from_quaternion
 from xr_planner_ros.nodes.planner import PlannerNode
 from xr_planner_ros.nodes.qos import CLOCK_QOS, REFERENCE_QOS, STATE_QOS
@@ -329,6 +331,45 @@ def test_second_goal_preempts_the_first(start_planner):
     assert reference_end(reference) == pytest.approx(SECOND_GOAL, abs=GOAL_POINT_TOL)
     time.sleep(ABSENCE_GRACE_S)
     assert len(rig.references.messages) == 1, 'the preempted plan must not be published'
+
+
+# A job decided when a plan ends (a refused goal planned after the motion),
+# and the goal that arrives while that decision is being made.
+DUE_GOAL = (2.0, 1.0, 0.0)
+# How long the late goal may run before the due job is submitted (it blocks
+# on the decide lock instead, so this is the most the test waits for it).
+RACE_WINDOW_S = 0.5
+
+
+def test_a_goal_during_a_finished_plan_s_decision_is_not_preempted_by_it(start_planner):
+    """A job decided as a plan ends reaches the worker before a goal that came meanwhile."""
+    rig = start_planner('decide_order')
+    node = rig.node
+    late = {}
+
+    def due_check_with_a_goal_meanwhile():
+        if late:
+            return None
+        job = PlanJob(PlanKind.AFTER_MOTION, CorePose(*DUE_GOAL), start=CorePose(*PAPER_GOAL),
+                      start_t=0.0, submitted_t=0.0)
+        with node._policy_lock:
+            node.policy.in_flight = job
+        late['thread'] = threading.Thread(
+            target=node._on_goal, args=(goal_message(SECOND_GOAL),), daemon=True)
+        late['thread'].start()
+        late['thread'].join(RACE_WINDOW_S)
+        return job
+
+    node._due_check = due_check_with_a_goal_meanwhile
+    rig.send_goal(PAPER_GOAL)
+    wait_until(lambda: 'thread' in late, PLAN_TIMEOUT_S, 'the first plan to end')
+    late['thread'].join(PLAN_TIMEOUT_S)
+    rig.wait_until_idle(PLAN_TIMEOUT_S)
+    rig.references.wait_for_count(2, PLAN_TIMEOUT_S)
+    ends = [reference_end(msg) for msg in rig.references.messages]
+    assert ends[-1] == pytest.approx(SECOND_GOAL, abs=GOAL_POINT_TOL), ends
+    assert not any(end == pytest.approx(DUE_GOAL, abs=GOAL_POINT_TOL) for end in ends)
+    assert node.policy.in_flight is None
 
 
 def test_plan_query_does_not_cancel_a_running_goal(start_planner):

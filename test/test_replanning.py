@@ -107,15 +107,23 @@ def test_a_plan_from_rest_does_not_set_the_lead_of_budgeted_re_plans():
         assert policy.lead_s == pytest.approx(lead)
 
 
-def test_a_plan_from_a_held_robot_runs_in_the_recovery_mode_with_the_budget():
-    """``replan.recovery_mode`` and ``replan.plan_budget_s`` reach the job's configuration."""
+def test_a_plan_from_a_held_robot_runs_in_the_recovery_mode_to_the_end():
+    """``replan.recovery_mode`` reaches the job's configuration, the budget does not."""
     settings = ReplanSettings.defaults(recovery_mode='fast', plan_budget_s=0.4)
     policy = policy_with_motion(settings)
     now = policy.motions[-1].end_t + settings.settle_s + 0.1
     job = policy.check(held_measurement(now))
     assert job.from_held_robot
     config = policy.job_config(job, load_planner_config())
-    assert config.mode is PlannerMode.FAST and config.fast.time_budget_s == 0.4
+    assert config.mode is PlannerMode.FAST and config.fast.time_budget_s == 0.0
+
+
+def test_a_recovery_from_a_moving_robot_has_the_budget():
+    """Its reference starts at the measurement: it is planned within the budget."""
+    policy = policy_with_motion(ReplanSettings.defaults(plan_budget_s=0.4))
+    job = policy.check(measured(1.0, (0.5 + 0.25 * 1.0 + 0.5, 1.0, 0.0)))
+    assert job.kind is PlanKind.RECOVERY and not job.from_held_robot
+    assert policy.budget_s(job) == 0.4
 
 
 def test_a_goal_equal_to_the_current_target_is_ignored_with_the_reason():

@@ -230,9 +230,10 @@ REPLAN_PARAMS = (
               'planning time expected of a splice before any is measured (the lead never '
               'uses less; it follows the longest of the recent plans) [s]', 0.0, 600.0),
     ParamSpec('replan.plan_budget_s', 0.5,
-              'fast-mode planning budget of every re-plan (a splice, a recovery, a plan from '
-              'a held robot or after a motion): optimizer.fast.time_budget_s for them; the '
-              'lead never uses less (0: no limit) [s]', 0.0, 600.0),
+              'fast-mode planning budget of a splice, a plan after a motion and a recovery '
+              'from a moving robot (optimizer.fast.time_budget_s for them): each must be '
+              'ready by its switch instant; the lead never uses less (0: no limit) [s]',
+              0.0, 600.0),
     ParamSpec('replan.splice_margin_s', 0.2,
               'a splice switches this long after the plan is expected to be ready [s]',
               0.0, 600.0),

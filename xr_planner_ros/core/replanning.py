@@ -25,9 +25,9 @@ end with the robot not yet at rest) is planned from the state of that reference 
 switch instant ``now + lead``, where ``lead`` is the expected planning time
 (the largest of ``replan.plan_time_s``, ``replan.plan_budget_s`` and the
 longest of the recent re-plans) plus ``replan.splice_margin_s``. Every
-re-plan (all jobs but a plan from rest) is searched within
-``replan.plan_budget_s`` in fast mode, so that it is ready by its switch
-instant. The state is the reference's pose, rates and
+splice (and a plan after a motion, a recovery from a moving robot) is
+searched within ``replan.plan_budget_s`` in fast mode, so that it is ready
+by its switch instant. The state is the reference's pose, rates and
 compensator ``(xi, eta)`` there, so the new plan continues the flat outputs
 up to order 3 (position, velocity, ``xi``, ``eta``). A plan that is
 infeasible, or ready after its switch instant, is refused and the running
@@ -136,9 +136,9 @@ class ReplanSettings(TableFields):
         Planning time expected before any plan has been measured [s]; the
         lead of a splice never uses less.
     plan_budget_s : float
-        Fast-mode planning budget of every re-plan (every job but a plan
-        from rest) [s]: the search stops then with the best plan found
-        (0: no limit). The lead never uses less.
+        Fast-mode planning budget of a splice, a plan after a motion and a
+        recovery from a moving robot [s]: the search stops then with the
+        best plan found (0: no limit). The lead never uses less.
     splice_margin_s : float
         Added to the expected planning time: the switch instant is that much
         later than a plan is expected to be ready [s].
@@ -410,8 +410,18 @@ class ReplanPolicy:
                     *self._plan_times])
 
     def budget_s(self, job):
-        """Return the fast-mode planning budget of ``job`` [s] (0: none, for a plan from rest)."""
-        return 0.0 if job.kind is PlanKind.FROM_REST else self.settings.plan_budget_s
+        """
+        Return the fast-mode planning budget of ``job`` [s] (0: none).
+
+        A splice, a plan after a motion and a recovery from a moving robot
+        have ``replan.plan_budget_s``: each must be ready by an instant the
+        running motion sets. A plan from rest and a plan from a held robot
+        (whose lead follows those plans) search to the end: a correction
+        of a held robot is small, and a short search finds poor ones.
+        """
+        budgeted = job.kind in (PlanKind.SPLICE, PlanKind.AFTER_MOTION) or (
+            job.kind is PlanKind.RECOVERY and not job.from_held_robot)
+        return self.settings.plan_budget_s if budgeted else 0.0
 
     def job_config(self, job, config):
         """
@@ -681,8 +691,10 @@ class ReplanPolicy:
         if current:
             self.in_flight = None
         took = max(now_t - job.submitted_t, 0.0)
-        if self.budget_s(job) == self.settings.plan_budget_s:
-            (self._held_plan_times if job.from_held_robot else self._plan_times).append(took)
+        if job.from_held_robot:
+            self._held_plan_times.append(took)
+        elif self.budget_s(job) == self.settings.plan_budget_s:
+            self._plan_times.append(took)
         if job.kind is PlanKind.FROM_REST:
             return None
         if job.kind is PlanKind.FROM_HOLD:

@@ -132,6 +132,10 @@ class PlannerNode(Node):
         self.controller_mode = None
         self.controller_mode_ns = None
         self._policy_lock = threading.Lock()
+        # Held from a policy decision to the submission of its job: jobs reach
+        # the worker in the order they were decided, so an older decision
+        # never preempts a newer one.
+        self._decide_lock = threading.Lock()
         self._clock_origin_ns = None
         self.replan_status = {counter: 0 for counter in EVENT_COUNTERS.values()}
         self.status = {'state': PlannerState.IDLE.value}
@@ -234,7 +238,8 @@ class PlannerNode(Node):
 
     def _check_tracking(self):
         """Ask the policy whether tracking is lost, and act on its answer."""
-        self._act_on(self._due_check())
+        with self._decide_lock:
+            self._act_on(self._due_check())
 
     def _due_check(self):
         """Return the policy's answer on the latest state (needs the compensator of about now)."""
@@ -261,6 +266,11 @@ class PlannerNode(Node):
         except ValueError as exc:
             self._report(PlannerState.REFUSED, reason=str(exc))
             return
+        with self._decide_lock:
+            self._decide_goal(goal, now_ns)
+
+    def _decide_goal(self, goal, now_ns):
+        """Ask the policy how to plan a goal, then plan or report it (decide lock held)."""
         with self._policy_lock:
             decision = self.policy.on_goal(goal, self._clock_s(now_ns), self._at_rest(),
                                            measured=self._state_fresh(now_ns),
@@ -445,15 +455,20 @@ class PlannerNode(Node):
             # The reference goes out before the status says planned: who waits
             # for the status finds the reference there.
             done(outcome)
-            if outcome is None and not worker.busy:
-                self._report(PlannerState.CANCELLED, reason=f'{label} cancelled')
+            if outcome is None:
+                # Also called by a submission that drops this queued job,
+                # with the decide lock held: nothing here may take it.
+                if not worker.busy:
+                    self._report(PlannerState.CANCELLED, reason=f'{label} cancelled')
+                return
             # A job due at once (a late plan tried again, a refused goal
             # planned from the motion's end) starts now, and the status goes
             # from this job's planning to the next one's: who waits for the
             # planner to be idle never sees it idle in between.
-            due = self._due_check() if outcome is not None else None
-            self._record_outcome(outcome, publish=not isinstance(due, PlanJob))
-            self._act_on(due)
+            with self._decide_lock:
+                due = self._due_check()
+                self._record_outcome(outcome, publish=not isinstance(due, PlanJob))
+                self._act_on(due)
 
         self._report(PlannerState.PLANNING, reason=label)
         preempted = worker.submit(PlanRequest(run=run, done=finish, label=label))
