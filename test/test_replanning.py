@@ -535,7 +535,8 @@ def test_a_late_recovery_from_a_held_robot_is_not_published():
     report = policy.finished(job, True, '', ready_t)
     assert report.event is ReplanEvent.RECOVERY_FAILED
     assert 'after its start: not published' in report.reason
-    retry = policy.check(held_measurement(ready_t + 0.005))
+    # The latest state is older than the moment the plan was ready.
+    retry = policy.check(held_measurement(ready_t - 0.005))
     assert retry is not None, 'a plan that came late is tried again at once'
     assert retry.start_t - retry.submitted_t > ready_t - job.submitted_t, \
         'with a lead longer than the late plan took'
@@ -554,6 +555,54 @@ def test_a_goal_for_a_held_robot_with_a_turning_link_starts_ahead():
     late = policy.on_goal(GOAL, 3.0, at_rest=False, controller_mode=Mode.READY,
                           robot=held_measurement(3.0)).job
     assert policy.finished(late, True, '', 4.0).event is ReplanEvent.SPLICE_REFUSED
+
+
+def test_a_late_goal_plan_from_a_held_robot_is_planned_again_with_a_longer_lead():
+    """Ready after its start: not published, and planned again at once (at most the limit)."""
+    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2, max_recoveries=2)
+    policy = policy_with_motion(settings)
+    job = policy.on_goal(OTHER, 2.0, at_rest=False, controller_mode=Mode.RECOVERING,
+                         robot=held_measurement(1.95)).job
+    for attempt in (1, 2):
+        ready_t = job.start_t + 0.1
+        report = policy.finished(job, True, '', ready_t)
+        assert report.event is ReplanEvent.SPLICE_REFUSED
+        assert f'planned again ({attempt} of 2)' in report.reason
+        retry = policy.check(held_measurement(ready_t), controller_mode=Mode.RECOVERING)
+        assert retry.kind is PlanKind.FROM_HOLD and retry.goal == OTHER
+        assert retry.start_t - ready_t > ready_t - job.submitted_t
+        assert retry.start.theta == pytest.approx(0.3 + HELD_RATE * (retry.start_t - ready_t))
+        job = retry
+    report = policy.finished(job, True, '', job.start_t + 0.1)
+    assert 'planned again' not in report.reason
+    assert policy.check(held_measurement(job.start_t + 0.2),
+                        controller_mode=Mode.RECOVERING) is None
+
+
+def test_a_new_goal_drops_a_pending_retry_from_a_held_robot():
+    """The last goal wins: a late plan's retry is forgotten when a newer goal comes."""
+    policy = policy_with_motion()
+    job = policy.on_goal(OTHER, 2.0, at_rest=False, controller_mode=Mode.RECOVERING,
+                         robot=held_measurement(1.95)).job
+    policy.finished(job, True, '', job.start_t + 0.1)
+    newer = policy.on_goal(GOAL, job.start_t + 0.2, at_rest=False,
+                           controller_mode=Mode.RECOVERING,
+                           robot=held_measurement(job.start_t + 0.2)).job
+    assert newer.goal == GOAL
+    policy.finished(newer, False, 'infeasible', newer.start_t - 0.1)
+    assert policy.check(held_measurement(newer.start_t), controller_mode=Mode.RECOVERING) is None
+
+
+def test_a_plan_from_rest_in_the_recovery_mode_sets_the_lead_from_a_held_robot():
+    """A 3 s fast plan from rest: the first correction's lead covers it; a paper one does not."""
+    for mode, lead in (('fast', 3.0 + 0.2), ('paper', 0.5 + 0.2)):
+        settings = ReplanSettings.defaults(plan_time_s=0.5, plan_budget_s=0.5,
+                                           splice_margin_s=0.2, recovery_mode='fast')
+        policy = ReplanPolicy(settings, ROBOT.link)
+        job = policy.on_goal(GOAL, 0.0, at_rest=True).job
+        policy.finished(job, True, '', 3.0, mode=mode)
+        assert policy.held_lead_s == pytest.approx(lead)
+        assert policy.lead_s == pytest.approx(0.5 + 0.2)
 
 
 def test_the_lead_of_a_plan_from_a_held_robot_follows_those_plans():

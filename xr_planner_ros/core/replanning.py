@@ -396,6 +396,8 @@ class ReplanPolicy:
         self._held_plan_times = collections.deque(maxlen=PLAN_TIME_WINDOW)
         self._deferred = None
         self._replaced = None
+        self._held_retry = None
+        self._held_retries = 0
 
     @property
     def expected_plan_time_s(self):
@@ -509,6 +511,7 @@ class ReplanPolicy:
                     f'goal ({goal.x:g}, {goal.y:g}, {goal.theta:g}) equals {label}: '
                     'ignored', now_t, goal))
         self._deferred = None
+        self._held_retry, self._held_retries = None, 0
         if self.motions and self.motions[-1].starts_anew and self.motions[-1].start_t > now_t:
             # A motion waiting for its start is no motion to splice into: the
             # new goal replaces it, as the controller replaces its pending
@@ -519,10 +522,7 @@ class ReplanPolicy:
         under_way = current is not None and current.start_t <= now_t < current.end_t
         if not under_way and measured and not at_rest and robot is not None and \
                 self.held(robot):
-            switch_t = now_t + self.held_lead_s
-            pose, moving = held_start(self.link, robot, switch_t - robot.t)
-            job = PlanJob(PlanKind.FROM_HOLD, goal, pose, moving, switch_t, now_t,
-                          reason=f'new goal from the held robot, {switch_t - now_t:.3f} s ahead')
+            job = self._from_held(goal, robot, now_t)
         elif current is None or not measured or (at_rest and not under_way):
             job = PlanJob(PlanKind.FROM_REST, goal, submitted_t=now_t, reason='new goal')
         elif switch_t >= self.motions[-1].end_t:
@@ -535,6 +535,13 @@ class ReplanPolicy:
                                  f'time {self.expected_plan_time_s:.3f} s)')
         self.in_flight = job
         return GoalDecision(job=job)
+
+    def _from_held(self, goal, robot, now_t):
+        """Return a job for ``goal`` from the held robot predicted ``held_lead_s`` ahead."""
+        switch_t = now_t + self.held_lead_s
+        pose, moving = held_start(self.link, robot, switch_t - robot.t)
+        return PlanJob(PlanKind.FROM_HOLD, goal, pose, moving, switch_t, now_t,
+                       reason=f'new goal from the held robot, {switch_t - now_t:.3f} s ahead')
 
     def _after_motion(self, goal, now_t):
         """
@@ -572,13 +579,20 @@ class ReplanPolicy:
         -------
         PlanJob or Report or None
             A recovery job to run, the after-motion job of a goal whose
-            splice was refused, the report that the recovery limit is
+            splice was refused, the job of a goal from a held robot planned
+            again (its plan came after its start), the report that the recovery limit is
             reached (once per goal), or None when all is well, a plan is in
             flight, or a published motion has not started yet.
 
         """
+        if self.in_flight is not None:
+            return None
+        if self._held_retry is not None:
+            goal, self._held_retry = self._held_retry, None
+            self.in_flight = self._from_held(goal, measured, measured.t)
+            return self.in_flight
         motion = self.motion_at(measured.t)
-        if motion is None or self.in_flight is not None:
+        if motion is None:
             return None
         if self._deferred is not None:
             goal, self._deferred = self._deferred, None
@@ -652,7 +666,7 @@ class ReplanPolicy:
         if self.in_flight is job:
             self.in_flight = None
 
-    def finished(self, job, feasible, reason, now_t):
+    def finished(self, job, feasible, reason, now_t, mode=None):
         """
         Take a finished plan; say whether it may be published and what to report.
 
@@ -666,6 +680,10 @@ class ReplanPolicy:
             Why not, when not feasible.
         now_t : float
             Clock time at which the plan is ready [s].
+        mode : str, optional
+            The plan's mode (``paper``, ``fast``). A plan from rest in
+            ``replan.recovery_mode`` is searched as plans from a held robot
+            are: its time also sets their lead.
 
         Returns
         -------
@@ -679,6 +697,7 @@ class ReplanPolicy:
 
         """
         current = self.in_flight is job
+        self._record_plan_time(job, max(now_t - job.submitted_t, 0.0), mode)
         report = self._finished(job, feasible, reason, now_t, current)
         if current and not may_publish(feasible, report) and self._replaced is not None:
             self.motions.append(self._replaced)
@@ -686,22 +705,32 @@ class ReplanPolicy:
             self._replaced = None
         return report
 
+    def _record_plan_time(self, job, took, mode):
+        """Add a plan's time to the windows of the leads it predicts."""
+        from_rest_alike = job.kind is PlanKind.FROM_REST and mode == self.settings.recovery_mode
+        if job.from_held_robot or from_rest_alike:
+            self._held_plan_times.append(took)
+        if not job.from_held_robot and self.budget_s(job) == self.settings.plan_budget_s:
+            self._plan_times.append(took)
+
     def _finished(self, job, feasible, reason, now_t, current):
         """Return the report of a finished plan (see :meth:`finished`); ``current``: in flight."""
         if current:
             self.in_flight = None
-        took = max(now_t - job.submitted_t, 0.0)
-        if job.from_held_robot:
-            self._held_plan_times.append(took)
-        elif self.budget_s(job) == self.settings.plan_budget_s:
-            self._plan_times.append(took)
         if job.kind is PlanKind.FROM_REST:
             return None
         if job.kind is PlanKind.FROM_HOLD:
             if feasible and now_t >= job.start_t:
-                return Report(ReplanEvent.SPLICE_REFUSED,
-                              f'the plan from the held robot was ready {now_t - job.start_t:.3f} '
-                              's after its start: not published', job.start_t, job.goal)
+                late = (f'the plan from the held robot was ready {now_t - job.start_t:.3f} s '
+                        'after its start: not published')
+                if current and self._held_retries < self.settings.max_recoveries:
+                    # A timing miss: planned again at once, with a lead that
+                    # now covers this plan's time.
+                    self._held_retry = job.goal
+                    self._held_retries += 1
+                    late += (f'; planned again ({self._held_retries} of '
+                             f'{self.settings.max_recoveries})')
+                return Report(ReplanEvent.SPLICE_REFUSED, late, job.start_t, job.goal)
             return None
         if job.kind is PlanKind.RECOVERY:
             self._quiet_until = max(now_t, job.start_t) + self.settings.recovery_interval_s
@@ -710,9 +739,10 @@ class ReplanPolicy:
                               f'{job.reason}; no feasible plan from the measured state '
                               f'({reason}): the controller holds', job.start_t, job.goal)
             if job.start_t > job.submitted_t and now_t >= job.start_t:
-                # A timing miss, not a robot off its plan: try again at once,
-                # with a lead that now covers this plan's time.
-                self._quiet_until = now_t
+                # A timing miss, not a robot off its plan: try again with the
+                # next state (any newer than the job's measurement), with a
+                # lead that now covers this plan's time.
+                self._quiet_until = job.submitted_t
                 return Report(ReplanEvent.RECOVERY_FAILED,
                               f'{job.reason}; the plan from the held robot was ready '
                               f'{now_t - job.start_t:.3f} s after its start: not published',

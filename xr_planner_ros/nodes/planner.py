@@ -318,7 +318,8 @@ class PlannerNode(Node):
         # a tracking check in between would judge the robot against the old
         # motions (and plan a recovery toward the old goal).
         with self._policy_lock:
-            report = self.policy.finished(job, feasible, reason, self._clock_s(now_ns))
+            report = self.policy.finished(job, feasible, reason, self._clock_s(now_ns),
+                                          mode=plan.result.mode if plan is not None else None)
             if may_publish(feasible, report):
                 start_ns = self._start_ns(job, now_ns)
                 message.header.stamp = time_msg(start_ns)
