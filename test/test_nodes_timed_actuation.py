@@ -31,13 +31,15 @@ from test_nodes_harness import (assert_ros_isolated, make_node, make_probe, PAPE
                                 wait_until)
 from trajectory_msgs.msg import JointTrajectory
 
-from xr_planner_ros.core.actuation import PreviewPoint, TIMED_COMMAND_TOPIC
+from xr_planner_ros.core.actuation import PreviewPoint, START_AHEAD_S, TIMED_COMMAND_TOPIC
+from xr_planner_ros.core.parameter_files import load_planner_config
+from xr_planner_ros.core.planner import Planner
 from xr_planner_ros.core.units import NS_PER_S
 from xr_planner_ros.nodes.controller import ControllerNode
-from xr_planner_ros.nodes.conversions import (command_message, timed_effort_message,
-                                              to_ns)
+from xr_planner_ros.nodes.conversions import (command_message, reference_message,
+                                              timed_effort_message, to_ns)
 from xr_planner_ros.nodes.plant import PlantNode
-from xr_planner_ros.nodes.qos import COMMAND_QOS, STATE_QOS
+from xr_planner_ros.nodes.qos import COMMAND_QOS, REFERENCE_QOS, STATE_QOS
 
 ACTIVE = ('x', 'y')
 STARTUP_TIMEOUT_S = 20.0
@@ -176,3 +178,53 @@ def test_the_controller_stamps_its_timed_commands_one_lead_ahead(probe, ros_cont
     assert list(msg.joint_names) == list(ACTIVE)
     assert len(msg.points) == 1 and list(msg.points[0].effort) == [0.0, 0.0], \
         'an idle controller sends zero effort and no preview'
+
+
+# The reference starts this long after it is published [s].
+REFERENCE_AHEAD_S = 1.0
+# Commands kept after the first effort of the motion.
+MOTION_COMMANDS = 20
+
+
+@pytest.fixture(scope='module')
+def paper_table():
+    """Return the sampled paper plan (the controller's reference)."""
+    planner = Planner(load_planner_config())
+    plan = planner.plan(planner.config.start, planner.config.goal)
+    assert plan.result.feasible
+    return plan.table()
+
+
+def test_a_motion_s_first_effort_acts_at_its_start_and_the_steps_before_send_nothing(
+        probe, ros_context, spinning, paper_table):
+    """The first effort of a motion is stamped at its start exactly; every other on the grid."""
+    commands = TopicLog(probe, JointTrajectory, TIMED_COMMAND_TOPIC, COMMAND_QOS)
+    state_pub = probe.create_publisher(JointState, 'joint_states', STATE_QOS)
+    reference_pub = probe.create_publisher(JointTrajectory, 'reference', REFERENCE_QOS)
+    node = spinning(make_node(ros_context, ControllerNode, probe.get_namespace(),
+                              CONTROLLER_WALL_TIME))
+    probe.create_timer(STATE_PERIOD_S, lambda: state_pub.publish(
+        rest_state_message(PAPER_START, probe.get_clock().now().nanoseconds)))
+    commands.wait_for_count(1, STARTUP_TIMEOUT_S)
+    wait_until(lambda: reference_pub.get_subscription_count(), STARTUP_TIMEOUT_S,
+               'the controller to subscribe to reference')
+    start_ns = probe.get_clock().now().nanoseconds + int(REFERENCE_AHEAD_S * NS_PER_S)
+    reference_pub.publish(reference_message(paper_table, start_ns, 'base_link'))
+
+    def stamps():
+        return [to_ns(msg.header.stamp) for msg in list(commands.messages)]
+
+    wait_until(lambda: sum(stamp > start_ns for stamp in stamps()) >= MOTION_COMMANDS,
+               STARTUP_TIMEOUT_S + REFERENCE_AHEAD_S, 'the motion\'s commands')
+    stamped = stamps()
+    period_ns = node.effect_grid.period_ns
+    first = stamped.index(start_ns)
+    ahead_ns = max(int(START_AHEAD_S * NS_PER_S), period_ns)
+    assert stamped[first - 1] <= start_ns - ahead_ns, 'a step between sent an effort'
+    before, after = stamped[:first], stamped[first + 1:]
+    assert all((stamp - before[0]) % period_ns == 0 for stamp in before + after), \
+        'an effort off the timer grid'
+    assert np.all(np.diff(stamped) > 0), 'two efforts for one instant'
+    efforts = [np.array(msg.points[0].effort) for msg in list(commands.messages)]
+    assert not any(effort.any() for effort in efforts[:first]), 'an effort before the start'
+    assert np.linalg.norm(efforts[first]) > 0.0, 'the motion did not start with this effort'
