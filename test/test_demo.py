@@ -125,6 +125,7 @@ def test_demo_exits_0_and_reaches_the_goal(demo_run):
     assert not missing, f'missing keys: {missing}'
     assert summary['mode'] == 'lockstep'
     assert summary['success'] is True
+    assert summary['goal_status'] == 'reached', 'the demo ended before the planner was done'
     assert summary['T'] == pytest.approx(PAPER_T_APPROX_S, abs=PAPER_T_TOL_S)
     assert summary['final_position_error_m'] <= GOAL_POSITION_TOL_M
     assert abs(summary['final_angle_error_rad']) <= GOAL_ANGLE_TOL_RAD

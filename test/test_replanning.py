@@ -28,8 +28,9 @@ from xr_planner_ros.core.parameter_files import load_planner_config
 from xr_planner_ros.core.parameter_table import default_values, REPLAN_PARAMS
 from xr_planner_ros.core.plant import Plant
 from xr_planner_ros.core.reference import SampledReference
-from xr_planner_ros.core.replanning import (held_start, Measured, Motion, PlanJob, PlanKind,
-                                            ReplanEvent, ReplanPolicy, ReplanSettings)
+from xr_planner_ros.core.replanning import (GoalStatus, held_start, Measured, Motion, PlanJob,
+                                            PlanKind, ReplanEvent, ReplanPolicy,
+                                            ReplanSettings)
 from xr_planner_ros.core.result import PlannerMode
 
 ROBOT = PPRRobot(PPRParameters.uniform_bar(2.0, 1.5, 1.0, 1.0))
@@ -124,6 +125,39 @@ def test_a_recovery_from_a_moving_robot_has_the_budget():
     job = policy.check(measured(1.0, (0.5 + 0.25 * 1.0 + 0.5, 1.0, 0.0)))
     assert job.kind is PlanKind.RECOVERY and not job.from_held_robot
     assert policy.budget_s(job) == 0.4
+
+
+def test_the_goal_status_is_active_until_reached_after_settling():
+    """A goal is active while it is planned, run and settled; then reached, at the goal."""
+    settings = ReplanSettings.defaults()
+    policy = ReplanPolicy(settings, ROBOT.link)
+    assert policy.goal_status is GoalStatus.NONE
+    job = policy.on_goal(GOAL, 0.0, at_rest=True).job
+    assert policy.goal_status is GoalStatus.ACTIVE
+    policy.finished(job, True, '', 0.5)
+    policy.published(job, line_reference(), 1.0)
+    end = policy.motions[-1].end_t
+    at_goal = (1.5, 1.0, 0.0)
+    assert policy.check(measured(end + 0.5 * settings.settle_s, at_goal, (0, 0, 0))) is None
+    assert policy.goal_status is GoalStatus.ACTIVE, 'still settling'
+    assert policy.check(measured(end + settings.settle_s, at_goal, (0, 0, 0))) is None
+    assert policy.goal_status is GoalStatus.REACHED
+
+
+def test_the_goal_status_is_given_up_at_the_recovery_limit_or_without_a_plan():
+    """Off the goal with no recovery left, a fresh goal with no plan, a cancelled plan."""
+    settings = ReplanSettings.defaults(max_recoveries=0)
+    policy = policy_with_motion(settings)
+    off = measured(policy.motions[-1].end_t + settings.settle_s, (1.4, 1.0, 0.0), (0, 0, 0))
+    assert policy.check(off).event is ReplanEvent.RECOVERY_FAILED
+    assert policy.goal_status is GoalStatus.GIVEN_UP
+    policy = ReplanPolicy(settings, ROBOT.link)
+    job = policy.on_goal(GOAL, 0.0, at_rest=True).job
+    policy.finished(job, False, 'infeasible', 0.5)
+    assert policy.goal_status is GoalStatus.GIVEN_UP
+    job = policy.on_goal(OTHER, 1.0, at_rest=True).job
+    policy.cancelled(job)
+    assert policy.goal_status is GoalStatus.GIVEN_UP
 
 
 def test_a_goal_equal_to_the_current_target_is_ignored_with_the_reason():

@@ -50,7 +50,7 @@ from .core.parameter_table import (ALL_PLANNER_PARAMS, CONTROLLER_PARAMS, NODE_P
                                    PLANNER_NODE_PARAMS, PLANT_PARAMS, spec_table)
 from .core.units import NS_PER_S
 from .goal_sequence import (active_reference_errors, DEFAULT_SWITCH_FRACTION,
-                            goal_records_json, planner_busy, reference_end_ns, ReplanWatch,
+                            goal_records_json, planner_done, reference_end_ns, ReplanWatch,
                             SequenceDriver)
 from .network import network_settings
 from .nodes.conversions import axis_samples, reference_from_message, state_from_joint_state
@@ -331,7 +331,7 @@ def _drive(monitor, processes, goal, options):
     # and for a recovery being planned.
     monitor.spin_until(lambda: monitor.states[-1].stamp_ns >= reference_end_ns(
         monitor.reference, options.settle_s) and monitor.controller_status is not None
-        and not planner_busy(monitor), deadline, processes)
+        and planner_done(monitor), deadline, processes)
     return _measure(monitor, received, goal, T)
 
 
@@ -413,6 +413,7 @@ def _measure(monitor, received, goal, T):
         'controller_period_p99_ms': _number(controller.get('loop_period_p99_ms')),
         'controller_period_max_ms': _number(controller.get('loop_period_max_ms')),
         'min_abs_rho': _number(controller.get('min_abs_rho')),
+        'goal_status': planner.get('goal_status', ''),
         'error': None,
     }
 

@@ -43,7 +43,7 @@ import numpy as np
 from rcl_interfaces.msg import Log
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .core.replanning import REPLAN_EVENTS_TOPIC, ReplanEvent as ReplanEventName
+from .core.replanning import GoalStatus, REPLAN_EVENTS_TOPIC, ReplanEvent as ReplanEventName
 from .core.units import NS_PER_S
 from .nodes.conversions import axis_samples
 from .nodes.planner import PlannerState
@@ -190,6 +190,18 @@ def planner_busy(monitor):
     return (monitor.planner_status or {}).get('state') == PlannerState.PLANNING.value
 
 
+def planner_done(monitor):
+    """
+    Whether the planner is done with the latest goal: not planning, and the goal not active.
+
+    A goal is active until the planner finds it reached (``replan.settle_s``
+    after its motion) or gives it up (no plan, the recovery limit): a
+    correction it will try next keeps it active.
+    """
+    status = monitor.planner_status or {}
+    return not planner_busy(monitor) and status.get('goal_status') != GoalStatus.ACTIVE.value
+
+
 def reference_end_ns(received, settle_s=0.0):
     """Stamp at which a received reference (plus ``settle_s``) ends."""
     return received.start_ns + int(round((received.reference.duration + settle_s) * NS_PER_S))
@@ -285,7 +297,7 @@ class SequenceDriver:
         """Wait until the latest reference has ended plus ``settle_s``, and no plan is made."""
         self._spin_until(lambda: self.monitor.states[-1].stamp_ns >= reference_end_ns(
             self.references[-1], settle_s) and self.monitor.controller_status is not None
-            and not planner_busy(self.monitor), deadline)
+            and planner_done(self.monitor), deadline)
 
     def run(self, goals, settle_s, deadline):
         """Drive the whole sequence; return the :class:`GoalRecord` list."""

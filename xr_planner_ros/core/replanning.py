@@ -121,6 +121,15 @@ class PlanKind(enum.Enum):
     RECOVERY = 'recovery'
 
 
+class GoalStatus(enum.Enum):
+    """Where the latest goal stands (``goal_status`` of the planner's ``/diagnostics``)."""
+
+    NONE = 'none'            # no goal yet
+    ACTIVE = 'active'        # being planned, run, settled or recovered
+    REACHED = 'reached'      # replan.settle_s after its motion, within the goal tolerance
+    GIVEN_UP = 'given_up'    # no plan for it, cancelled, or the recovery limit reached
+
+
 # Jobs whose reference the controller starts as a motion of its own.
 FRESH_STARTS = frozenset({PlanKind.FROM_REST, PlanKind.FROM_HOLD, PlanKind.AFTER_MOTION})
 
@@ -398,6 +407,7 @@ class ReplanPolicy:
         self._replaced = None
         self._held_retry = None
         self._held_retries = 0
+        self.goal_status = GoalStatus.NONE
 
     @property
     def expected_plan_time_s(self):
@@ -534,6 +544,7 @@ class ReplanPolicy:
                           reason=f'splice at {switch_t - now_t:.3f} s ahead (expected planning '
                                  f'time {self.expected_plan_time_s:.3f} s)')
         self.in_flight = job
+        self.goal_status = GoalStatus.ACTIVE
         return GoalDecision(job=job)
 
     def _from_held(self, goal, robot, now_t):
@@ -603,9 +614,13 @@ class ReplanPolicy:
             return None
         reason = self._lost(motion, measured)
         if not reason:
+            if measured.t >= motion.end_t + self.settings.settle_s:
+                self.goal_status = GoalStatus.REACHED
             return None
+        self.goal_status = GoalStatus.ACTIVE
         if self.recoveries >= self.settings.max_recoveries:
             self._exhausted = True
+            self.goal_status = GoalStatus.GIVEN_UP
             return Report(ReplanEvent.RECOVERY_FAILED,
                           f'{reason}; the limit of {self.settings.max_recoveries} recovery '
                           'plans for this goal is reached: the controller holds',
@@ -662,9 +677,15 @@ class ReplanPolicy:
         return ''
 
     def cancelled(self, job):
-        """Forget a job that was preempted or cancelled: it is no longer in flight."""
+        """Forget a job that was preempted or cancelled: it is no longer in flight.
+
+        A job cancelled while in flight (not preempted by a newer one) gives
+        its goal up, unless a motion to that goal runs or waits: it goes on.
+        """
         if self.in_flight is job:
             self.in_flight = None
+            if self.target is None or not same_goal(self.target, job.goal):
+                self.goal_status = GoalStatus.GIVEN_UP
 
     def finished(self, job, feasible, reason, now_t, mode=None):
         """
@@ -699,6 +720,8 @@ class ReplanPolicy:
         current = self.in_flight is job
         self._record_plan_time(job, max(now_t - job.submitted_t, 0.0), mode)
         report = self._finished(job, feasible, reason, now_t, current)
+        if current and not feasible and job.kind in FRESH_STARTS:
+            self.goal_status = GoalStatus.GIVEN_UP
         if current and not may_publish(feasible, report) and self._replaced is not None:
             self.motions.append(self._replaced)
         if current:
@@ -730,6 +753,8 @@ class ReplanPolicy:
                     self._held_retries += 1
                     late += (f'; planned again ({self._held_retries} of '
                              f'{self.settings.max_recoveries})')
+                elif current:
+                    self.goal_status = GoalStatus.GIVEN_UP
                 return Report(ReplanEvent.SPLICE_REFUSED, late, job.start_t, job.goal)
             return None
         if job.kind is PlanKind.RECOVERY:

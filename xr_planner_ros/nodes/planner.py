@@ -239,7 +239,10 @@ class PlannerNode(Node):
     def _check_tracking(self):
         """Ask the policy whether tracking is lost, and act on its answer."""
         with self._decide_lock:
+            before = self.policy.goal_status
             self._act_on(self._due_check())
+            if self.policy.goal_status is not before:
+                self._publish_status()
 
     def _due_check(self):
         """Return the policy's answer on the latest state (needs the compensator of about now)."""
@@ -560,7 +563,8 @@ class PlannerNode(Node):
             level = max(level, replan.pop('replan_level'), key=LEVEL_ORDER.index)
         now_ns = self._now_ns()
         # Whether a goal can be stamped now (under sim time: /clock or a state arrived).
-        clock = {'clock_started': str(now_ns != 0).lower()}
+        clock = {'clock_started': str(now_ns != 0).lower(),
+                 'goal_status': self.policy.goal_status.value}
         self._publish(self.diagnostics_pub, diagnostic_array(
             now_ns, f'{self.get_name()}: planner', self.get_namespace(), level,
             message, {**self.status, **replan, **clock}))
