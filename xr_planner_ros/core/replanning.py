@@ -391,6 +391,13 @@ class ReplanPolicy:
     link : PassiveLink
         The robot's passive link (the held-link prediction).
 
+    Attributes
+    ----------
+    goal_status : GoalStatus
+        Where the latest goal stands: active from its arrival, reached when
+        :meth:`check` finds the robot on it ``replan.settle_s`` after its
+        motion, given up without a plan or recovery left.
+
     """
 
     def __init__(self, settings, link):
@@ -591,9 +598,10 @@ class ReplanPolicy:
         PlanJob or Report or None
             A recovery job to run, the after-motion job of a goal whose
             splice was refused, the job of a goal from a held robot planned
-            again (its plan came after its start), the report that the recovery limit is
-            reached (once per goal), or None when all is well, a plan is in
-            flight, or a published motion has not started yet.
+            again (its plan came after its start), the report that the
+            recovery limit is reached (once per goal), or None when all is
+            well, a plan is in flight, or a published motion has not started
+            yet. It also sets :attr:`goal_status`.
 
         """
         if self.in_flight is not None:
@@ -677,7 +685,8 @@ class ReplanPolicy:
         return ''
 
     def cancelled(self, job):
-        """Forget a job that was preempted or cancelled: it is no longer in flight.
+        """
+        Forget a job that was preempted or cancelled: it is no longer in flight.
 
         A job cancelled while in flight (not preempted by a newer one) gives
         its goal up, unless a motion to that goal runs or waits: it goes on.
