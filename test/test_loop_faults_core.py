@@ -360,3 +360,18 @@ def test_a_plant_that_lost_time_or_a_diverged_law_ends_in_recovery(paper_referen
     controller.fault('the control law diverged')
     controller.states_returned(continuous=True)
     assert controller.mode is Mode.RECOVERING
+
+
+def test_a_diverged_law_leaves_a_finite_compensator(paper_reference):
+    """Non-finite xi, eta at the fault: reset, so the compensator published is numbers."""
+    controller, plant = tracking_pair(paper_reference)
+    run_tracking(controller, plant, 0, 10)
+    controller.xi, controller.eta = math.inf, math.nan
+    controller.fault('the control law diverged')
+    compensator = controller.compensator
+    assert (compensator.xi, compensator.eta) == (0.0, 0.0)
+    controller, plant = tracking_pair(paper_reference)
+    run_tracking(controller, plant, 0, 10)
+    before = controller.compensator
+    controller.fault('joint_states are stale', resumable=True)
+    assert controller.compensator == before, 'a finite compensator is kept'

@@ -160,6 +160,17 @@ def test_the_goal_status_is_given_up_at_the_recovery_limit_or_without_a_plan():
     assert policy.goal_status is GoalStatus.GIVEN_UP
 
 
+def test_the_last_recovery_found_infeasible_gives_the_goal_up_at_once():
+    """No check is needed to learn it: the recovery limit is reached with that failure."""
+    settings = ReplanSettings.defaults(max_recoveries=1)
+    policy = policy_with_motion(settings)
+    job = policy.check(measured(1.0, (0.5 + 0.25 + 0.5, 1.0, 0.0)))
+    report = policy.finished(job, False, 'infeasible', 1.2)
+    assert report.event is ReplanEvent.RECOVERY_FAILED
+    assert 'last recovery plan' in report.reason
+    assert policy.goal_status is GoalStatus.GIVEN_UP
+
+
 def test_a_goal_equal_to_the_current_target_is_ignored_with_the_reason():
     """The same pose (angle modulo a turn) is reported, not planned."""
     policy = policy_with_motion()
@@ -313,6 +324,7 @@ def test_recoveries_are_limited_per_goal_and_spaced():
     assert [r.event for r in reports] == [ReplanEvent.RECOVERY_FAILED] * 3
     assert 'no feasible plan' in reports[0].reason
     assert reports[1].stamp_t >= reports[0].stamp_t + 0.1 + 0.5
+    assert 'it was the last recovery plan' in reports[1].reason
     assert 'limit of 2 recovery plans' in reports[2].reason
     assert reports[2].level == 'error'
     policy.published(PlanJob(PlanKind.FROM_REST, OTHER), line_reference(), 5.0)

@@ -634,6 +634,10 @@ class DFLController:
         if self.mode is not Mode.FAULT:
             self._suspended = (self.mode, self._previous, self._applied) if resumable \
                 else None
+        if not (math.isfinite(self.xi) and math.isfinite(self.eta)):
+            # A diverged law leaves no compensator state to continue from; the
+            # next motion sets it, and who reads it (the planner) needs numbers.
+            self.xi, self.eta = 0.0, 0.0
         self.mode = Mode.FAULT
         self.fault_reason = reason
         self.faults += 1

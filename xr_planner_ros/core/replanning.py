@@ -769,9 +769,13 @@ class ReplanPolicy:
         if job.kind is PlanKind.RECOVERY:
             self._quiet_until = max(now_t, job.start_t) + self.settings.recovery_interval_s
             if not feasible:
+                last = ''
+                if current and self.recoveries >= self.settings.max_recoveries:
+                    self.goal_status = GoalStatus.GIVEN_UP
+                    last = '; it was the last recovery plan for this goal'
                 return Report(ReplanEvent.RECOVERY_FAILED,
                               f'{job.reason}; no feasible plan from the measured state '
-                              f'({reason}): the controller holds', job.start_t, job.goal)
+                              f'({reason}): the controller holds{last}', job.start_t, job.goal)
             if job.start_t > job.submitted_t and now_t >= job.start_t:
                 # A timing miss, not a robot off its plan: try again with the
                 # next state (any newer than the job's measurement), with a
