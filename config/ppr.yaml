@@ -98,6 +98,7 @@
       held_speed_m_s: 0.002        # slower passive axis: held, plans start ahead
       max_recoveries: 3           # recovery plans per goal
       recovery_mode: fast         # recoveries and plans from a held robot
+      held_rho_min: 0.05          # least |rho| of a plan from a held robot [m/s^2]
       recovery_interval_s: 1.0    # least time between two recoveries [s]
 
 /**/controller:

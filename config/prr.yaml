@@ -45,6 +45,7 @@
       goal_tolerance_rad: 0.0017453292519943296   # ... or by more than 0.1 deg
       settle_s: 1.0
       max_recoveries: 3           # recovery plans per goal
+      held_rho_min: 0.05          # least |rho| of a plan from a held robot [m/s^2]
       recovery_interval_s: 1.0    # least time between two recoveries [s]
 
 /**/plant:

@@ -216,3 +216,21 @@ def test_no_budget_and_an_unspent_budget_plan_alike(planner, paper_plan):
                                           rng=np.random.default_rng(1)).result)
     assert plans[0].status is plans[1].status is Status.CONVERGED
     assert plans[0].T == plans[1].T and plans[0].evaluations == plans[1].evaluations
+
+
+def test_a_correction_of_a_held_robot_keeps_its_rho_away_from_zero(planner):
+    """With ``replan.held_rho_min`` the correction's |rho| stays above it (dense samples)."""
+    from xr_planner_ros.core.replanning import (held_start, Measured, PlanKind, PlanJob,
+                                                ReplanPolicy, ReplanSettings)
+    goal = planner.config.goal
+    settings = ReplanSettings.defaults()
+    policy = ReplanPolicy(settings, planner.robot.link)
+    held = Measured(t=0.0, q=np.array([goal.x, goal.y, goal.theta + math.radians(0.5)]),
+                    qd=np.array([0.0, 0.0, math.radians(0.1)]), xi=0.0, eta=0.0)
+    pose, moving = held_start(planner.robot.link, held, 1.0)
+    job = PlanJob(PlanKind.FROM_HOLD, goal, pose, moving, start_t=1.0, submitted_t=0.0)
+    plan = Planner(policy.job_config(job, planner.config)).plan(
+        pose, goal, moving=moving, rng=np.random.default_rng(0))
+    assert plan.result.feasible and plan.result.mode == 'fast', plan.result.message
+    rho = plan.evaluate(np.linspace(0.0, plan.result.T, 20001)).rho
+    assert np.min(np.abs(rho)) >= settings.held_rho_min * (1.0 - 1e-6)

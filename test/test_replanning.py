@@ -115,8 +115,12 @@ def test_a_plan_from_a_held_robot_runs_in_the_recovery_mode_to_the_end():
     now = policy.motions[-1].end_t + settings.settle_s + 0.1
     job = policy.check(held_measurement(now))
     assert job.from_held_robot
-    config = policy.job_config(job, load_planner_config())
+    base = load_planner_config()
+    config = policy.job_config(job, base)
     assert config.mode is PlannerMode.FAST and config.fast.time_budget_s == 0.0
+    assert config.limits.rho_min == settings.held_rho_min > base.limits.rho_min
+    splice = policy.on_goal(OTHER, 1.0, at_rest=False).job
+    assert policy.job_config(splice, base).limits == base.limits, 'only corrections'
 
 
 def test_a_recovery_from_a_moving_robot_has_the_budget():

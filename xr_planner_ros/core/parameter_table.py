@@ -259,6 +259,10 @@ REPLAN_PARAMS = (
               'fixed boundary and shape cannot make the short corrections they are); a '
               'recovery from a moving robot is planned in optimizer.mode',
               choices=('paper', 'fast')),
+    ParamSpec('replan.held_rho_min', 0.05,
+              'least |rho| of a plan from a held robot (a correction): the law divides by '
+              'rho, and a correction that passes near rho = 0 is tracked poorly in wall time; '
+              'limits.rho_min where that is larger [m/s^2]', 0.0, BIG),
     ParamSpec('replan.recovery_interval_s', 1.0,
               'least time from a recovery plan to the next recovery [s]', 0.0, 3600.0),
 )

@@ -165,6 +165,10 @@ class ReplanSettings(TableFields):
     recovery_mode : str
         Planning mode (``paper``, ``fast``) of recovery plans and plans
         from a held robot.
+    held_rho_min : float
+        Least ``|rho|`` of a plan from a held robot [m/s^2] (``limits.rho_min``
+        where that is larger): corrections stay away from the law's
+        singularity.
     recovery_interval_s : float
         Least time from a recovery plan's end to the next recovery [s]: the
         error dynamics absorb the start mismatch meanwhile.
@@ -185,13 +189,14 @@ class ReplanSettings(TableFields):
     held_speed_m_s: float
     max_recoveries: int
     recovery_mode: str
+    held_rho_min: float
     recovery_interval_s: float
 
     def __post_init__(self):
         """Reject negative times and tolerances, and a negative recovery limit."""
         for name in ('plan_time_s', 'plan_budget_s', 'splice_margin_s', 'tracking_error_m',
                      'tracking_error_rad', 'goal_tolerance_m', 'goal_tolerance_rad',
-                     'settle_s', 'held_speed_m_s', 'recovery_interval_s'):
+                     'settle_s', 'held_speed_m_s', 'held_rho_min', 'recovery_interval_s'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'replan.{name} must be finite and >= 0, got {value}')
@@ -446,12 +451,16 @@ class ReplanPolicy:
         """
         Return the planner configuration of ``job``.
 
-        ``config`` with the job's fast-mode time budget, and in
-        ``replan.recovery_mode`` for a plan from a held robot.
+        ``config`` with the job's fast-mode time budget; for a plan from a
+        held robot, in ``replan.recovery_mode`` and with ``|rho|`` at least
+        ``replan.held_rho_min``.
         """
-        fast = replace(config.fast, time_budget_s=self.budget_s(job))
-        mode = PlannerMode(self.settings.recovery_mode) if job.from_held_robot else config.mode
-        return replace(config, fast=fast, mode=mode)
+        config = replace(config, fast=replace(config.fast, time_budget_s=self.budget_s(job)))
+        if not job.from_held_robot:
+            return config
+        limits = replace(config.limits,
+                         rho_min=max(config.limits.rho_min, self.settings.held_rho_min))
+        return replace(config, mode=PlannerMode(self.settings.recovery_mode), limits=limits)
 
     @property
     def held_lead_s(self):
