@@ -354,10 +354,11 @@ def test_a_goal_during_a_finished_plan_s_decision_is_not_preempted_by_it(start_p
                       start_t=0.0, submitted_t=0.0)
         with node._policy_lock:
             node.policy.in_flight = job
-        late['thread'] = threading.Thread(
+        thread = threading.Thread(
             target=node._on_goal, args=(goal_message(SECOND_GOAL),), daemon=True)
-        late['thread'].start()
-        late['thread'].join(RACE_WINDOW_S)
+        thread.start()
+        late['thread'] = thread  # only once started: the test joins it
+        thread.join(RACE_WINDOW_S)
         return job
 
     node._due_check = due_check_with_a_goal_meanwhile
