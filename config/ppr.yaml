@@ -129,6 +129,7 @@
       replan_max_age_s: 2.0             # a re-plan from the measured state starts <= this ago
       actuation_lead_s: 0.02             # wall time: a command acts this long after its step
       preview_steps: 8                   # wall time: expected efforts sent beyond the command
+      measurement_rate_hz: 50.0          # state + compensator sent to the planner [Hz]
 
 /**/plant:
   ros__parameters:

@@ -375,6 +375,10 @@ class Compensator:
     xi: float
     eta: float
 
+    def carried(self, dt_s):
+        """Return the compensator ``dt_s`` later, to first order (``xi' = eta``)."""
+        return Compensator(xi=self.xi + self.eta * dt_s, eta=self.eta)
+
 
 @dataclass(frozen=True)
 class _Splice:

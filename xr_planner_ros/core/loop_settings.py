@@ -145,6 +145,8 @@ class ControllerNodeSettings:
         zero for commands that act on arrival [s].
     preview_steps : int
         Timed commands: expected efforts each carries beyond its own.
+    measurement_rate_hz : float
+        Rate of the measurement (state and compensator) sent to the planner [Hz].
 
     """
 
@@ -162,6 +164,7 @@ class ControllerNodeSettings:
     replan_max_age_s: float
     actuation_lead_s: float
     preview_steps: int
+    measurement_rate_hz: float
 
     @property
     def period_s(self):
@@ -189,7 +192,8 @@ class ControllerNodeSettings:
                    splice_tolerance=v['controller.splice_tolerance'],
                    replan_max_age_s=v['controller.replan_max_age_s'],
                    actuation_lead_s=v['controller.actuation_lead_s'],
-                   preview_steps=v['controller.preview_steps'])
+                   preview_steps=v['controller.preview_steps'],
+                   measurement_rate_hz=v['controller.measurement_rate_hz'])
 
 
 def joint_units(robot):

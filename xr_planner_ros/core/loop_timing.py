@@ -78,3 +78,32 @@ class LoopTimer:
     def summary(self):
         """Summary of the current window."""
         return summarise_periods(self.periods)
+
+
+class RateLimiter:
+    """
+    Lets at most one event through per period, on the grid of the first one.
+
+    Parameters
+    ----------
+    period_ns : int
+        Shortest time between two events let through [ns].
+    slack_ns : int
+        An event this much before its grid point is let through: a loop's
+        ticks come a little early or late, and the limiter keeps its rate
+        rather than slipping one tick each time.
+
+    """
+
+    def __init__(self, period_ns, slack_ns=0):
+        self.period_ns = int(period_ns)
+        self.slack_ns = int(slack_ns)
+        self.next_ns = None
+
+    def due(self, now_ns):
+        """Whether an event at ``now_ns`` goes through (and counts, if it does)."""
+        if self.next_ns is not None and now_ns < self.next_ns - self.slack_ns:
+            return False
+        behind = self.next_ns is None or now_ns >= self.next_ns + self.period_ns
+        self.next_ns = (now_ns if behind else self.next_ns) + self.period_ns
+        return True

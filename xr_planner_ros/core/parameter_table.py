@@ -343,6 +343,10 @@ CONTROLLER_PARAMS = (
               'wall time, timed commands: periods of expected efforts each command carries '
               'beyond its own, which the plant applies if the next command is late', 0,
               MAX_PREVIEW_STEPS, read_only=True),
+    ParamSpec('controller.measurement_rate_hz', 50.0,
+              'rate of controller/compensator, the measured state and compensator the '
+              'planner checks tracking on and re-plans from (at most one per control '
+              'step) [Hz]', 1.0, 1000.0, read_only=True),
     ParamSpec('controller.replan_max_age_s', 2.0,
               'a re-plan from the measured state may start (its stamp: the measurement) up '
               'to this long in the past [s]', 0.0, 600.0),

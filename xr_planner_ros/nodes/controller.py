@@ -34,8 +34,11 @@ motion or its hold a reference is taken as the re-planning policy says
 in the future and meets the running reference there is spliced in (the
 switch is made at its stamp), one that starts in the past (up to
 ``controller.replan_max_age_s``) is a re-plan from the measured state and is
-tracked at once, its time counted from its stamp. The compensator state is
-published on ``controller/compensator`` at every step. With
+tracked at once, its time counted from its stamp. The measurement the
+planner re-plans from, the latest joint state with the compensator carried
+to its instant, is published on ``controller/compensator`` at
+``controller.measurement_rate_hz`` (see
+:mod:`~xr_planner_ros.nodes.replan_messages`). With
 ``controller.lockstep`` every ``joint_states`` message is answered at once
 (deterministic runs with the plant's lockstep mode, the handshake of
 :mod:`xr_planner_ros.core.lockstep`), otherwise a timer runs
@@ -81,14 +84,14 @@ from .conversions import (axis_samples, command_message, diagnostic_array,
                           reference_from_message, state_from_joint_state, timed_effort_message)
 from .declared_parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, loop_qos, REFERENCE_QOS, STATE_QOS
-from .replan_messages import COMPENSATOR_TOPIC, compensator_message
+from .replan_messages import COMPENSATOR_TOPIC, measurement_message
 from .runner import exit_with, spin_node
 from ..core.actuation import (EffectGrid, START_AHEAD_S, StarvationWatchdog,
                               TIMED_COMMAND_TOPIC)
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
 from ..core.lockstep import Answer, ControllerLockstep
 from ..core.loop_settings import configured_robot, ControllerNodeSettings
-from ..core.loop_timing import LoopTimer
+from ..core.loop_timing import LoopTimer, RateLimiter
 from ..core.parameter_table import NODE_PARAMS
 from ..core.replanning import classify_reference, ReferenceAction
 from ..core.units import NS_PER_S
@@ -175,6 +178,8 @@ class ControllerNode(Node):
                                                COMMAND_QOS)
         self.starvation = StarvationWatchdog(self.period_s)
         self.compensator_pub = self.create_publisher(JointState, COMPENSATOR_TOPIC, STATE_QOS)
+        self.measurement_due = RateLimiter(NS_PER_S / self.settings.measurement_rate_hz,
+                                           slack_ns=NS_PER_S * self.period_s / 2)
         self.replans = {'splices': 0, 'replans_adopted': 0}
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      DIAGNOSTICS_QOS)
@@ -404,6 +409,15 @@ class ControllerNode(Node):
             return effect_ns + ahead_ns > start_ns
         return effect_ns >= start_ns
 
+    def _publish_measurement(self, now_ns):
+        """Send the latest state with the compensator of this step, carried to its stamp."""
+        if not self.measurement_due.due(now_ns):
+            return
+        compensator = self.controller.compensator.carried(
+            (self.state.stamp_ns - now_ns) / NS_PER_S)
+        self.compensator_pub.publish(measurement_message(self.state, compensator,
+                                                         self.robot.joint_names))
+
     def _step(self, now_ns, effect_ns):
         """
         Efforts of one control-law step at ``now_ns``, acting at ``effect_ns``.
@@ -415,7 +429,7 @@ class ControllerNode(Node):
         measured_t = (self.state.stamp_ns - origin) / NS_PER_S
         latency = (effect_ns - now_ns) / NS_PER_S
         mode = self.controller.mode
-        self.compensator_pub.publish(compensator_message(self.controller.compensator, now_ns))
+        self._publish_measurement(now_ns)
         preview_steps = self.settings.preview_steps if self.settings.timed_actuation else 0
         output = self.controller.step(t, self.state.q, self.state.qd, self.period_s,
                                       measured_t=min(measured_t, t), latency=latency,

@@ -17,8 +17,10 @@ Planner node: goals in, latched minimum-time references out.
 
 Topics (relative): subscribes ``goal_pose`` (geometry_msgs/PoseStamped, as
 RViz's 2D Goal Pose tool and nav2 send it; frame ``frame_id`` or empty),
-``goal`` (geometry_msgs/Pose2D, the older form), ``joint_states`` and
-``controller/compensator`` (sensor_msgs/JointState, see
+``goal`` (geometry_msgs/Pose2D, the older form), ``joint_states`` (where the
+robot is, for plans from rest) and ``controller/compensator`` (the
+controller's measurement, state and compensator of one instant, which
+tracking is checked on and re-plans start from; sensor_msgs/JointState, see
 :mod:`~xr_planner_ros.nodes.replan_messages`); publishes ``reference``
 (trajectory_msgs/JointTrajectory, latched), ``planner/replan_events``
 (diagnostic_msgs/DiagnosticStatus) and ``/diagnostics``.
@@ -35,9 +37,10 @@ Every ``plan`` request is answered: requests wait in a first-in first-out
 queue of :data:`PLAN_QUEUE_SIZE` (the running one included) and are planned
 in order; one that finds the queue full gets an empty Path at once, and the
 reason goes to the log and ``/diagnostics``. Each waiting request holds one
-executor thread, so the executor has :data:`RESERVED_THREADS` more than the
-queue for goals, states, cancel, diagnostics and refusals. At shutdown the
-waiting requests are released with an empty Path.
+thread of the executor's pool (every other callback runs in the spinning
+thread, see :class:`~xr_planner_ros.nodes.runner.PooledBlockingExecutor`),
+so the pool has :data:`RESERVED_THREADS` more than the queue, for the
+refusals. At shutdown the waiting requests are released with an empty Path.
 
 GetPlan's ``tolerance`` is not used: a plan ends exactly at the goal (the
 rest-to-rest motion is planned to that pose), or there is none and the
@@ -52,7 +55,6 @@ from geometry_msgs.msg import Pose2D as Pose2DMsg, PoseStamped
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -68,9 +70,9 @@ from .declared_parameters import DeclaredParameters
 from .plan_process import InlineSolver, ProcessSolver
 from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
-from .replan_messages import (COMPENSATOR_TOPIC, compensator_from_message, controller_mode_of,
+from .replan_messages import (COMPENSATOR_TOPIC, controller_mode_of, measurement_from_message,
                               REPLAN_EVENTS_TOPIC, replan_event_status)
-from .runner import exit_with, spin_node
+from .runner import BlockingCallbackGroup, exit_with, spin_node
 from ..core.loop_settings import PlannerNodeSettings
 from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner
@@ -85,8 +87,8 @@ NODE_NAME = 'planner'
 SERVICE_WAIT_S = 600.0
 # Plan requests answered or waiting at one time (the running one included).
 PLAN_QUEUE_SIZE = 8
-# Executor threads beyond the queue: goals, states, cancel, diagnostics, refusals.
-RESERVED_THREADS = 3
+# Pool threads beyond the queue: the refusals.
+RESERVED_THREADS = 1
 PLANNER_THREADS = PLAN_QUEUE_SIZE + RESERVED_THREADS
 # Requests the service's reader keeps before they are taken (a burst of
 # many clients must reach the callback to be answered or refused); the
@@ -127,7 +129,7 @@ class PlannerNode(Node):
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.latest_state = None
         self.latest_state_ns = None
-        self.compensator = None
+        self.measurement = None
         self.policy = ReplanPolicy(self.settings.replan, self.planner.robot.link)
         self.controller_mode = None
         self.controller_mode_ns = None
@@ -158,7 +160,7 @@ class PlannerNode(Node):
         self.replan_pub = self.create_publisher(DiagnosticStatus, REPLAN_EVENTS_TOPIC,
                                                 REPLAN_EVENTS_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_state, STATE_QOS)
-        self.create_subscription(JointState, COMPENSATOR_TOPIC, self._on_compensator,
+        self.create_subscription(JointState, COMPENSATOR_TOPIC, self._on_measurement,
                                  STATE_QOS)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                  DIAGNOSTICS_QOS)
@@ -166,9 +168,8 @@ class PlannerNode(Node):
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal_pose, GOAL_QOS)
         self.create_service(GetPlan, 'plan', self._on_get_plan,
                             qos_profile=QoSProfile(depth=PLAN_REQUEST_DEPTH),
-                            callback_group=ReentrantCallbackGroup())
-        self.create_service(Trigger, 'cancel', self._on_cancel,
-                            callback_group=MutuallyExclusiveCallbackGroup())
+                            callback_group=BlockingCallbackGroup())
+        self.create_service(Trigger, 'cancel', self._on_cancel)
         self.create_timer(self.settings.diagnostics_period_s, self._publish_status,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -206,14 +207,15 @@ class PlannerNode(Node):
             self.get_logger().warn(f'ignoring joint_states: {exc}', throttle_duration_sec=5.0)
             return
         self.latest_state_ns = self._now_ns()
-        self._check_tracking()
 
-    def _on_compensator(self, msg):
+    def _on_measurement(self, msg):
         try:
-            self.compensator = compensator_from_message(msg)
+            self.measurement = measurement_from_message(msg, self.planner.robot)
         except ValueError as exc:
             self.get_logger().warn(f'ignoring {COMPENSATOR_TOPIC}: {exc}',
                                    throttle_duration_sec=5.0)
+            return
+        self._check_tracking()
 
     def _on_diagnostics(self, msg):
         mode = controller_mode_of(msg, self.get_namespace())
@@ -227,14 +229,16 @@ class PlannerNode(Node):
         return None if not stamp else self._clock_s(stamp)
 
     def _measurement(self):
-        """Return the latest state with the compensator of about its time (None without)."""
-        state, stamped = self.latest_state, self.compensator
-        if state is None or stamped is None or abs(stamped.stamp_ns - state.stamp_ns) > \
-                self.settings.state_timeout_s * NS_PER_S:
+        """Return the controller's latest measurement (None: none, or stale)."""
+        measurement = self.measurement
+        if measurement is None:
+            return None
+        state = measurement.state
+        if self._now_ns() - state.stamp_ns > self.settings.state_timeout_s * NS_PER_S:
             return None
         axis = axis_samples(self.planner.robot, state.q, state.qd)
         return Measured(t=self._clock_s(state.stamp_ns), q=axis.q[0], qd=axis.qd[0],
-                        xi=stamped.compensator.xi, eta=stamped.compensator.eta)
+                        xi=measurement.compensator.xi, eta=measurement.compensator.eta)
 
     def _check_tracking(self):
         """Ask the policy whether tracking is lost, and act on its answer."""

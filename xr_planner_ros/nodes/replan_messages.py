@@ -15,10 +15,14 @@
 """
 Messages of re-planning: the controller's compensator and the replan events.
 
-``controller/compensator`` (sensor_msgs/JointState): the compensator of the
-dynamic feedback linearisation as one virtual joint ``xi``: ``position`` is
-``xi`` [m/s^2], ``velocity`` its rate ``eta`` [m/s^3]; the stamp is the
-control instant it belongs to (that of the joint_states it was used with).
+``controller/compensator`` (sensor_msgs/JointState): the measurement the
+planner checks tracking on and re-plans from, sent by the controller at
+``controller.measurement_rate_hz``: the robot's joints as the controller
+measured them (``position`` and ``velocity`` of every joint, by name), and
+the compensator of the dynamic feedback linearisation as one more, virtual,
+joint ``xi``: ``position`` is ``xi`` [m/s^2], ``velocity`` its rate ``eta``
+[m/s^3]. The stamp is that of the joint state, and the compensator is
+carried to it: state and compensator are of one instant.
 
 ``planner/replan_events`` (diagnostic_msgs/DiagnosticStatus): ``name`` one of
 ``splice``, ``splice_refused``, ``recovery``, ``recovery_failed``; ``level``
@@ -35,7 +39,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from .conversions import LEVELS, time_msg, to_ns
+from .conversions import LEVELS, MeasuredState, state_from_joint_state, time_msg
 from ..core.controller import Compensator, Mode
 from ..core.replanning import REPLAN_EVENTS_TOPIC  # noqa: F401 (the nodes import it here)
 
@@ -45,44 +49,61 @@ CONTROLLER_STATUS_SUFFIX = ': controller'
 
 
 @dataclass(frozen=True)
-class StampedCompensator:
-    """A compensator state and the instant it belongs to."""
+class ControllerMeasurement:
+    """The robot's state and the controller's compensator at one instant."""
 
-    stamp_ns: int
+    state: MeasuredState
     compensator: Compensator
 
 
-def compensator_message(compensator, stamp_ns):
-    """Return the ``JointState`` of a compensator state at ``stamp_ns``."""
+def measurement_message(state, compensator, joint_names):
+    """
+    Return the ``JointState`` of a measurement: the joints, then ``xi``.
+
+    Parameters
+    ----------
+    state : MeasuredState
+        The joint state the controller measured (its stamp is the message's).
+    compensator : Compensator
+        The compensator at the state's instant.
+    joint_names : sequence of str
+        The robot's joint names, in the order of ``state.q``.
+
+    """
     msg = JointState()
-    msg.header.stamp = time_msg(stamp_ns)
-    msg.name = [COMPENSATOR_JOINT]
-    msg.position = [float(compensator.xi)]
-    msg.velocity = [float(compensator.eta)]
+    msg.header.stamp = time_msg(state.stamp_ns)
+    msg.name = [*joint_names, COMPENSATOR_JOINT]
+    msg.position = [*map(float, state.q), float(compensator.xi)]
+    msg.velocity = [*map(float, state.qd), float(compensator.eta)]
     return msg
 
 
-def compensator_from_message(msg):
+def measurement_from_message(msg, robot):
     """
-    Take the compensator state from its ``JointState``.
+    Take a :class:`ControllerMeasurement` from its ``JointState``.
 
     Raises
     ------
     ValueError
-        If the joint ``xi`` or its velocity is missing, or a value is not finite.
+        If the joint ``xi`` or its velocity is missing, a joint of the robot
+        is missing or extra, or a value is not finite.
 
     """
     names = list(msg.name)
     if COMPENSATOR_JOINT not in names:
         raise ValueError(f'the compensator message must name {COMPENSATOR_JOINT!r}, got {names}')
     i = names.index(COMPENSATOR_JOINT)
-    if len(msg.position) <= i or len(msg.velocity) <= i:
-        raise ValueError('the compensator message needs xi (position) and eta (velocity)')
+    if len(msg.position) != len(names) or len(msg.velocity) != len(names):
+        raise ValueError('the compensator message needs a position and a velocity for every '
+                         'joint and for xi (eta)')
     xi, eta = float(msg.position[i]), float(msg.velocity[i])
     if not (np.isfinite(xi) and np.isfinite(eta)):
         raise ValueError('the compensator message holds non-finite values')
-    return StampedCompensator(stamp_ns=to_ns(msg.header.stamp),
-                              compensator=Compensator(xi=xi, eta=eta))
+    joints = JointState(header=msg.header, name=names[:i] + names[i + 1:],
+                        position=list(msg.position[:i]) + list(msg.position[i + 1:]),
+                        velocity=list(msg.velocity[:i]) + list(msg.velocity[i + 1:]))
+    state = state_from_joint_state(joints, robot)
+    return ControllerMeasurement(state=state, compensator=Compensator(xi=xi, eta=eta))
 
 
 def replan_event_status(report, stamp_ns, hardware_id=''):

@@ -45,9 +45,11 @@ import sys
 import traceback
 
 import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import NotInitializedException, ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ConditionReachedException, ExternalShutdownException
+from rclpy.executors import MultiThreadedExecutor, ShutdownException, SingleThreadedExecutor
+from rclpy.executors import TimeoutException
 
 from .declared_parameters import start_arguments_valid
 
@@ -185,6 +187,42 @@ class RosSession:
             rclpy.spin_until_future_complete(node, future)
 
 
+class BlockingCallbackGroup(ReentrantCallbackGroup):
+    """Callbacks that may block (a request waiting for its plan): run on a thread pool."""
+
+
+class PooledBlockingExecutor(MultiThreadedExecutor):
+    """
+    Runs callbacks in the spinning thread, those of a BlockingCallbackGroup on a pool.
+
+    rclpy's MultiThreadedExecutor hands every callback to its pool; at a
+    state stream's rate its spinning thread then took most of a CPU,
+    waiting again and again while the pool had not yet taken the message.
+    Here the short callbacks (messages, timers, parameters) run in order in
+    the spinning thread, as in the single-threaded executor, and only the
+    callbacks that may block go to the pool.
+    """
+
+    def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False):
+        try:
+            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None,
+                                                               wait_condition)
+        except (ExternalShutdownException, ShutdownException, TimeoutException,
+                ConditionReachedException):
+            return
+        if isinstance(getattr(entity, 'callback_group', None), BlockingCallbackGroup):
+            self._executor.submit(handler)
+            self._futures.append(handler)
+        else:
+            handler()
+        for future in self._futures[:]:
+            if future.done():
+                self._futures.remove(future)
+                future.result()  # raise any exceptions
+        if handler.done():
+            handler.result()
+
+
 def spin_node(label, factory, args=None, threads=1):
     """
     Create a node, spin it until Ctrl-C, SIGTERM or shutdown, and clean up.
@@ -198,7 +236,9 @@ def spin_node(label, factory, args=None, threads=1):
     args : list of str, optional
         Command-line arguments for ``rclpy.init``.
     threads : int
-        Executor threads (1: single-threaded executor).
+        Executor threads (1: single-threaded executor; more: a pool for the
+        callbacks of a :class:`BlockingCallbackGroup`, see
+        :class:`PooledBlockingExecutor`).
 
     Returns
     -------
@@ -214,7 +254,7 @@ def spin_node(label, factory, args=None, threads=1):
         node = session.add(_create(label, factory))
         if node is None:
             return EXIT_BAD_CONFIGURATION
-        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 \
+        executor = PooledBlockingExecutor(num_threads=threads) if threads > 1 \
             else SingleThreadedExecutor()
         executor.add_node(node)
         session.spin(executor, node)
