@@ -99,6 +99,7 @@
       max_recoveries: 3           # recovery plans per goal
       recovery_mode: fast         # recoveries and plans from a held robot
       held_rho_min: 0.05          # least |rho| of a plan from a held robot [m/s^2]
+      held_lead_factor: 1.5       # lead of a plan from a held robot, x its longest recent plan
       recovery_interval_s: 1.0    # least time between two recoveries [s]
 
 /**/controller:

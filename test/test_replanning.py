@@ -529,14 +529,16 @@ def test_a_held_link_under_gravity_swings_as_a_pendulum():
 
 def test_a_held_robot_off_the_goal_is_recovered_from_its_state_ahead():
     """After the motion, held with the link turning: the recovery starts a lead ahead."""
-    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)
+    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2,
+                                       held_lead_factor=1.5)
     policy = policy_with_motion(settings)
     end = policy.motions[-1].end_t
     now = end + settings.settle_s + 0.1
     job = policy.check(held_measurement(now))
     assert job.kind is PlanKind.RECOVERY
-    assert job.start_t == pytest.approx(now + 0.7)
-    assert job.start.theta == pytest.approx(0.3 + HELD_RATE * 0.7)
+    lead = 1.5 * 0.5 + 0.2
+    assert job.start_t == pytest.approx(now + lead)
+    assert job.start.theta == pytest.approx(0.3 + HELD_RATE * lead)
     assert job.moving.rates == pytest.approx((0.0, 0.0, HELD_RATE))
     assert 'from the held robot' in job.reason
 
@@ -594,7 +596,8 @@ def test_a_late_recovery_from_a_held_robot_is_not_published():
 
 def test_a_goal_for_a_held_robot_with_a_turning_link_starts_ahead():
     """The controller holds after a fault, the link turns: planned from the held state."""
-    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)
+    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2,
+                                       held_lead_factor=1.0)
     policy = policy_with_motion(settings)
     job = policy.on_goal(OTHER, 2.0, at_rest=False, controller_mode=Mode.RECOVERING,
                          robot=held_measurement(1.95)).job
@@ -647,7 +650,8 @@ def test_a_plan_from_rest_in_the_recovery_mode_sets_the_lead_from_a_held_robot()
     """A 3 s fast plan from rest: the first correction's lead covers it; a paper one does not."""
     for mode, lead in (('fast', 3.0 + 0.2), ('paper', 0.5 + 0.2)):
         settings = ReplanSettings.defaults(plan_time_s=0.5, plan_budget_s=0.5,
-                                           splice_margin_s=0.2, recovery_mode='fast')
+                                           splice_margin_s=0.2, recovery_mode='fast',
+                                           held_lead_factor=1.0)
         policy = ReplanPolicy(settings, ROBOT.link)
         job = policy.on_goal(GOAL, 0.0, at_rest=True).job
         policy.finished(job, True, '', 3.0, mode=mode)
@@ -656,11 +660,31 @@ def test_a_plan_from_rest_in_the_recovery_mode_sets_the_lead_from_a_held_robot()
 
 
 def test_the_lead_of_a_plan_from_a_held_robot_follows_those_plans():
-    """A 3 s correction plan lengthens the next correction's lead, not a splice's."""
-    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2)
+    """A 3 s correction plan lengthens the next correction's lead (1.5 x 3 s), not a splice's."""
+    settings = ReplanSettings.defaults(plan_time_s=0.5, splice_margin_s=0.2,
+                                       held_lead_factor=1.5)
     policy = policy_with_motion(settings)
     now = policy.motions[-1].end_t + settings.settle_s + 0.1
     job = policy.check(held_measurement(now))
     policy.finished(job, False, 'infeasible', now + 3.0)
-    assert policy.held_lead_s == pytest.approx(3.2)
+    assert policy.held_lead_s == pytest.approx(1.5 * 3.0 + 0.2)
     assert policy.lead_s == pytest.approx(0.7)
+
+
+def test_a_late_recovery_from_a_held_robot_does_not_count_as_a_recovery():
+    """A correction that came late never ran: retried, at most max_recoveries times uncounted."""
+    settings = ReplanSettings.defaults(max_recoveries=1)
+    policy = policy_with_motion(settings)
+    now = policy.motions[-1].end_t + settings.settle_s + 0.1
+    job = policy.check(held_measurement(now))
+    report = policy.finished(job, True, '', job.start_t + 0.1)
+    assert 'not counted as a recovery (timing miss 1 of 1)' in report.reason
+    assert policy.recoveries == 0
+    retry = policy.check(held_measurement(job.start_t + 0.1))
+    assert isinstance(retry, PlanJob) and retry.kind is PlanKind.RECOVERY
+    report = policy.finished(retry, True, '', retry.start_t + 0.1)
+    assert 'not counted' not in report.reason
+    assert policy.recoveries == 1
+    limit = policy.check(held_measurement(retry.start_t + 0.1))
+    assert limit.event is ReplanEvent.RECOVERY_FAILED and 'limit' in limit.reason
+    assert policy.goal_status is GoalStatus.GIVEN_UP

@@ -263,6 +263,10 @@ REPLAN_PARAMS = (
               'least |rho| of a plan from a held robot (a correction): the law divides by '
               'rho, and a correction that passes near rho = 0 is tracked poorly in wall time; '
               'limits.rho_min where that is larger [m/s^2]', 0.0, BIG),
+    ParamSpec('replan.held_lead_factor', 1.5,
+              'the lead of a plan from a held robot is this many times the longest recent '
+              'such plan, plus replan.splice_margin_s (they search to the end, and under '
+              'load one takes longer than the last)', 1.0, 100.0),
     ParamSpec('replan.recovery_interval_s', 1.0,
               'least time from a recovery plan to the next recovery [s]', 0.0, 3600.0),
 )

@@ -169,6 +169,9 @@ class ReplanSettings(TableFields):
         Least ``|rho|`` of a plan from a held robot [m/s^2] (``limits.rho_min``
         where that is larger): corrections stay away from the law's
         singularity.
+    held_lead_factor : float
+        The lead of a plan from a held robot, in multiples of the longest
+        recent such plan (see :attr:`ReplanPolicy.held_lead_s`).
     recovery_interval_s : float
         Least time from a recovery plan's end to the next recovery [s]: the
         error dynamics absorb the start mismatch meanwhile.
@@ -190,6 +193,7 @@ class ReplanSettings(TableFields):
     max_recoveries: int
     recovery_mode: str
     held_rho_min: float
+    held_lead_factor: float
     recovery_interval_s: float
 
     def __post_init__(self):
@@ -202,6 +206,9 @@ class ReplanSettings(TableFields):
                 raise ValueError(f'replan.{name} must be finite and >= 0, got {value}')
         if self.max_recoveries < 0:
             raise ValueError(f'replan.max_recoveries must be >= 0, got {self.max_recoveries}')
+        if not (math.isfinite(self.held_lead_factor) and self.held_lead_factor >= 1.0):
+            raise ValueError('replan.held_lead_factor must be finite and >= 1, got '
+                             f'{self.held_lead_factor}')
 
 
 @dataclass(frozen=True)
@@ -468,10 +475,14 @@ class ReplanPolicy:
         Return the lead of a plan from a held robot [s].
 
         Such plans run in ``replan.recovery_mode``, which may take longer than
-        the others: the lead covers the longest of them as well.
+        the others, and search to the end, which on a busy machine takes
+        longer from one plan to the next: the lead is
+        ``replan.held_lead_factor`` times the longest of them (and of the
+        expected planning time), plus the margin. A longer lead costs only
+        time: the held robot's state is predicted to the switch instant.
         """
-        return max([self.expected_plan_time_s, *self._held_plan_times]) + \
-            self.settings.splice_margin_s
+        longest = max([self.expected_plan_time_s, *self._held_plan_times])
+        return self.settings.held_lead_factor * longest + self.settings.splice_margin_s
 
     @property
     def lead_s(self):
@@ -790,10 +801,15 @@ class ReplanPolicy:
                 # next state (any newer than the job's measurement), with a
                 # lead that now covers this plan's time.
                 self._quiet_until = job.submitted_t
-                return Report(ReplanEvent.RECOVERY_FAILED,
-                              f'{job.reason}; the plan from the held robot was ready '
-                              f'{now_t - job.start_t:.3f} s after its start: not published',
-                              job.start_t, job.goal)
+                late = (f'{job.reason}; the plan from the held robot was ready '
+                        f'{now_t - job.start_t:.3f} s after its start: not published')
+                if current and self._held_retries < self.settings.max_recoveries:
+                    # It never ran: it does not count as one of the goal's recoveries.
+                    self.recoveries -= 1
+                    self._held_retries += 1
+                    late += (f'; not counted as a recovery (timing miss {self._held_retries} '
+                             f'of {self.settings.max_recoveries})')
+                return Report(ReplanEvent.RECOVERY_FAILED, late, job.start_t, job.goal)
             return Report(ReplanEvent.RECOVERY, job.reason, job.start_t, job.goal)
         if job.kind is PlanKind.AFTER_MOTION:
             return None if feasible else Report(
