@@ -37,7 +37,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose2D
 import numpy as np
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.logging import LoggingSeverity
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -178,7 +178,13 @@ class DemoMonitor:
                    for info in self.node.get_subscriptions_info_by_topic(topic))
 
     def spin_until(self, condition, deadline, processes):
-        """Spin until ``condition()`` holds; raise on timeout or a dead node."""
+        """Spin until ``condition()`` holds; raise on timeout, a dead node or Ctrl-C."""
+        try:
+            self._spin_until(condition, deadline, processes)
+        except ExternalShutdownException:
+            raise RuntimeError('interrupted: ROS was shut down (Ctrl-C or SIGTERM)') from None
+
+    def _spin_until(self, condition, deadline, processes):
         while not condition():
             now = time.monotonic()
             if now > deadline:
