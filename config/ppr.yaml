@@ -90,7 +90,7 @@
       plan_time_s: 0.3            # expected planning time before any is measured [s]
       plan_budget_s: 0.5          # fast-mode planning budget of a splice [s] (0: none)
       splice_margin_s: 0.2        # switch instant = now + expected planning time + this [s]
-      tracking_error_m: 0.1       # position error that starts a recovery [m]
+      tracking_error_m: 0.25      # position error that starts a recovery [m]
       tracking_error_rad: 0.5     # link angle error that starts a recovery [rad]
       goal_tolerance_m: 0.001     # after the motion + settle_s: off the goal by more [m]
       goal_tolerance_rad: 0.0017453292519943296   # ... or by more than 0.1 deg

@@ -37,7 +37,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose2D
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.logging import LoggingSeverity
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -60,8 +59,6 @@ from .nodes.qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 NODES = LOCKSTEP_NODES
 EVERY_NODE_PARAM = ALL_PLANNER_PARAMS + PLANNER_NODE_PARAMS + CONTROLLER_PARAMS + PLANT_PARAMS
 SPIN_STEP_S = 0.02
-# How often the monitor checks that the node processes still run [s].
-PROCESS_POLL_PERIOD_S = 0.1
 STARTUP_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
 
@@ -145,11 +142,6 @@ class DemoMonitor:
                                       REFERENCE_QOS)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                       DIAGNOSTICS_QOS)
-        # One executor for the run: rclpy.spin_once adds and removes the node
-        # at each call, and each of those wakes the wait once more.
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self._polled_at = -math.inf
 
     def _on_state(self, msg):
         self.states.append(state_from_joint_state(msg, self.robot))
@@ -178,27 +170,17 @@ class DemoMonitor:
                    for info in self.node.get_subscriptions_info_by_topic(topic))
 
     def spin_until(self, condition, deadline, processes):
-        """Spin until ``condition()`` holds; raise on timeout, a dead node or Ctrl-C."""
-        try:
-            self._spin_until(condition, deadline, processes)
-        except ExternalShutdownException:
-            raise RuntimeError('interrupted: ROS was shut down (Ctrl-C or SIGTERM)') from None
-
-    def _spin_until(self, condition, deadline, processes):
+        """Spin until ``condition()`` holds; raise on timeout or a dead node."""
         while not condition():
-            now = time.monotonic()
-            if now > deadline:
+            if time.monotonic() > deadline:
                 raise TimeoutError('timed out')
-            if now - self._polled_at >= PROCESS_POLL_PERIOD_S:
-                self._polled_at = now
-                for name, proc in processes.items():
-                    if proc.poll() is not None:
-                        raise RuntimeError(f'node {name} exited with code {proc.returncode}')
-            self.executor.spin_once(timeout_sec=SPIN_STEP_S)
+            for name, proc in processes.items():
+                if proc.poll() is not None:
+                    raise RuntimeError(f'node {name} exited with code {proc.returncode}')
+            rclpy.spin_once(self.node, timeout_sec=SPIN_STEP_S)
 
     def destroy(self):
-        """Destroy the monitor's executor and node."""
-        self.executor.shutdown()
+        """Destroy the monitor node."""
         self.node.destroy_node()
 
 

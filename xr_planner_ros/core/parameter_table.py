@@ -237,7 +237,7 @@ REPLAN_PARAMS = (
     ParamSpec('replan.splice_margin_s', 0.2,
               'a splice switches this long after the plan is expected to be ready [s]',
               0.0, 600.0),
-    ParamSpec('replan.tracking_error_m', 0.1,
+    ParamSpec('replan.tracking_error_m', 0.25,
               'position error from the reference that starts a recovery [m]', 0.0, BIG),
     ParamSpec('replan.tracking_error_rad', 0.5,
               'link angle error from the reference that starts a recovery [rad]', 0.0, BIG),
