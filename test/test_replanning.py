@@ -554,7 +554,8 @@ def test_a_slow_axis_mid_motion_is_no_held_robot():
 def test_a_moving_robot_is_recovered_from_its_measurement():
     """Tracking lost mid-motion with the axis moving: the recovery starts at the measurement."""
     policy = policy_with_motion()
-    job = policy.check(measured(1.0, (0.5 + 0.25 + 0.2, 1.0, 0.0)))
+    off_m = 2.0 * policy.settings.tracking_error_m
+    job = policy.check(measured(1.0, (0.5 + 0.25 + off_m, 1.0, 0.0)))
     assert job.kind is PlanKind.RECOVERY
     assert job.start_t == pytest.approx(1.0)
     assert job.moving.rates == pytest.approx((0.25, 0.0, 0.0))
