@@ -215,12 +215,12 @@ class PooledBlockingExecutor(MultiThreadedExecutor):
             self._futures.append(handler)
         else:
             handler()
+            if handler.done():
+                handler.result()  # raise its exception
         for future in self._futures[:]:
             if future.done():
                 self._futures.remove(future)
                 future.result()  # raise any exceptions
-        if handler.done():
-            handler.result()
 
 
 def spin_node(label, factory, args=None, threads=1):
