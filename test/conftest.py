@@ -153,8 +153,8 @@ def spinning(ros_context):
 
     The nodes are destroyed at the end of the test.
     """
-    from rclpy.executors import SingleThreadedExecutor
-    executor = SingleThreadedExecutor(context=ros_context)
+    from xr_planner_ros.nodes.lean_executor import LeanExecutor
+    executor = LeanExecutor(context=ros_context)
     thread = threading.Thread(target=executor.spin, daemon=True)
     nodes = []
 

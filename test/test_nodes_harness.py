@@ -16,7 +16,7 @@
 Helpers shared by the ROS-level node tests (this module holds no tests).
 
 The node tests build their nodes in-process on the ``ros_context`` and
-``spinning`` fixtures of ``conftest.py`` (one ``SingleThreadedExecutor``
+``spinning`` fixtures of ``conftest.py`` (one ``LeanExecutor``
 spinning every node in a background thread), or start the real entry points
 as subprocesses. Everything here is plain functions and small classes; the
 fixtures live in the test modules.

@@ -17,7 +17,8 @@
 from rclpy.executors import ExternalShutdownException
 import pytest
 
-from xr_planner_ros.nodes.runner import failed_take, spin_dropping_bad_takes, TAKE_FRAME
+from xr_planner_ros.nodes import lean_executor
+from xr_planner_ros.nodes.runner import failed_take, RCLPY_TAKE_FRAME, spin_dropping_bad_takes
 
 TAKE_ERROR = "Unable to convert call argument '0' to Python object"
 
@@ -72,16 +73,23 @@ class Executor:
             raise self.errors.pop(0)
 
 
-def test_the_frame_name_is_rclpys():
-    """The executor still takes messages in a function of that name."""
+def test_the_frame_names_are_the_executors():
+    """Both executors, rclpy's and the package's, take messages in functions of those names."""
     import inspect
     import rclpy.executors
-    assert TAKE_FRAME in inspect.getsource(rclpy.executors)
+    assert RCLPY_TAKE_FRAME in inspect.getsource(rclpy.executors)
+    assert callable(getattr(lean_executor.LeanExecutor, lean_executor.TAKE_FRAME))
+
+
+def _take_message():
+    """Raise what rclpy's take raises, in the frame name of the package's executor."""
+    raise RuntimeError(TAKE_ERROR)
 
 
 def test_a_failed_take_is_recognised_by_its_frame():
     """A RuntimeError from the take is a failed take; one from elsewhere is not."""
     assert failed_take(raised(_take_subscription))
+    assert failed_take(raised(_take_message))
     assert not failed_take(raised(lambda: (_ for _ in ()).throw(RuntimeError(TAKE_ERROR))))
 
 

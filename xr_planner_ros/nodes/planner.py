@@ -38,7 +38,7 @@ queue of :data:`PLAN_QUEUE_SIZE` (the running one included) and are planned
 in order; one that finds the queue full gets an empty Path at once, and the
 reason goes to the log and ``/diagnostics``. Each waiting request holds one
 thread of the executor's pool (every other callback runs in the spinning
-thread, see :class:`~xr_planner_ros.nodes.runner.PooledBlockingExecutor`),
+thread, see :class:`~xr_planner_ros.nodes.lean_executor.LeanExecutor`),
 so the pool has :data:`RESERVED_THREADS` more than the queue, for the
 refusals. At shutdown the waiting requests are released with an empty Path.
 
@@ -72,7 +72,8 @@ from .plan_worker import PlanRequest, PlanWorker
 from .qos import DIAGNOSTICS_QOS, GOAL_QOS, REFERENCE_QOS, STATE_QOS
 from .replan_messages import (COMPENSATOR_TOPIC, controller_mode_of, measurement_from_message,
                               REPLAN_EVENTS_TOPIC, replan_event_status)
-from .runner import BlockingCallbackGroup, exit_with, spin_node
+from .lean_executor import BlockingCallbackGroup
+from .runner import exit_with, spin_node
 from ..core.loop_settings import PlannerNodeSettings
 from ..core.parameter_table import NODE_PARAMS
 from ..core.planner import Planner

@@ -45,13 +45,11 @@ import sys
 import traceback
 
 import rclpy
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import NotInitializedException, ParameterException
-from rclpy.executors import ConditionReachedException, ExternalShutdownException
-from rclpy.executors import MultiThreadedExecutor, ShutdownException, SingleThreadedExecutor
-from rclpy.executors import TimeoutException
+from rclpy.executors import ExternalShutdownException
 
 from .declared_parameters import start_arguments_valid
+from .lean_executor import LeanExecutor, TAKE_FRAME as LEAN_TAKE_FRAME
 
 EXIT_OK = 0
 EXIT_BAD_CONFIGURATION = 2
@@ -60,8 +58,10 @@ EXIT_BAD_CONFIGURATION = 2
 SHUTDOWN_ERRORS = (RuntimeError, NotInitializedException)
 # The signals that end an entry point cleanly.
 SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-# The executor function in whose frames a failed take of a message shows.
-TAKE_FRAME = '_take_subscription'
+# The executor functions in whose frames a failed take of a message shows
+# (rclpy's executor, and the package's own).
+RCLPY_TAKE_FRAME = '_take_subscription'
+TAKE_FRAMES = (RCLPY_TAKE_FRAME, LEAN_TAKE_FRAME)
 # Dropped messages are logged at most this often [s].
 DROPPED_LOG_PERIOD_S = 5.0
 # Longest wait at shutdown for the callbacks in flight to return [s].
@@ -187,42 +187,6 @@ class RosSession:
             rclpy.spin_until_future_complete(node, future)
 
 
-class BlockingCallbackGroup(ReentrantCallbackGroup):
-    """Callbacks that may block (a request waiting for its plan): run on a thread pool."""
-
-
-class PooledBlockingExecutor(MultiThreadedExecutor):
-    """
-    Runs callbacks in the spinning thread, those of a BlockingCallbackGroup on a pool.
-
-    rclpy's MultiThreadedExecutor hands every callback to its pool; at a
-    state stream's rate its spinning thread then took most of a CPU,
-    waiting again and again while the pool had not yet taken the message.
-    Here the short callbacks (messages, timers, parameters) run in order in
-    the spinning thread, as in the single-threaded executor, and only the
-    callbacks that may block go to the pool.
-    """
-
-    def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False):
-        try:
-            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None,
-                                                               wait_condition)
-        except (ExternalShutdownException, ShutdownException, TimeoutException,
-                ConditionReachedException):
-            return
-        if isinstance(getattr(entity, 'callback_group', None), BlockingCallbackGroup):
-            self._executor.submit(handler)
-            self._futures.append(handler)
-        else:
-            handler()
-            if handler.done():
-                handler.result()  # raise its exception
-        for future in self._futures[:]:
-            if future.done():
-                self._futures.remove(future)
-                future.result()  # raise any exceptions
-
-
 def spin_node(label, factory, args=None, threads=1):
     """
     Create a node, spin it until Ctrl-C, SIGTERM or shutdown, and clean up.
@@ -236,9 +200,10 @@ def spin_node(label, factory, args=None, threads=1):
     args : list of str, optional
         Command-line arguments for ``rclpy.init``.
     threads : int
-        Executor threads (1: single-threaded executor; more: a pool for the
-        callbacks of a :class:`BlockingCallbackGroup`, see
-        :class:`PooledBlockingExecutor`).
+        Executor threads (1: every callback in the spinning thread; more: a
+        pool for the callbacks of a
+        :class:`~xr_planner_ros.nodes.lean_executor.BlockingCallbackGroup`,
+        see :class:`~xr_planner_ros.nodes.lean_executor.LeanExecutor`).
 
     Returns
     -------
@@ -254,8 +219,7 @@ def spin_node(label, factory, args=None, threads=1):
         node = session.add(_create(label, factory))
         if node is None:
             return EXIT_BAD_CONFIGURATION
-        executor = PooledBlockingExecutor(num_threads=threads) if threads > 1 \
-            else SingleThreadedExecutor()
+        executor = LeanExecutor(pool_threads=threads if threads > 1 else 0)
         executor.add_node(node)
         session.spin(executor, node)
     return EXIT_OK
@@ -285,7 +249,7 @@ def spin_dropping_bad_takes(executor, node, context_ok=rclpy.ok):
 
 def failed_take(exc):
     """Whether an exception was raised while the executor took a subscription's message."""
-    return any(frame.name == TAKE_FRAME for frame in traceback.extract_tb(exc.__traceback__))
+    return any(frame.name in TAKE_FRAMES for frame in traceback.extract_tb(exc.__traceback__))
 
 
 def _create(label, factory):
