@@ -147,6 +147,8 @@ class ControllerNodeSettings:
         Timed commands: expected efforts each carries beyond its own.
     measurement_rate_hz : float
         Rate of the measurement (state and compensator) sent to the planner [Hz].
+    thread_priority : int
+        ``SCHED_FIFO`` priority of the node's threads (0: normal scheduling).
 
     """
 
@@ -165,6 +167,7 @@ class ControllerNodeSettings:
     actuation_lead_s: float
     preview_steps: int
     measurement_rate_hz: float
+    thread_priority: int
 
     @property
     def period_s(self):
@@ -193,7 +196,8 @@ class ControllerNodeSettings:
                    replan_max_age_s=v['controller.replan_max_age_s'],
                    actuation_lead_s=v['controller.actuation_lead_s'],
                    preview_steps=v['controller.preview_steps'],
-                   measurement_rate_hz=v['controller.measurement_rate_hz'])
+                   measurement_rate_hz=v['controller.measurement_rate_hz'],
+                   thread_priority=v['controller.thread_priority'])
 
 
 def joint_units(robot):
@@ -252,6 +256,8 @@ class PlantNodeSettings:
         Longest integration step after a stall [s].
     diagnostics_period_s : float
         Period of ``/diagnostics`` [s].
+    thread_priority : int
+        ``SCHED_FIFO`` priority of the node's threads (0: normal scheduling).
 
     """
 
@@ -267,6 +273,7 @@ class PlantNodeSettings:
     command_timeout_s: float
     max_step_s: float
     diagnostics_period_s: float
+    thread_priority: int
 
     @classmethod
     def from_values(cls, values):
@@ -279,7 +286,8 @@ class PlantNodeSettings:
                    force_limit=v['plant.force_limit'], end_stops=v['plant.end_stops'],
                    command_timeout_s=v['plant.command_timeout_s'],
                    max_step_s=v['plant.max_step_s'],
-                   diagnostics_period_s=v['plant.diagnostics_period_s'])
+                   diagnostics_period_s=v['plant.diagnostics_period_s'],
+                   thread_priority=v['plant.thread_priority'])
 
 
 @dataclass(frozen=True)

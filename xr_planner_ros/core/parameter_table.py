@@ -354,6 +354,10 @@ CONTROLLER_PARAMS = (
     ParamSpec('controller.replan_max_age_s', 2.0,
               'a re-plan from the measured state may start (its stamp: the measurement) up '
               'to this long in the past [s]', 0.0, 600.0),
+    ParamSpec('controller.thread_priority', 0,
+              'SCHED_FIFO priority of the node\'s threads, as ros2_control\'s '
+              'thread_priority (0: normal scheduling; refused with a warning without the '
+              'privilege)', 0, 99, read_only=True),
 )
 
 PLANT_PARAMS = (
@@ -377,6 +381,10 @@ PLANT_PARAMS = (
               1e-4, 60.0),
     ParamSpec('plant.force_limit', 120.0, 'actuator saturation of the plant [N]', 1e-6, BIG,
               read_only=True),
+    ParamSpec('plant.thread_priority', 0,
+              'SCHED_FIFO priority of the node\'s threads, as ros2_control\'s '
+              'thread_priority (0: normal scheduling; refused with a warning without the '
+              'privilege)', 0, 99, read_only=True),
     ParamSpec('plant.max_step_s', 0.05, 'longest integration step after a stall [s]',
               1e-4, 10.0),
     ParamSpec('plant.end_stops', True,
