@@ -61,6 +61,7 @@ from _common import default_config, default_planner, output
 import numpy as np
 from xr_planner_ros.core.units import NS_PER_S
 from xr_planner_ros.demo import demo_command
+from xr_planner_ros.nodes.scheduling import priority_argument
 
 CASES = ('paper', 'fast', 'sequence')
 DEFAULT_RUNS = 10
@@ -128,8 +129,7 @@ def demo_arguments(case, goals, out_dir, args):
         command += ['--set', 'optimizer.mode=fast']
     if args.winding is not None:
         command += ['--set', f'optimizer.passive_winding={args.winding}']
-    for node in ('controller', 'plant'):
-        command += ['--set', f'{node}.thread_priority={args.thread_priority}']
+    command += ['--thread-priority', str(args.thread_priority)]
     for x, y, theta in goals:
         command += ['--goal', repr(x), repr(y), repr(math.degrees(theta))]
     return command
@@ -471,7 +471,7 @@ def build_parser():
     parser.add_argument('--cases', nargs='+', choices=CASES, default=list(CASES))
     parser.add_argument('--load', type=int, default=LOAD, help='CPU burners (xr-demo --load)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the goal sequences')
-    parser.add_argument('--thread-priority', type=int, default=0, choices=range(100),
+    parser.add_argument('--thread-priority', type=priority_argument, default=0,
                         metavar='0-99', help='SCHED_FIFO priority of the controller and the '
                         'plant (their thread_priority; 0, the default: normal scheduling)')
     parser.add_argument('--winding', choices=('exact', 'any'),

@@ -97,3 +97,35 @@ def test_the_parameter_is_declared_for_both_loop_nodes():
         spec = next(spec for spec in table if spec.name == name)
         assert spec.default == 0 and spec.read_only
         assert (spec.low, spec.high) == (0, 99)
+
+
+def test_the_demo_sets_it_on_the_loop_nodes_only():
+    """``xr-demo --thread-priority N``: the controller and the plant, never the planner."""
+    from xr_planner_ros.demo import build_parser, options_from
+    from xr_planner_ros.demo_processes import node_overrides
+    options = options_from(build_parser().parse_args(['--wall-time', '--thread-priority', '40']))
+    assert node_overrides('controller', options)['controller.thread_priority'] == 40
+    assert node_overrides('plant', options)['plant.thread_priority'] == 40
+    assert not any('thread_priority' in key for key in node_overrides('planner', options))
+    default = options_from(build_parser().parse_args([]))
+    assert 'plant.thread_priority' not in node_overrides('plant', default)
+
+
+def test_the_plant_node_logs_what_became_of_it(ros_isolation, tmp_path):
+    """A real plant process with a priority: granted on every thread, or refused with why."""
+    from test_nodes_harness import (assert_ros_isolated, interrupt, node_process_command,
+                                    start_process, unique_namespace, write_override_file)
+    from waiting import wait_until
+    assert_ros_isolated(ros_isolation)
+    overrides = write_override_file(tmp_path / 'priority.yaml',
+                                    {'plant': {'plant.thread_priority': 5}})
+    log = tmp_path / 'plant.log'
+    plant = start_process(node_process_command('plant', unique_namespace('priority'),
+                                               overrides), log)
+    try:
+        line = wait_until(lambda: next((text for text in log.read_text().splitlines()
+                                        if 'priority 5' in text or 'refused' in text), None),
+                          60.0, 'the plant\'s scheduling log line')
+    finally:
+        interrupt(plant)
+    assert 'under SCHED_FIFO at priority 5' in line or 'thread_priority 5 refused' in line

@@ -38,6 +38,7 @@ from .core.parameter_table import EVERY_NODE_PARAMS, is_ros_parameter, NODE_PARA
 from .cpu_load import CpuLoad, MAX_LIFETIME_S
 from .demo_processes import DemoOptions, run_demo, STARTUP_TIMEOUT_S, STOP_TIMEOUT_S
 from .goal_sequence import check_switch_fraction, DEFAULT_SWITCH_FRACTION, goal_lines
+from .nodes.scheduling import priority_argument
 from .resources import default_config_path
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -75,6 +76,10 @@ def build_parser():
                         help='real-time run: plant and controller on wall-clock timers '
                         '(sensitive to this machine\'s stalls near the singularity)')
     parser.add_argument('--rate', type=float, help='controller and plant rate [Hz]')
+    parser.add_argument('--thread-priority', type=priority_argument, metavar='0-99',
+                        help='SCHED_FIFO priority of the controller and the plant, as a '
+                        "robot's control loop runs (needs the privilege; 0: normal "
+                        'scheduling; default: the config\'s thread_priority)')
     parser.add_argument('--mass-scale', type=float, default=1.0,
                         help="plant's masses relative to the controller's model")
     parser.add_argument('--settle', type=float, default=2.0,
@@ -107,6 +112,7 @@ def options_from(args):
                        goal=goals[0] if goals else None, next_goals=tuple(goals[1:]),
                        switch_fraction=args.switch_fraction,
                        lockstep=args.lockstep, rate_hz=args.rate, mass_scale=args.mass_scale,
+                       thread_priority=args.thread_priority,
                        settle_s=args.settle, timeout_s=args.timeout,
                        namespace=args.namespace, out_dir=args.out,
                        overrides=tuple(args.set), record=args.record, storage=args.storage,

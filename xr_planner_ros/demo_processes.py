@@ -84,6 +84,9 @@ class DemoOptions:
         Controller and plant rate; default from the config.
     mass_scale : float
         Plant masses relative to the model (mismatch).
+    thread_priority : int, optional
+        ``SCHED_FIFO`` priority of the controller and the plant (their
+        ``thread_priority``); default from the config.
     settle_s : float
         Time after T before the final error is taken.
     timeout_s : float
@@ -112,6 +115,7 @@ class DemoOptions:
     lockstep: bool = False
     rate_hz: float = None
     mass_scale: float = 1.0
+    thread_priority: int = None
     settle_s: float = 2.0
     timeout_s: float = 180.0
     namespace: str = '/xr_demo'
@@ -189,6 +193,8 @@ def node_overrides(name, options):
     values = lockstep_parameters(name, True) if options.lockstep else {}
     if options.rate_hz and name in ('plant', 'controller'):
         values[f'{name}.rate_hz'] = float(options.rate_hz)
+    if options.thread_priority is not None and name in ('plant', 'controller'):
+        values[f'{name}.thread_priority'] = int(options.thread_priority)
     if name == 'plant':
         values['plant.mass_scale'] = float(options.mass_scale)
     return values

@@ -108,6 +108,8 @@ class ParamSpec:
 
 
 BIG = 1e9
+# Linux's highest SCHED_FIFO priority (a thread_priority of 0: normal scheduling).
+MAX_THREAD_PRIORITY = 99
 
 ROBOT_PARAMS = (
     ParamSpec('robot.m1', 2.0, 'mass of the x carriage [kg]', 1e-6, BIG, read_only=True),
@@ -285,6 +287,15 @@ PLANNER_NODE_PARAMS = (
               read_only=True),
 ) + REPLAN_PARAMS
 
+
+def thread_priority_spec(node):
+    """Return the ``<node>.thread_priority`` parameter of a loop node."""
+    return ParamSpec(f'{node}.thread_priority', 0,
+                     'SCHED_FIFO priority of the node\'s threads, as ros2_control\'s '
+                     'thread_priority (0: normal scheduling; refused with a warning without '
+                     'the privilege)', 0, MAX_THREAD_PRIORITY, read_only=True)
+
+
 CONTROLLER_PARAMS = (
     ParamSpec('controller.rate_hz', 200.0, 'control rate [Hz]', 1.0, 5000.0, read_only=True),
     ParamSpec('controller.lockstep', False,
@@ -354,10 +365,7 @@ CONTROLLER_PARAMS = (
     ParamSpec('controller.replan_max_age_s', 2.0,
               'a re-plan from the measured state may start (its stamp: the measurement) up '
               'to this long in the past [s]', 0.0, 600.0),
-    ParamSpec('controller.thread_priority', 0,
-              'SCHED_FIFO priority of the node\'s threads, as ros2_control\'s '
-              'thread_priority (0: normal scheduling; refused with a warning without the '
-              'privilege)', 0, 99, read_only=True),
+    thread_priority_spec('controller'),
 )
 
 PLANT_PARAMS = (
@@ -381,10 +389,7 @@ PLANT_PARAMS = (
               1e-4, 60.0),
     ParamSpec('plant.force_limit', 120.0, 'actuator saturation of the plant [N]', 1e-6, BIG,
               read_only=True),
-    ParamSpec('plant.thread_priority', 0,
-              'SCHED_FIFO priority of the node\'s threads, as ros2_control\'s '
-              'thread_priority (0: normal scheduling; refused with a warning without the '
-              'privilege)', 0, 99, read_only=True),
+    thread_priority_spec('plant'),
     ParamSpec('plant.max_step_s', 0.05, 'longest integration step after a stall [s]',
               1e-4, 10.0),
     ParamSpec('plant.end_stops', True,

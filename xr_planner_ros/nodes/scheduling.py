@@ -27,8 +27,11 @@ of each second for normal processes (``sched_rt_runtime_us``), so a
 real-time thread that never blocks cannot lock the machine up.
 """
 
+import argparse
 from dataclasses import dataclass
 import os
+
+from ..core.parameter_table import MAX_THREAD_PRIORITY
 
 # /proc folder of the threads of this process.
 TASKS_DIR = '/proc/self/task'
@@ -107,3 +110,16 @@ def apply_thread_priority(node, priority):
     elif result.message is not None:
         node.get_logger().info(result.message)
     return result
+
+
+def priority_argument(text):
+    """Parse a command-line thread priority: an integer from 0 to :data:`MAX_THREAD_PRIORITY`."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= MAX_THREAD_PRIORITY:
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not a thread priority: an integer from 0 (normal scheduling) to '
+            f'{MAX_THREAD_PRIORITY}')
+    return value
