@@ -194,3 +194,68 @@ def test_spin_once_times_out_when_nothing_is_ready(lean):
     started = time.monotonic()
     executor.spin_once(timeout_sec=0.1)
     assert time.monotonic() - started < DEADLINE_S
+
+
+def test_destroying_publishers_and_subscriptions_while_spinning(lean):
+    """Their QoS event handlers go with them; spinning goes on (as the recorder's close does)."""
+    executor, node = lean
+    host, talker = node('churn'), node('churn_talker')
+    kept = []
+    host.create_subscription(Int32, 'kept', lambda msg: kept.append(msg.data), 10)
+    publisher = talker.create_publisher(Int32, 'kept', 10)
+    spin_until(executor, lambda: publisher.get_subscription_count() > 0)
+    for number in range(3):
+        doomed = host.create_subscription(Int32, 'kept', lambda msg: None, 10)
+        extra = host.create_publisher(Int32, 'other', 10)
+        spin_until(executor, lambda: publisher.get_subscription_count() == 2)
+        host.destroy_subscription(doomed)
+        host.destroy_publisher(extra)
+        publisher.publish(Int32(data=number))
+        spin_until(executor, lambda: len(kept) == number + 1)
+    assert kept == [0, 1, 2]
+
+
+def test_a_timer_cancelled_by_an_earlier_callback_is_skipped(lean):
+    """Two timers ready together, the first cancels the second: no error, as with rclpy."""
+    executor, node = lean
+    host = node('cancelling')
+    calls = []
+
+    def first():
+        calls.append('first')
+        second.cancel()
+
+    host.create_timer(0.05, first)
+    second = host.create_timer(0.05, lambda: calls.append('second'))
+    spin_until(executor, lambda: calls.count('first') >= 3)
+    assert 'second' not in calls
+
+
+def test_shutdown_waits_for_a_pooled_callback_to_answer(lean):
+    """A released blocking request still gets its reply: shutdown waits for the pool."""
+    executor, node = lean
+    server, caller = node('releasing_server'), node('releasing_caller')
+    started, release = threading.Event(), threading.Event()
+
+    def answer(request, response):
+        started.set()
+        release.wait(DEADLINE_S)
+        time.sleep(0.05)  # some work after the release
+        return response
+
+    server.create_service(GetParameters, 'released', answer,
+                          callback_group=BlockingCallbackGroup())
+    client = caller.create_client(GetParameters, '/released')
+    spin_until(executor, client.service_is_ready)
+    future = client.call_async(GetParameters.Request())
+    spin_until(executor, started.is_set)
+    executor.remove_node(caller)
+    release.set()
+    assert executor.shutdown(timeout_sec=DEADLINE_S)
+    reader = LeanExecutor(context=caller.context)
+    try:
+        reader.add_node(caller)
+        reader.spin_until_future_complete(future, timeout_sec=DEADLINE_S)
+    finally:
+        reader.shutdown()
+    assert future.done()

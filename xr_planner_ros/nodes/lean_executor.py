@@ -26,13 +26,14 @@ stay the same, and calls the callbacks of subscriptions, timers and services
 directly. Everything else (clients, guard conditions, QoS events and other
 waitables, coroutine callbacks, tasks) goes through rclpy's own handlers,
 unchanged. Callbacks run in the spinning thread, one per :meth:`spin_once`,
-in the order rclpy's executor takes them (timers, subscriptions, guards,
-clients, services, node by node); those of a :class:`BlockingCallbackGroup`
-(a request that waits for its plan) run on a thread pool instead.
+in the order rclpy's executor takes them (waitables, timers,
+subscriptions, guards, clients, services, node by node), each only when its
+callback group lets it run; those of a :class:`BlockingCallbackGroup` (a
+request that waits for its plan) run on a thread pool instead.
 """
 
 from collections import deque
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait as wait_for_futures
 import enum
 import inspect
 import threading
@@ -58,17 +59,14 @@ class BlockingCallbackGroup(ReentrantCallbackGroup):
 class Kind(enum.Enum):
     """What an entity is (its value: the wait set's name for it)."""
 
+    WAITABLE = 'waitable'
     TIMER = 'timer'
     SUBSCRIPTION = 'subscription'
     GUARD = 'guard_condition'
     CLIENT = 'client'
     SERVICE = 'service'
-    WAITABLE = 'waitable'
 
 
-# The order in which rclpy's executor runs the ready entities of a node.
-RUN_ORDER = (Kind.WAITABLE, Kind.TIMER, Kind.SUBSCRIPTION, Kind.GUARD, Kind.CLIENT,
-             Kind.SERVICE)
 # Entities whose plain (not coroutine) callbacks the executor calls itself.
 DIRECT_KINDS = (Kind.TIMER, Kind.SUBSCRIPTION, Kind.SERVICE)
 # The kinds a wait set reports by handle.
@@ -86,7 +84,7 @@ class Dispatch(enum.Enum):
 class Ready:
     """One entity of a :class:`WaitPlan`: where it runs and how."""
 
-    __slots__ = ('order', 'kind', 'entity', 'node', 'dispatch')
+    __slots__ = ('order', 'kind', 'entity', 'node', 'dispatch', 'add', 'handle')
 
     def __init__(self, order, kind, entity, node, dispatch):
         self.order = order
@@ -94,20 +92,26 @@ class Ready:
         self.entity = entity
         self.node = node
         self.dispatch = dispatch
+        self.add = None
+        self.handle = None
 
 
 def node_entities(node):
-    """Return the waitable entities of ``node``, by kind."""
-    return {Kind.TIMER: node.timers, Kind.SUBSCRIPTION: node.subscriptions,
-            Kind.GUARD: node.guards, Kind.CLIENT: node.clients, Kind.SERVICE: node.services,
-            Kind.WAITABLE: node.waitables}
+    """Return the waitable entities of ``node`` by kind, in the order rclpy runs them."""
+    return {Kind.WAITABLE: list(node.waitables), Kind.TIMER: list(node.timers),
+            Kind.SUBSCRIPTION: list(node.subscriptions), Kind.GUARD: list(node.guards),
+            Kind.CLIENT: list(node.clients), Kind.SERVICE: list(node.services)}
 
 
-def entity_key(nodes):
-    """Return the identity of every waitable entity of ``nodes``, in order."""
-    return tuple((id(node),) + tuple(tuple(map(id, entities))
-                                     for entities in node_entities(node).values())
-                 for node in nodes)
+def entity_key(snapshot):
+    """Return the identity of every entity of a ``[(node, node_entities(node))]`` snapshot."""
+    return tuple((id(node),) + tuple(tuple(map(id, entities)) for entities in table.values())
+                 for node, table in snapshot)
+
+
+def snapshot_of(nodes):
+    """Return ``[(node, node_entities(node))]``: the entities of ``nodes`` at one instant."""
+    return [(node, node_entities(node)) for node in nodes]
 
 
 def dispatch_of(kind, entity, pooled):
@@ -125,13 +129,14 @@ class WaitPlan:
 
     While the plan exists every handle in it is held (entered), so no entity
     can be destroyed under a wait; a destroyed one is finalised when the
-    plan is released (:meth:`release`), which the executor does before its
-    next wait, when the entities have changed.
+    plan is released (:meth:`release`). The executor builds a new plan when
+    the entities changed, or when one of them turned out to be destroyed
+    (:attr:`stale`).
 
     Parameters
     ----------
-    nodes : list of rclpy.node.Node
-        The executor's nodes.
+    snapshot : list
+        ``[(node, node_entities(node))]`` of the executor's nodes.
     executor_guards : list of guard conditions
         The executor's own guard conditions (its wake-up and SIGINT guards).
     context : rclpy.context.Context
@@ -141,27 +146,26 @@ class WaitPlan:
 
     """
 
-    def __init__(self, nodes, executor_guards, context, pooled=False):
-        self.key = entity_key(nodes)
+    def __init__(self, snapshot, executor_guards, context, pooled=False):
+        self.key = entity_key(snapshot)
         self.held = []
-        self.always = []        # (add to the wait set, handle): waited on at every wait
-        self.conditional = []   # (entity, add, handle): waited on when free to run
+        self.entries = []       # Ready entries of the handle kinds, in run order
         self.node_guards = []
         self.waitables = []     # Ready entries
         self.by_pointer = {kind.value: {} for kind in HANDLE_KINDS}
         self.tables = [(kind, kind.value, self.by_pointer[kind.value]) for kind in HANDLE_KINDS]
-        self.own_guards = set()
+        self.own_guards = []
         # Whether the executor's guard was triggered (entities added or removed).
         self.woken = False
-        self.wait_set = None
+        # Whether an entity of the plan was found destroyed.
+        self.stale = False
         try:
             self._hold(context.handle)
-            self._collect(nodes, pooled)
-            own_guards = [guard.handle for guard in executor_guards
-                          if guard is not None and self._hold(guard.handle)]
-            self.always.extend((Kind.GUARD, handle) for handle in own_guards)
-            self.own_guards = {handle.pointer for handle in own_guards}
-            self.wait_set = self._make_wait_set(context, len(own_guards))
+            self._collect(snapshot, pooled)
+            self.own_guards = [guard.handle for guard in executor_guards
+                               if guard is not None and self._hold(guard.handle)]
+            self.own_pointers = {handle.pointer for handle in self.own_guards}
+            self.wait_set = self._make_wait_set(context)
         except BaseException:
             self.release()
             raise
@@ -169,14 +173,14 @@ class WaitPlan:
                   Kind.SUBSCRIPTION: self.wait_set.add_subscription,
                   Kind.GUARD: self.wait_set.add_guard_condition,
                   Kind.CLIENT: self.wait_set.add_client, Kind.SERVICE: self.wait_set.add_service}
-        self.always = [(adders[kind], handle) for kind, handle in self.always]
-        self.conditional = [(entity, adders[kind], handle)
-                            for entity, kind, handle in self.conditional]
+        for ready in self.entries:
+            ready.add = adders[ready.kind]
+        self.add_guard = self.wait_set.add_guard_condition
 
-    def _collect(self, nodes, pooled):
+    def _collect(self, snapshot, pooled):
         order = 0
-        for node in nodes:
-            for kind, entities in node_entities(node).items():
+        for node, table in snapshot:
+            for kind, entities in table.items():
                 for entity in entities:
                     order += 1
                     ready = Ready(order, kind, entity, node, dispatch_of(kind, entity, pooled))
@@ -186,22 +190,20 @@ class WaitPlan:
                         continue
                     if not self._hold(entity.handle):
                         continue
+                    ready.handle = entity.handle
                     self.by_pointer[kind.value][entity.handle.pointer] = ready
+                    self.entries.append(ready)
                     if kind is Kind.GUARD:
-                        self.node_guards.append(entity)
-                    if ready.dispatch is Dispatch.DIRECT:
-                        self.always.append((kind, entity.handle))
-                    else:
-                        self.conditional.append((entity, kind, entity.handle))
+                        self.node_guards.append(ready)
 
-    def _make_wait_set(self, context, executor_guards):
+    def _make_wait_set(self, context):
         counts = NumberOfEntities()
         for ready in self.waitables:
             counts += ready.entity.get_num_entities()
         sizes = {kind: len(self.by_pointer[kind.value]) for kind in HANDLE_KINDS}
         return _rclpy.WaitSet(
             sizes[Kind.SUBSCRIPTION] + counts.num_subscriptions,
-            sizes[Kind.GUARD] + executor_guards + counts.num_guard_conditions,
+            sizes[Kind.GUARD] + len(self.own_guards) + counts.num_guard_conditions,
             sizes[Kind.TIMER] + counts.num_timers,
             sizes[Kind.CLIENT] + counts.num_clients,
             sizes[Kind.SERVICE] + counts.num_services,
@@ -229,38 +231,59 @@ class WaitPlan:
         timeout_ns : int
             Longest wait [ns]; -1 waits until something is ready.
         can_execute : callable
-            Whether an entity that is not always waited on may run now.
+            Whether an entity may run now (rclpy's ``Executor.can_execute``:
+            not taken yet, and its callback group free).
 
         """
         wait_set = self.wait_set
         wait_set.clear_entities()
-        for guard in self.node_guards:
-            if guard._executor_triggered:
-                guard.trigger()  # triggered but not handled yet: wake again
-        for add, handle in self.always:
-            add(handle)
-        for entity, add, handle in self.conditional:
-            if can_execute(entity):
-                add(handle)
-        waited = [ready for ready in self.waitables if can_execute(ready.entity)]
-        for ready in waited:
-            ready.entity.add_to_wait_set(wait_set)
+        for ready in self.node_guards:
+            if ready.entity._executor_triggered and can_execute(ready.entity):
+                self._retrigger(ready.entity)
+        for ready in self.entries:
+            if can_execute(ready.entity):
+                ready.add(ready.handle)
+        waited = []
+        for ready in self.waitables:
+            if can_execute(ready.entity) and self._add_waitable(ready.entity):
+                waited.append(ready)
+        for handle in self.own_guards:
+            self.add_guard(handle)
         wait_set.wait(timeout_ns)
+        return self._found(waited, can_execute)
+
+    def _found(self, waited, can_execute):
+        wait_set = self.wait_set
         found = [ready for ready in waited if ready.entity.is_ready(wait_set)]
         for kind, name, table in self.tables:
             for pointer in wait_set.get_ready_entities(name):
                 ready = table.get(pointer)
                 if ready is None:
-                    self.woken = self.woken or pointer in self.own_guards
+                    self.woken = self.woken or pointer in self.own_pointers
                 elif kind is Kind.GUARD:
                     ready.entity._executor_triggered = True
                 elif kind is not Kind.TIMER or ready.entity.handle.is_timer_ready():
                     found.append(ready)
-        guards = self.by_pointer[Kind.GUARD.value]
-        found.extend(guards[guard.handle.pointer]
-                     for guard in self.node_guards if guard._executor_triggered)
+        found.extend(ready for ready in self.node_guards
+                     if ready.entity._executor_triggered and can_execute(ready.entity))
         found.sort(key=lambda ready: ready.order)
         return found
+
+    def _add_waitable(self, waitable):
+        """Add a waitable (a QoS event handler); a destroyed one makes the plan stale."""
+        try:
+            waitable.add_to_wait_set(self.wait_set)
+        except InvalidHandle:
+            self.stale = True
+            return False
+        return True
+
+    def _retrigger(self, guard):
+        """Wake again for a guard condition triggered but not handled yet."""
+        try:
+            guard.trigger()
+        except InvalidHandle:
+            self.stale = True
 
 
 class LeanExecutor(SingleThreadedExecutor):
@@ -292,19 +315,52 @@ class LeanExecutor(SingleThreadedExecutor):
             if wait_condition():
                 return
             self._wait(_timeout_ns(timeout_sec))
-        if self._ready:
-            self._run(self._ready.popleft())
+        try:
+            ready = self._ready.popleft()
+        except IndexError:
+            return  # nothing ready, or dropped by a shutdown meanwhile
+        if not self._is_shutdown:
+            self._run(ready)
         self._raise_pooled_errors()
 
+    def remove_node(self, node):
+        """Remove ``node``; its entities are let go of now if no wait is in progress."""
+        super().remove_node(node)
+        self._release_plan_unless_waiting()
+
     def shutdown(self, timeout_sec=None):
-        """Stop executing callbacks and release the wait plan (see rclpy's ``shutdown``)."""
-        done = super().shutdown(timeout_sec)
+        """
+        Stop executing callbacks; wait up to ``timeout_sec`` for the pooled ones.
+
+        Returns whether every pooled callback finished in time. The wait plan
+        is released here, or by the spinning thread when its wait returns.
+        """
+        pooled_done = True
+        if self._pool is not None:
+            # Before the guards go: a pooled callback wakes the executor when it is taken.
+            pending = wait_for_futures(list(self._pooled), timeout=_wait_s(timeout_sec))
+            pooled_done = not pending.not_done
+        done = super().shutdown(timeout_sec) and pooled_done
         if self._pool is not None:
             self._pool.shutdown(wait=False)
-        with self._plan_lock:
-            self._ready.clear()
-            self._release_plan()
+        self._drop_ready()
+        self._release_plan_unless_waiting()
         return done
+
+    def _drop_ready(self):
+        while self._ready:
+            try:
+                self._ready.popleft().entity._executor_event = False
+            except IndexError:
+                return
+
+    def _release_plan_unless_waiting(self):
+        """Release the plan now unless the spinning thread is in a wait (it releases it then)."""
+        if self._plan_lock.acquire(blocking=False):
+            try:
+                self._release_plan()
+            finally:
+                self._plan_lock.release()
 
     def _release_plan(self):
         if self._plan is not None:
@@ -313,29 +369,35 @@ class LeanExecutor(SingleThreadedExecutor):
 
     def _refresh_plan(self):
         """
-        Build the wait plan again if the nodes' entities changed.
+        Build the wait plan again if the nodes' entities changed or one was destroyed.
 
-        They are compared only after the executor's guard woke a wait: rclpy
-        wakes the executor whenever a node gains or loses an entity, and when
-        a node is added or removed.
+        The entities are compared only after the executor's guard woke a
+        wait: rclpy wakes the executor whenever a node gains or loses an
+        entity, and when a node is added or removed.
         """
         plan = self._plan
-        if plan is not None and plan.woken:
+        if plan is not None and (plan.stale or plan.woken):
             plan.woken = False
-            if plan.key != entity_key(self.get_nodes()):
+            if plan.stale or plan.key != entity_key(snapshot_of(self.get_nodes())):
                 self._release_plan()
         if self._plan is None:
-            self._plan = WaitPlan(self.get_nodes(), (self._guard, self._sigint_gc),
+            self._plan = WaitPlan(snapshot_of(self.get_nodes()), (self._guard, self._sigint_gc),
                                   self._context, pooled=self._pool is not None)
 
     def _wait(self, timeout_ns):
         """Wait for the nodes' entities; queue the ready ones."""
         with self._plan_lock:
             if self._is_shutdown or not self._context.ok():
+                self._release_plan()
                 return
             self._refresh_plan()
+            if self._is_shutdown:
+                # Its guards may be gone already: nothing would end the wait.
+                self._release_plan()
+                return
             found = self._plan.wait(timeout_ns, self.can_execute)
             if self._is_shutdown or not self._context.ok():
+                self._release_plan()
                 return
         for ready in found:
             if ready.dispatch is not Dispatch.DIRECT:
@@ -345,9 +407,11 @@ class LeanExecutor(SingleThreadedExecutor):
     def _run(self, ready):
         entity = ready.entity
         if ready.dispatch is Dispatch.DIRECT:
-            call = self._take(ready.kind, entity)
-            if call is not None:
-                call()
+            # A group busy with a suspended coroutine: the entity stays ready for later.
+            if entity.callback_group.can_execute(entity):
+                call = self._take(ready.kind, entity)
+                if call is not None:
+                    call()
         elif ready.dispatch is Dispatch.POOLED:
             self._pooled.append(self._pool.submit(self._pooled_work, ready.kind, entity))
         else:
@@ -360,18 +424,25 @@ class LeanExecutor(SingleThreadedExecutor):
     def _pooled_work(self, kind, entity):
         if not entity.callback_group.beginning_execution(entity):
             entity._executor_event = False
-            self.wake()
+            self._wake_quietly()
             return
         try:
             try:
                 call = self._take(kind, entity)
             finally:
                 entity._executor_event = False
-                self.wake()
+                self._wake_quietly()
             if call is not None:
                 call()
         finally:
             entity.callback_group.ending_execution(entity)
+
+    def _wake_quietly(self):
+        """Wake the spinning thread; nothing to wake once the executor is shut down."""
+        try:
+            self.wake()
+        except InvalidHandle:
+            pass
 
     def _take(self, kind, entity):
         """Take an entity's work; return the call of its callback (None: nothing to do)."""
@@ -380,11 +451,19 @@ class LeanExecutor(SingleThreadedExecutor):
                 return self._take_message(entity)
             if kind is Kind.TIMER:
                 with entity.handle:
+                    if not entity.handle.is_timer_ready():
+                        return None  # cancelled since it was ready
                     entity.handle.call_timer()
                 return entity.callback
             return self._take_request(entity)
         except InvalidHandle:
-            return None  # destroyed since it was ready
+            self._mark_stale()  # destroyed since it was ready: wait without it
+            return None
+
+    def _mark_stale(self):
+        plan = self._plan
+        if plan is not None:
+            plan.stale = True
 
     def _take_message(self, subscription):
         with subscription.handle:
@@ -416,7 +495,8 @@ class LeanExecutor(SingleThreadedExecutor):
         if not self._tasks:
             return
         with self._tasks_lock:
-            self._tasks = [entry for entry in self._tasks if not entry[0].done()]
+            self._tasks = [entry for entry in self._tasks
+                           if not (entry[0].done() or entry[0].cancelled())]
             pending = [task for task, _, _ in reversed(self._tasks) if not task.executing()]
         for task in pending:
             task()
@@ -439,3 +519,8 @@ def _timeout_ns(timeout_sec):
     if timeout_sec is None or timeout_sec < 0:
         return WAIT_FOREVER_NS
     return int(timeout_sec * NS_PER_S)
+
+
+def _wait_s(timeout_sec):
+    """Return a timeout for ``concurrent.futures.wait`` (None: no limit)."""
+    return None if timeout_sec is None or timeout_sec < 0 else timeout_sec
