@@ -36,9 +36,10 @@ of the commanded force across the switch instant, and the jump of the
 centre-of-percussion reference (position, velocity) from the old reference
 to the new one at that instant. Prints a table, or one JSON object with
 ``--json``. The full run takes about 20 minutes; ``--quick`` runs one of
-each (a smoke test). ``--thread-priority N`` runs the controller and the
-plant under ``SCHED_FIFO`` at N (their ``thread_priority``), as a robot's
-control loop would; refused without the privilege (the nodes then log it).
+each (a smoke test). The controller and the plant run under ``SCHED_FIFO``
+at their ``thread_priority`` (the config's 50, as a robot's control loop
+would; normal scheduling, with a warning in their logs, without the
+privilege); ``--thread-priority N`` sets it, 0 for normal scheduling.
 
     python bench/bench_wall_time.py [--runs 10] [--sequences 20] [--goals 3]
                                     [--quick] [--cases paper fast sequence]
@@ -129,7 +130,8 @@ def demo_arguments(case, goals, out_dir, args):
         command += ['--set', 'optimizer.mode=fast']
     if args.winding is not None:
         command += ['--set', f'optimizer.passive_winding={args.winding}']
-    command += ['--thread-priority', str(args.thread_priority)]
+    if args.thread_priority is not None:
+        command += ['--thread-priority', str(args.thread_priority)]
     for x, y, theta in goals:
         command += ['--goal', repr(x), repr(y), repr(math.degrees(theta))]
     return command
@@ -418,7 +420,7 @@ def print_run(r, tolerance_mm, tolerance_deg):
 def print_table(payload):
     """Print the comparable table of every case."""
     print(f"\nwall time, {payload['rate_hz']:g} Hz, --load {payload['load']}, "
-          f"thread priority {payload.get('thread_priority', 0)}, seed "
+          f"thread priority {payload.get('thread_priority', 'config')}, seed "
           f"{payload['seed']}, winding {payload.get('winding', 'config')}, pass = within "
           f"{payload['tolerance_mm']:g} mm and "
           f"{payload['tolerance_deg']:g} deg of the (last) goal")
@@ -471,9 +473,9 @@ def build_parser():
     parser.add_argument('--cases', nargs='+', choices=CASES, default=list(CASES))
     parser.add_argument('--load', type=int, default=LOAD, help='CPU burners (xr-demo --load)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the goal sequences')
-    parser.add_argument('--thread-priority', type=priority_argument, default=0,
-                        metavar='0-99', help='SCHED_FIFO priority of the controller and the '
-                        'plant (their thread_priority; 0, the default: normal scheduling)')
+    parser.add_argument('--thread-priority', type=priority_argument, metavar='0-99',
+                        help='SCHED_FIFO priority of the controller and the plant (xr-demo '
+                        '--thread-priority; default: the config\'s, 50; 0: normal scheduling)')
     parser.add_argument('--winding', choices=('exact', 'any'),
                         help='optimizer.passive_winding of every run (default: the config\'s)')
     parser.add_argument('--switch-fraction', type=float, default=DEFAULT_SWITCH_FRACTION)
@@ -510,7 +512,9 @@ def main(argv=None):
         cases.append({**case_summary(case, results, args.tolerance_mm, args.tolerance_deg),
                       'results': [asdict(r) for r in results]})
     payload = {'rate_hz': RATE_HZ, 'load': args.load, 'seed': args.seed,
-               'thread_priority': args.thread_priority, 'winding': args.winding or 'config',
+               'thread_priority': ('config' if args.thread_priority is None
+                                   else args.thread_priority),
+               'winding': args.winding or 'config',
                'tolerance_mm': args.tolerance_mm, 'tolerance_deg': args.tolerance_deg,
                'switch_fraction': args.switch_fraction, 'out': str(out_root),
                'sequences': jobs.get('sequence', []), 'cases': cases}

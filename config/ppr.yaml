@@ -131,7 +131,7 @@
       actuation_lead_s: 0.02             # wall time: a command acts this long after its step
       preview_steps: 8                   # wall time: expected efforts sent beyond the command
       measurement_rate_hz: 50.0          # state + compensator sent to the planner [Hz]
-      thread_priority: 0                 # SCHED_FIFO priority (0: normal; needs privilege)
+      thread_priority: 50                # wall time: SCHED_FIFO priority (0: normal scheduling)
 
 /**/plant:
   ros__parameters:
@@ -149,7 +149,7 @@
       max_step_s: 0.05
       end_stops: true                   # x, y stop at limits.position_min/max
       diagnostics_period_s: 1.0
-      thread_priority: 0                # SCHED_FIFO priority (0: normal; needs privilege)
+      thread_priority: 50               # wall time: SCHED_FIFO priority (0: normal scheduling)
 
 /**/visualizer:
   ros__parameters:

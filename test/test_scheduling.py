@@ -21,7 +21,8 @@ import subprocess
 import sys
 import threading
 
-from xr_planner_ros.core.parameter_table import CONTROLLER_PARAMS, PLANT_PARAMS
+from xr_planner_ros.core.parameter_table import (CONTROLLER_PARAMS, DEFAULT_THREAD_PRIORITY,
+                                                 PLANT_PARAMS)
 from xr_planner_ros.nodes.scheduling import set_thread_priority
 
 # Run in a child process: the test process itself must keep normal scheduling.
@@ -34,7 +35,8 @@ worker = threading.Thread(target=lambda: (started.set(), stop.wait()))
 worker.start()
 started.wait()
 result = set_thread_priority(7)
-policies = {tid: os.sched_getscheduler(int(tid)) for tid in os.listdir('/proc/self/task')}
+policies = {tid: os.sched_getscheduler(int(tid)) & ~os.SCHED_RESET_ON_FORK
+            for tid in os.listdir('/proc/self/task')}
 stop.set()
 worker.join()
 print(json.dumps({'threads': result.threads, 'refusal': result.refusal,
@@ -63,7 +65,8 @@ def test_every_thread_of_the_process_is_asked_for():
         stop.set()
         worker.join()
     assert [tid for tid, _, _ in calls] == expected and len(expected) >= 2
-    assert all(policy == os.SCHED_FIFO and priority == 30 for _, policy, priority in calls)
+    assert all(policy == os.SCHED_FIFO | os.SCHED_RESET_ON_FORK and priority == 30
+               for _, policy, priority in calls)
     assert result.threads == len(expected) and 'priority 30' in result.message
 
 
@@ -91,11 +94,11 @@ def test_the_real_call_sets_every_thread_or_is_refused():
 
 
 def test_the_parameter_is_declared_for_both_loop_nodes():
-    """One declaration each, read-only, 0 by default, 0-99."""
+    """One declaration each, read-only, ros2_control's 50 by default, 0-99."""
     for table, name in ((CONTROLLER_PARAMS, 'controller.thread_priority'),
                         (PLANT_PARAMS, 'plant.thread_priority')):
         spec = next(spec for spec in table if spec.name == name)
-        assert spec.default == 0 and spec.read_only
+        assert spec.default == DEFAULT_THREAD_PRIORITY == 50 and spec.read_only
         assert (spec.low, spec.high) == (0, 99)
 
 
@@ -129,3 +132,19 @@ def test_the_plant_node_logs_what_became_of_it(ros_isolation, tmp_path):
     finally:
         interrupt(plant)
     assert 'under SCHED_FIFO at priority 5' in line or 'thread_priority 5 refused' in line
+
+
+def test_lockstep_and_in_process_nodes_keep_normal_scheduling(ros_context):
+    """Lockstep asks for none; building a node in this process changes nothing here."""
+    from test_nodes_harness import make_node, unique_namespace
+    from xr_planner_ros.nodes.plant import PlantNode
+    wall = make_node(ros_context, PlantNode, unique_namespace('wall_priority'),
+                     {'plant.thread_priority': 20})
+    lockstep = make_node(ros_context, PlantNode, unique_namespace('lockstep_priority'),
+                         {'plant.thread_priority': 20, 'plant.lockstep': True})
+    try:
+        assert wall.thread_priority == 20 and lockstep.thread_priority == 0
+        assert os.sched_getscheduler(0) == os.SCHED_OTHER
+    finally:
+        wall.destroy_node()
+        lockstep.destroy_node()

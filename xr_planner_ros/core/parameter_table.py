@@ -110,6 +110,8 @@ class ParamSpec:
 BIG = 1e9
 # Linux's highest SCHED_FIFO priority (a thread_priority of 0: normal scheduling).
 MAX_THREAD_PRIORITY = 99
+# The loop nodes' SCHED_FIFO priority in wall time (ros2_control's controller manager: 50).
+DEFAULT_THREAD_PRIORITY = 50
 
 ROBOT_PARAMS = (
     ParamSpec('robot.m1', 2.0, 'mass of the x carriage [kg]', 1e-6, BIG, read_only=True),
@@ -290,10 +292,11 @@ PLANNER_NODE_PARAMS = (
 
 def thread_priority_spec(node):
     """Return the ``<node>.thread_priority`` parameter of a loop node."""
-    return ParamSpec(f'{node}.thread_priority', 0,
-                     'SCHED_FIFO priority of the node\'s threads, as ros2_control\'s '
-                     'thread_priority (0: normal scheduling; refused with a warning without '
-                     'the privilege)', 0, MAX_THREAD_PRIORITY, read_only=True)
+    return ParamSpec(f'{node}.thread_priority', DEFAULT_THREAD_PRIORITY,
+                     'wall time: SCHED_FIFO priority of the node process\'s threads, as '
+                     'ros2_control\'s thread_priority (0: normal scheduling; without the '
+                     'privilege: normal scheduling and a warning)', 0, MAX_THREAD_PRIORITY,
+                     read_only=True)
 
 
 CONTROLLER_PARAMS = (

@@ -86,7 +86,6 @@ from .declared_parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, loop_qos, REFERENCE_QOS, STATE_QOS
 from .replan_messages import COMPENSATOR_TOPIC, measurement_message
 from .runner import exit_with, spin_node
-from .scheduling import apply_thread_priority
 from ..core.actuation import (EffectGrid, START_AHEAD_S, StarvationWatchdog,
                               TIMED_COMMAND_TOPIC)
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
@@ -197,7 +196,11 @@ class ControllerNode(Node):
                           clock=self.steady)
         self.create_timer(self.settings.wall_state_timeout_s / WATCHDOG_CHECKS_PER_TIMEOUT,
                           self._watchdog, clock=self.steady)
-        self.scheduling = apply_thread_priority(self, self.settings.thread_priority)
+
+    @property
+    def thread_priority(self):
+        """``SCHED_FIFO`` priority for this node's process (0 in lockstep: simulated time)."""
+        return 0 if self.settings.lockstep else self.settings.thread_priority
 
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):

@@ -73,7 +73,6 @@ from .conversions import (diagnostic_array, efforts_from_command, joint_state_me
 from .declared_parameters import DeclaredParameters
 from .qos import CLOCK_QOS, DIAGNOSTICS_QOS, loop_qos, STATE_QOS
 from .runner import exit_with, spin_node
-from .scheduling import apply_thread_priority
 from ..core.actuation import EffortSchedule, TIMED_COMMAND_TOPIC
 from ..core.lockstep import HANDSHAKE_PERIOD_S, PlantLockstep, SIM_START_NS
 from ..core.loop_settings import (configured_robot, end_stops, joint_units, plant_robot,
@@ -144,8 +143,12 @@ class PlantNode(Node):
             self.create_timer(HANDSHAKE_PERIOD_S, self._handshake, clock=self.steady)
         else:
             self.create_timer(self.period_ns / NS_PER_S, self._on_timer, clock=self.steady)
-        self.scheduling = apply_thread_priority(self, p.thread_priority)
         self._publish_state()
+
+    @property
+    def thread_priority(self):
+        """``SCHED_FIFO`` priority for this node's process (0 in lockstep: simulated time)."""
+        return 0 if self.settings.lockstep else self.settings.thread_priority
 
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):

@@ -50,6 +50,7 @@ from rclpy.executors import ExternalShutdownException
 
 from .declared_parameters import start_arguments_valid
 from .lean_executor import LeanExecutor, TAKE_FRAME as LEAN_TAKE_FRAME
+from .scheduling import apply_thread_priority
 
 EXIT_OK = 0
 EXIT_BAD_CONFIGURATION = 2
@@ -191,6 +192,10 @@ def spin_node(label, factory, args=None, threads=1):
     """
     Create a node, spin it until Ctrl-C, SIGTERM or shutdown, and clean up.
 
+    A node with a ``thread_priority`` (the controller and the plant in wall
+    time) puts the process's threads under ``SCHED_FIFO`` at that priority
+    first (:func:`~xr_planner_ros.nodes.scheduling.apply_thread_priority`).
+
     Parameters
     ----------
     label : str
@@ -219,6 +224,9 @@ def spin_node(label, factory, args=None, threads=1):
         node = session.add(_create(label, factory))
         if node is None:
             return EXIT_BAD_CONFIGURATION
+        # The process's scheduling is the entry point's: a node built in
+        # another process (a test, a composition) leaves that one alone.
+        apply_thread_priority(node, getattr(node, 'thread_priority', 0))
         executor = LeanExecutor(pool_threads=threads if threads > 1 else 0)
         executor.add_node(node)
         session.spin(executor, node)

@@ -20,9 +20,13 @@ a node of the loop may run under Linux's ``SCHED_FIFO`` policy, so that a
 busy machine's other processes (at normal priority) cannot delay its steps.
 Every thread of the process gets the policy: the spinning thread, the DDS
 threads that receive the messages and those started later (they inherit
-it). Without the privilege (root, ``CAP_SYS_NICE`` or an ``rtprio`` limit
-in ``/etc/security/limits.conf``) the request is refused, and the node
-goes on at normal priority with a warning that says why. Linux keeps 5 %
+it); a child process does not (``SCHED_RESET_ON_FORK``). The node's entry
+point applies it (:func:`~xr_planner_ros.nodes.runner.spin_node`), in wall
+time only: a lockstep run is on simulated time, and a node built inside
+another process (a test, a composition) leaves that process alone.
+Without the privilege (root, ``CAP_SYS_NICE`` or an ``rtprio`` limit in
+``/etc/security/limits.conf``) the request is refused, and the node goes
+on at normal priority with a warning that says why. Linux keeps 5 %
 of each second for normal processes (``sched_rt_runtime_us``), so a
 real-time thread that never blocks cannot lock the machine up.
 """
@@ -93,7 +97,7 @@ def set_thread_priority(priority, scheduler=os.sched_setscheduler, tasks_dir=TAS
     granted = 0
     for tid in sorted(int(name) for name in os.listdir(tasks_dir)):
         try:
-            scheduler(tid, os.SCHED_FIFO, param)
+            scheduler(tid, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, param)
         except ProcessLookupError:
             continue  # the thread ended meanwhile
         except OSError as exc:
