@@ -308,6 +308,11 @@ class LeanExecutor(SingleThreadedExecutor):
         self._pool = ThreadPoolExecutor(pool_threads) if pool_threads > 0 else None
         self._pooled = []
 
+    def __del__(self):
+        """Let rclpy clean up, unless its constructor failed (a shutdown during start-up)."""
+        if getattr(self, '_sigint_gc', None) is not None:
+            super().__del__()
+
     def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False):
         self._raise_pooled_errors()
         self._resume_tasks()

@@ -227,6 +227,8 @@ def spin_node(label, factory, args=None, threads=1):
         # The process's scheduling is the entry point's: a node built in
         # another process (a test, a composition) leaves that one alone.
         apply_thread_priority(node, getattr(node, 'thread_priority', 0))
+        if session.stopping:
+            return EXIT_OK
         executor = LeanExecutor(pool_threads=threads if threads > 1 else 0)
         executor.add_node(node)
         session.spin(executor, node)
