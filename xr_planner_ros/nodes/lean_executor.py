@@ -290,6 +290,10 @@ class LeanExecutor(SingleThreadedExecutor):
     """
     A single-threaded executor with one cached wait set and direct callbacks.
 
+    One difference from rclpy's: once the context is shut down,
+    :meth:`spin_once` returns without waiting instead of raising
+    ``ExternalShutdownException`` (``spin`` returns in both).
+
     Parameters
     ----------
     context : rclpy.context.Context, optional
