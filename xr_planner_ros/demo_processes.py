@@ -191,10 +191,11 @@ class DemoMonitor:
 def node_overrides(name, options):
     """Parameters the demo sets on one node, over the configuration file."""
     values = lockstep_parameters(name, True) if options.lockstep else {}
-    if options.rate_hz and name in ('plant', 'controller'):
-        values[f'{name}.rate_hz'] = float(options.rate_hz)
-    if options.thread_priority is not None and name in ('plant', 'controller'):
-        values[f'{name}.thread_priority'] = int(options.thread_priority)
+    if name in ('plant', 'controller'):
+        if options.rate_hz:
+            values[f'{name}.rate_hz'] = float(options.rate_hz)
+        if options.thread_priority is not None:
+            values[f'{name}.thread_priority'] = int(options.thread_priority)
     if name == 'plant':
         values['plant.mass_scale'] = float(options.mass_scale)
     return values

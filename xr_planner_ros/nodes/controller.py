@@ -86,6 +86,7 @@ from .declared_parameters import DeclaredParameters
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, loop_qos, REFERENCE_QOS, STATE_QOS
 from .replan_messages import COMPENSATOR_TOPIC, measurement_message
 from .runner import exit_with, spin_node
+from .scheduling import loop_thread_priority
 from ..core.actuation import (EffectGrid, START_AHEAD_S, StarvationWatchdog,
                               TIMED_COMMAND_TOPIC)
 from ..core.controller import DFLController, LatencyEstimator, Mode, stale_reason
@@ -200,7 +201,7 @@ class ControllerNode(Node):
     @property
     def thread_priority(self):
         """``SCHED_FIFO`` priority for this node's process (0 in lockstep: simulated time)."""
-        return 0 if self.settings.lockstep else self.settings.thread_priority
+        return loop_thread_priority(self.settings)
 
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):

@@ -45,7 +45,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
 from rclpy.waitable import NumberOfEntities
 
-NS_PER_S = 1_000_000_000
+from ..core.units import NS_PER_S
+
 # rcl's "wait forever".
 WAIT_FOREVER_NS = -1
 # The method in whose frame a failed take of a message shows.
@@ -385,13 +386,16 @@ class LeanExecutor(SingleThreadedExecutor):
         entity, and when a node is added or removed.
         """
         plan = self._plan
-        if plan is not None and (plan.stale or plan.woken):
+        if plan is not None and not (plan.stale or plan.woken):
+            return
+        snapshot = snapshot_of(self.get_nodes())
+        if plan is not None:
             plan.woken = False
-            if plan.stale or plan.key != entity_key(snapshot_of(self.get_nodes())):
-                self._release_plan()
-        if self._plan is None:
-            self._plan = WaitPlan(snapshot_of(self.get_nodes()), (self._guard, self._sigint_gc),
-                                  self._context, pooled=self._pool is not None)
+            if not plan.stale and plan.key == entity_key(snapshot):
+                return
+            self._release_plan()
+        self._plan = WaitPlan(snapshot, (self._guard, self._sigint_gc), self._context,
+                              pooled=self._pool is not None)
 
     def _wait(self, timeout_ns):
         """Wait for the nodes' entities; queue the ready ones."""

@@ -73,6 +73,7 @@ from .conversions import (diagnostic_array, efforts_from_command, joint_state_me
 from .declared_parameters import DeclaredParameters
 from .qos import CLOCK_QOS, DIAGNOSTICS_QOS, loop_qos, STATE_QOS
 from .runner import exit_with, spin_node
+from .scheduling import loop_thread_priority
 from ..core.actuation import EffortSchedule, TIMED_COMMAND_TOPIC
 from ..core.lockstep import HANDSHAKE_PERIOD_S, PlantLockstep, SIM_START_NS
 from ..core.loop_settings import (configured_robot, end_stops, joint_units, plant_robot,
@@ -148,7 +149,7 @@ class PlantNode(Node):
     @property
     def thread_priority(self):
         """``SCHED_FIFO`` priority for this node's process (0 in lockstep: simulated time)."""
-        return 0 if self.settings.lockstep else self.settings.thread_priority
+        return loop_thread_priority(self.settings)
 
     def _on_parameters_set(self, parameters):
         if self.params.refresh(parameters):

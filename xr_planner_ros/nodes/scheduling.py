@@ -72,6 +72,11 @@ class SchedulingResult:
         return f'running {self.threads} threads under SCHED_FIFO at priority {self.priority}'
 
 
+def loop_thread_priority(settings):
+    """Return the priority a loop node's settings ask for: 0 in lockstep (simulated time)."""
+    return 0 if settings.lockstep else settings.thread_priority
+
+
 def set_thread_priority(priority, scheduler=os.sched_setscheduler, tasks_dir=TASKS_DIR):
     """
     Put every thread of this process under ``SCHED_FIFO`` at ``priority``.
